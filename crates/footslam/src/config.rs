@@ -1,0 +1,75 @@
+//! The one configuration struct of the filter, and the start pose.
+
+use serde::{Deserialize, Serialize};
+
+/// How particle maps are copied at resampling.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MapSharing {
+    /// Maps are shared between particles after resampling (structure sharing, copy on write).
+    #[default]
+    Shared,
+    /// Baseline for benchmarks only: every resampled particle deep-copies its parent's map.
+    DeepCopy,
+}
+
+/// Filter parameters. Defaults follow the paper (10,000 particles, 0.5 m hexagons, six prism
+/// layers per floor); sensor- and prior-dependent values come from `config/` (Table 4).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct FilterConfig {
+    pub particles: usize,
+    /// Hexagon circumradius, metres.
+    pub hexagon_radius: f64,
+    /// Floor-to-floor height, metres.
+    pub floor_height: f64,
+    /// Prism layers per floor (layer height = floor_height / layers_per_floor).
+    pub layers_per_floor: u32,
+    /// Heading-offset random walk, see docs/footslam.md for its exact meaning.
+    pub sigma_heading: f64,
+    /// Step-scale error.
+    pub sigma_scale: f64,
+    /// Prior map weakening factor.
+    pub pmwf: f64,
+    /// Dirichlet pseudo-count added to every face.
+    pub alpha0: f64,
+    /// Resample when the effective sample size falls below this fraction of `particles`.
+    pub resample_threshold: f64,
+    pub seed: u64,
+    pub map_sharing: MapSharing,
+}
+
+impl Default for FilterConfig {
+    fn default() -> Self {
+        FilterConfig {
+            particles: 10_000,
+            hexagon_radius: 0.5,
+            floor_height: 3.0,
+            layers_per_floor: 6,
+            sigma_heading: 0.6,
+            sigma_scale: 0.0,
+            pmwf: 0.1,
+            alpha0: 0.5,
+            resample_threshold: 0.5,
+            seed: 1,
+            map_sharing: MapSharing::Shared,
+        }
+    }
+}
+
+/// The known start pose of a responder in the building frame.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StartPose {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+    /// Radians, counter-clockwise from the building's x axis.
+    pub heading: f64,
+    pub level: i32,
+    /// Standard deviation of the start position (metres, each horizontal axis); 0 = exactly known.
+    #[serde(default)]
+    pub sigma_xy: f64,
+    /// Standard deviation of the start heading (radians); 0 = exactly known.
+    #[serde(default)]
+    pub sigma_heading: f64,
+}

@@ -1,0 +1,1 @@
+//! NavShoe: foot-mounted inertial navigation from raw IMU samples (pure)

@@ -1,0 +1,3 @@
+//! Synthetic buildings, walks, NavShoe drift models, synthetic scans and accuracy evaluation (pure).
+
+pub mod evaluate;
