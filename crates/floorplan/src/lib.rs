@@ -68,3 +68,7 @@ pub struct FloorPlan {
     pub levels: Vec<Level>,
     pub features: Vec<Feature>,
 }
+
+pub mod geojson;
+pub mod imdf;
+pub mod validate;

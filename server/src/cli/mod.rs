@@ -2,11 +2,14 @@
 
 use clap::{Parser, Subcommand};
 
+mod demo;
 mod eval;
+mod export;
 mod navshoe;
 mod prior;
 mod reconstruct;
 mod serve;
+mod sim;
 mod track;
 
 #[derive(Parser)]
@@ -20,6 +23,13 @@ pub struct Cli {
 enum Command {
     /// Run the operations-centre server.
     Serve(serve::Args),
+    /// Start the demo: server, viewer and simulated responders on the embedded SQLite default.
+    Demo(demo::Args),
+    /// Export a stored incident (GeoJSON, CSV, Rerun).
+    Export(export::Args),
+    /// Write the simulated building, walks and scans to files.
+    #[command(subcommand)]
+    Sim(sim::Command),
     /// FootSLAM over a recorded walk file.
     Track(track::Args),
     /// The paper's accuracy tables on the simulated building.
@@ -37,6 +47,9 @@ impl Cli {
     pub fn run(self) -> anyhow::Result<()> {
         match self.command {
             Command::Serve(args) => serve::run(args),
+            Command::Demo(args) => demo::run(args),
+            Command::Export(args) => export::run(args),
+            Command::Sim(cmd) => sim::run(cmd),
             Command::Track(args) => track::run(args),
             Command::Eval(args) => eval::run(args),
             Command::Prior(cmd) => prior::run(cmd),

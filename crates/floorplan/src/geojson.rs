@@ -1,0 +1,1 @@
+//! Lantern GeoJSON: reading and writing the floor-plan format (owner: simulator engineer).

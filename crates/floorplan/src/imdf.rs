@@ -1,0 +1,1 @@
+//! IMDF venue archives -> FloorPlan (owner: prior engineer).
