@@ -37,6 +37,20 @@ pub struct FilterConfig {
     pub resample_threshold: f64,
     pub seed: u64,
     pub map_sharing: MapSharing,
+    /// Heading noise per radian turned (fraction of each turn, one sigma): the gyro scale-factor
+    /// error that a turn adds on top of the random walk.
+    pub sigma_turn: f64,
+    /// Per-particle constant gyro scale-factor error (fraction, one sigma), drawn at the start.
+    pub sigma_gyro_scale: f64,
+    /// Additive horizontal position noise, metres per square root of metre walked (and per square
+    /// root of second across a gap).
+    pub sigma_step: f64,
+    /// The estimate is `converged` when its 95 % radius is at most this, metres.
+    pub converged_radius: f64,
+    /// Floors repeat (an office): transitions are counted per position within a floor, so that
+    /// walking a corridor on one floor is evidence for the same corridor on the others (the
+    /// paper's "same areas of different floors"). The prior map is never folded.
+    pub floors_alike: bool,
 }
 
 impl Default for FilterConfig {
@@ -53,6 +67,11 @@ impl Default for FilterConfig {
             resample_threshold: 0.5,
             seed: 1,
             map_sharing: MapSharing::Shared,
+            sigma_turn: 0.02,
+            sigma_gyro_scale: 0.01,
+            sigma_step: 0.03,
+            converged_radius: 2.0,
+            floors_alike: true,
         }
     }
 }
@@ -72,4 +91,27 @@ pub struct StartPose {
     /// Standard deviation of the start heading (radians); 0 = exactly known.
     #[serde(default)]
     pub sigma_heading: f64,
+}
+
+impl FilterConfig {
+    /// Values the filter would replace by defaults, each named (for command-line tools).
+    pub fn problems(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        if self.particles == 0 {
+            out.push("`particles` must be at least 1".to_string());
+        }
+        for (name, v) in [
+            ("hexagon_radius", self.hexagon_radius),
+            ("floor_height", self.floor_height),
+            ("alpha0", self.alpha0),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                out.push(format!("`{name}` = {v} must be a positive number"));
+            }
+        }
+        if self.layers_per_floor == 0 {
+            out.push("`layers_per_floor` must be at least 1".to_string());
+        }
+        out
+    }
 }

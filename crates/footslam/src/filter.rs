@@ -7,7 +7,22 @@
 //! let learned: PriorMap = slam.learned_map();  // counts of the best particle
 //! ```
 
+use std::collections::HashSet;
+use std::sync::Arc;
+
+use rand::rngs::Xoshiro256PlusPlus;
+use rand::{RngExt, SeedableRng};
+use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
+
+use crate::config::{FilterConfig, MapSharing, StartPose};
+use crate::estimate::{weighted_mean, weighted_radius};
+use crate::hexgrid::{Crossing, HexGrid, PrismId};
+use crate::message::NavShoeMessage;
+use crate::particle::{HEADING_SIGMA_SECONDS, MotionNoise, Particle, Step};
+use crate::prior_map::PriorMap;
+use crate::transition::PriorAlpha;
+use crate::validate::{check_against, check_fields};
 
 /// The real-time estimate after one message.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -53,5 +68,342 @@ pub enum InputError {
     TimeBackwards { t: f64, last: f64 },
 }
 
-/// The filter (implementation owned by the engine).
-pub struct FootSlam {}
+/// A gap longer than this between two fused messages is counted in [`FilterStats::gaps`]; across
+/// it the position noise grows with the elapsed time too (the heading noise always does).
+pub const GAP_SECONDS: f64 = 10.0;
+
+/// Counters of what the filter did, for summaries.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct FilterStats {
+    pub fused: u64,
+    pub rejected: u64,
+    pub duplicates: u64,
+    pub resamplings: u64,
+    pub gaps: u64,
+}
+
+/// The filter: particles, each with a pose, odometry errors, counts and history.
+pub struct FootSlam {
+    config: FilterConfig,
+    grid: HexGrid,
+    start: StartPose,
+    alpha: PriorAlpha,
+    noise: MotionNoise,
+    particles: Vec<Particle>,
+    rng: Xoshiro256PlusPlus,
+    last: Option<NavShoeMessage>,
+    /// (seq, t) of every fused message, index-aligned with each particle's history.
+    stamps: Vec<(u64, f64)>,
+    crossings: Vec<Crossing>,
+    radius_scratch: Vec<(f64, f64)>,
+    stats: FilterStats,
+}
+
+fn wrap_angle(a: f64) -> f64 {
+    (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+}
+
+fn normal(rng: &mut Xoshiro256PlusPlus) -> f64 {
+    StandardNormal.sample(rng)
+}
+
+/// A positive finite value, or the default when the configured one is not.
+fn positive_or(value: f64, default: f64) -> f64 {
+    if value.is_finite() && value > 0.0 { value } else { default }
+}
+
+impl FootSlam {
+    /// A filter for a responder starting at `start`. A prior map with its own grid imposes that
+    /// grid (so prism ids match); otherwise the grid follows the configuration, with layer
+    /// boundaries half a layer below the start height. Configuration values that make no sense
+    /// (zero particles, non-positive sizes) fall back to the defaults: see
+    /// [`FilterConfig::problems`] to report them instead.
+    pub fn new(config: FilterConfig, start: StartPose, prior: Option<Arc<PriorMap>>) -> FootSlam {
+        let defaults = FilterConfig::default();
+        let mut config = config;
+        config.particles = config.particles.max(1);
+        config.hexagon_radius = positive_or(config.hexagon_radius, defaults.hexagon_radius);
+        config.floor_height = positive_or(config.floor_height, defaults.floor_height);
+        config.layers_per_floor = config.layers_per_floor.max(1);
+        config.alpha0 = positive_or(config.alpha0, defaults.alpha0);
+        let layer_height = config.floor_height / config.layers_per_floor as f64;
+        let grid = prior.as_ref().and_then(|p| p.grid).unwrap_or(HexGrid::new(
+            config.hexagon_radius,
+            layer_height,
+            start.z - 0.5 * layer_height,
+        ));
+        let noise = MotionNoise {
+            heading_per_sqrt_s: config.sigma_heading.abs() / HEADING_SIGMA_SECONDS.sqrt(),
+            turn: config.sigma_turn.abs(),
+            step_per_sqrt_m: config.sigma_step.abs(),
+        };
+        FootSlam {
+            alpha: PriorAlpha::new(prior.as_deref(), config.alpha0, config.pmwf.max(0.0)),
+            rng: Xoshiro256PlusPlus::seed_from_u64(config.seed),
+            grid,
+            start,
+            noise,
+            particles: Vec::new(),
+            last: None,
+            stamps: Vec::new(),
+            crossings: Vec::with_capacity(16),
+            radius_scratch: Vec::new(),
+            stats: FilterStats::default(),
+            config,
+        }
+    }
+
+    /// Fuses one message. The first message anchors the NavShoe frame at the start pose.
+    pub fn update(&mut self, m: &NavShoeMessage) -> Result<Estimate, InputError> {
+        let checked = check_fields(m).and_then(|()| match &self.last {
+            Some(last) => check_against(last, m),
+            None => Ok(()),
+        });
+        if let Err(e) = checked {
+            match e {
+                InputError::Duplicate { .. } => self.stats.duplicates += 1,
+                _ => self.stats.rejected += 1,
+            }
+            return Err(e);
+        }
+        match self.last.take() {
+            None => self.anchor(m),
+            Some(last) => self.advance(&last, m),
+        }
+        self.stamps.push((m.seq, m.t));
+        self.last = Some(m.clone());
+        self.stats.fused += 1;
+        let estimate = self.estimate(m);
+        self.resample_if_degenerate();
+        Ok(estimate)
+    }
+
+    /// Places every particle at the start pose, with the start uncertainty and its own errors.
+    fn anchor(&mut self, m: &NavShoeMessage) {
+        let n = self.config.particles;
+        let mut particles = Vec::with_capacity(n);
+        for _ in 0..n {
+            let rng = &mut self.rng;
+            let pos = [
+                self.start.x + self.start.sigma_xy * normal(rng),
+                self.start.y + self.start.sigma_xy * normal(rng),
+                self.start.z,
+            ];
+            let offset = self.start.heading - m.heading + self.start.sigma_heading * normal(rng);
+            let mut p = Particle {
+                pos,
+                offset,
+                scale: self.config.sigma_scale * normal(rng),
+                gyro_scale: self.config.sigma_gyro_scale * normal(rng),
+                prism: self.grid.prism_of(pos),
+                entered_by: None,
+                weight: 1.0 / n as f64,
+                log_likelihood: 0.0,
+                counts: Default::default(),
+                history: Default::default(),
+            };
+            p.record(wrap_angle(m.heading + offset));
+            particles.push(p);
+        }
+        self.particles = particles;
+    }
+
+    /// Propagates every particle by the step from `last` to `m`, weighs it by its map.
+    fn advance(&mut self, last: &NavShoeMessage, m: &NavShoeMessage) {
+        let step = Step {
+            dx: m.x - last.x,
+            dy: m.y - last.y,
+            dz: m.z - last.z,
+            dheading: wrap_angle(m.heading - last.heading),
+            dt: m.t - last.t,
+        };
+        if step.dt > GAP_SECONDS {
+            self.stats.gaps += 1;
+        }
+        let mut total = 0.0;
+        let fold = self.fold();
+        for p in self.particles.iter_mut() {
+            let from = p.pos;
+            p.propagate(&step, &self.noise, &mut self.rng);
+            let log_factor = p.cross(&self.grid, from, &self.alpha, fold, &mut self.crossings);
+            p.weight *= log_factor.exp();
+            p.log_likelihood += log_factor;
+            p.record(wrap_angle(m.heading + p.offset));
+            total += p.weight;
+        }
+        let n = self.particles.len() as f64;
+        for p in self.particles.iter_mut() {
+            // A cloud whose weights all underflowed starts over with equal weights.
+            p.weight = if total > 0.0 && total.is_finite() { p.weight / total } else { 1.0 / n };
+        }
+    }
+
+    /// Layers per floor when floors are alike (counts folded onto one floor), else None.
+    fn fold(&self) -> Option<i32> {
+        let per_floor = (self.config.floor_height / self.grid.layer_height).round() as i32;
+        (self.config.floors_alike && per_floor >= 1).then_some(per_floor)
+    }
+
+    fn level_of(&self, z: f64) -> i32 {
+        self.start.level + ((z - self.start.z) / self.config.floor_height).round() as i32
+    }
+
+    fn estimate(&mut self, m: &NavShoeMessage) -> Estimate {
+        let heading_of = |p: &Particle| m.heading + p.offset;
+        let (centre, heading) = weighted_mean(&self.particles, heading_of);
+        let radius95 = weighted_radius(&self.particles, centre, 0.95, &mut self.radius_scratch);
+        Estimate {
+            seq: m.seq,
+            t: m.t,
+            x: centre[0],
+            y: centre[1],
+            z: centre[2],
+            level: self.level_of(centre[2]),
+            heading,
+            radius95,
+            converged: radius95 <= self.config.converged_radius,
+        }
+    }
+
+    /// Effective sample size of the normalised weights.
+    pub fn effective_sample_size(&self) -> f64 {
+        1.0 / self.particles.iter().map(|p| p.weight * p.weight).sum::<f64>()
+    }
+
+    /// Systematic resampling when the effective sample size is below the threshold.
+    fn resample_if_degenerate(&mut self) {
+        let n = self.particles.len();
+        if n == 0 || self.effective_sample_size() >= self.config.resample_threshold * n as f64 {
+            return;
+        }
+        self.stats.resamplings += 1;
+        // Which parent each new particle copies: one uniform draw, n evenly spaced pointers.
+        let offset = self.rng.random::<f64>() / n as f64;
+        let mut parents = Vec::with_capacity(n);
+        let (mut cumulative, mut i) = (self.particles[0].weight, 0);
+        for k in 0..n {
+            let pointer = offset + k as f64 / n as f64;
+            while pointer > cumulative && i + 1 < n {
+                i += 1;
+                cumulative += self.particles[i].weight;
+            }
+            parents.push(i);
+        }
+        // Parents freeze their history tails once; children share them.
+        let mut frozen = vec![false; n];
+        for &i in &parents {
+            if !frozen[i] {
+                self.particles[i].history.freeze();
+                frozen[i] = true;
+            }
+        }
+        let deep = self.config.map_sharing == MapSharing::DeepCopy;
+        let weight = 1.0 / n as f64;
+        let next: Vec<Particle> = parents
+            .iter()
+            .map(|&i| {
+                let mut p = self.particles[i].clone();
+                if deep {
+                    p.counts = p.counts.deep_copy();
+                }
+                p.weight = weight;
+                p
+            })
+            .collect();
+        self.particles = next;
+    }
+
+    /// The particle whose whole line has the highest likelihood.
+    fn best(&self) -> Option<&Particle> {
+        self.particles.iter().max_by(|a, b| a.log_likelihood.total_cmp(&b.log_likelihood))
+    }
+
+    /// Non-real-time path: the best particle's full history, one point per fused message.
+    pub fn path(&self) -> Vec<PathPoint> {
+        let Some(best) = self.best() else { return Vec::new() };
+        best.history
+            .poses()
+            .iter()
+            .zip(&self.stamps)
+            .map(|(pose, &(seq, t))| PathPoint {
+                seq,
+                t,
+                x: pose.x as f64,
+                y: pose.y as f64,
+                z: pose.z as f64,
+                level: self.level_of(pose.z as f64),
+                heading: pose.heading as f64,
+            })
+            .collect()
+    }
+
+    /// The learned map: counts of the best particle, as a prior for a later walk on this grid.
+    /// Folded counts (alike floors) are written out on every floor the walk has been on.
+    pub fn learned_map(&self) -> PriorMap {
+        let mut map = PriorMap { grid: Some(self.grid), counters: Default::default() };
+        if let Some(best) = self.best() {
+            best.counts.for_each(|id, c| self.unfold(id, |id| add_counts(&mut map, id, c, 1.0)));
+        }
+        map
+    }
+
+    /// The learned map as the weight-averaged counts of all particles.
+    pub fn learned_map_merged(&self) -> PriorMap {
+        let mut map = PriorMap { grid: Some(self.grid), counters: Default::default() };
+        for p in &self.particles {
+            p.counts.for_each(|id, c| self.unfold(id, |id| add_counts(&mut map, id, c, p.weight)));
+        }
+        map
+    }
+
+    /// Calls `f` with every real prism a counted prism stands for.
+    fn unfold(&self, id: PrismId, mut f: impl FnMut(PrismId)) {
+        let Some(per_floor) = self.fold() else { return f(id) };
+        let layers = self.particles.iter().map(|p| self.grid.layer_of(p.pos[2]));
+        // Floors from the start's to the furthest any particle has been.
+        let start_layer = self.grid.layer_of(self.start.z);
+        let (lo, hi) = layers.fold((start_layer, start_layer), |(lo, hi), l| (lo.min(l), hi.max(l)));
+        for floor in lo.div_euclid(per_floor) - 1..=hi.div_euclid(per_floor) + 1 {
+            f(PrismId { layer: floor * per_floor + id.layer, ..id });
+        }
+    }
+
+    /// Heap bytes held by the particles, their maps and their histories (shared parts once).
+    pub fn memory_bytes(&self) -> usize {
+        let mut seen = HashSet::new();
+        let mut bytes = self.particles.capacity() * std::mem::size_of::<Particle>();
+        for p in &self.particles {
+            bytes += p.counts.count_new_bytes(&mut seen);
+            bytes += p.history.count_new_bytes(&mut seen);
+        }
+        bytes + self.stamps.capacity() * std::mem::size_of::<(u64, f64)>()
+    }
+
+    /// Switches how maps are copied at the next resamplings (benchmarks warm up shared, then
+    /// measure the deep-copy baseline from the same state).
+    pub fn set_map_sharing(&mut self, sharing: MapSharing) {
+        self.config.map_sharing = sharing;
+    }
+
+    pub fn grid(&self) -> HexGrid {
+        self.grid
+    }
+
+    pub fn config(&self) -> &FilterConfig {
+        &self.config
+    }
+
+    pub fn stats(&self) -> &FilterStats {
+        &self.stats
+    }
+}
+
+fn add_counts(map: &mut PriorMap, id: PrismId, counts: &[u16; 8], weight: f64) {
+    let entry = map.counters.entry(id).or_insert([0.0; 8]);
+    for (e, n) in entry.iter_mut().zip(counts) {
+        *e += (weight * *n as f64) as f32;
+    }
+}
+
+#[cfg(test)]
+mod tests;

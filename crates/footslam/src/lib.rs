@@ -7,19 +7,36 @@
 //! - [`message`]: the once-per-second NavShoe message the filter consumes.
 //! - [`prior_map`]: prior counters per prism (from a floor plan, a scan or an earlier walk).
 //! - [`config`]: the one configuration struct of the filter.
+//! - [`profile`]: per sensor grade and prior kind, the parameters of the paper's Table 4.
 //! - [`filter`]: the particle filter itself and its outputs (real-time estimate, non-real-time path).
+//! - [`particle`]: one particle: motion model (odometry errors) and map weighting of its crossings.
+//! - [`transition`]: the Dirichlet weight of one crossing, with prior pseudo-counts.
+//! - [`counts`]: a particle's transition counts, a persistent copy-on-write trie of tiles.
+//! - [`ancestry`]: each particle's history as an ancestry tree of shared chunks.
+//! - [`estimate`]: weighted mean, circular heading and the 95 % radius of the cloud.
+//! - [`validate`]: checks on incoming messages (bad input never panics).
+//! - [`synthetic`]: a small drifting walk for this crate's own tests and benchmarks.
 //!
 //! The crate is pure: no I/O, no async, no clocks. The same seed and the same messages give the
 //! same estimates, bit for bit.
 
+pub mod ancestry;
 pub mod config;
+pub mod counts;
+pub mod estimate;
 pub mod filter;
 pub mod hexgrid;
 pub mod message;
+pub mod particle;
 pub mod prior_map;
+pub mod profile;
+pub mod synthetic;
+pub mod transition;
+pub mod validate;
 
 pub use config::{FilterConfig, MapSharing, StartPose};
-pub use filter::{Estimate, FootSlam, InputError, PathPoint};
+pub use filter::{Estimate, FilterStats, FootSlam, InputError, PathPoint};
 pub use hexgrid::{Crossing, Face, HexGrid, PrismId};
 pub use message::{NavShoeMessage, Stairs};
 pub use prior_map::PriorMap;
+pub use profile::{FilterFile, Profile};

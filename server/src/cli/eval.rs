@@ -1,8 +1,250 @@
-//! PLACEHOLDER: replaced by the owner of this subcommand.
+//! `lantern eval`: the paper's accuracy tables (Tables 2 and 3) on the simulated office.
+//!
+//! For each walk: six sensors (five `mtw` units, seeds 1-5, and one `mti600`, seed 6, as in the
+//! paper) run through FootSLAM with each prior kind; the error at every GTP visit gives each cell's
+//! mean and max. Columns: no prior in real time and non-real time, the known floor plan (real
+//! time) and a map learned from the `mti600` sensor's no-prior run (real time). Convergence: the
+//! first and the last sensor over `--seeds` filter seeds with no prior. Independent runs go on two
+//! threads; each run is single-threaded and deterministic.
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+
+use anyhow::{Context, bail};
+use footslam::{FilterFile, FootSlam, NavShoeMessage, PathPoint, PriorMap, StartPose};
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+use sim::evaluate::{Accuracy, Convergence, Fix, Row, Table, accuracy, errors_at_gtps, fused_png};
+use sim::sensor::SensorModel;
+use sim::walks::TrueWalk;
+
+use super::track::{filter_config, load_filter_file};
 
 #[derive(clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Which walk: short, long or all.
+    #[arg(long, default_value = "all")]
+    walk: String,
+    /// Particles per filter (default from the configuration: 10,000).
+    #[arg(long)]
+    particles: Option<usize>,
+    /// Filter seeds for the convergence test (0 skips it).
+    #[arg(long, default_value_t = 10)]
+    seeds: u64,
+    /// Skip the known-plan and learned-map columns.
+    #[arg(long)]
+    no_prior: bool,
+    /// Filter configuration file replacing the built-in config/filter.toml.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Output folder for eval.json and the pictures.
+    #[arg(long, default_value = "eval-out")]
+    out: PathBuf,
+}
 
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("not built yet")
+/// A run converged when its non-real-time path is within these at the GTPs (docs/footslam.md).
+const CONVERGED_MEAN: f64 = 2.0;
+const CONVERGED_MAX: f64 = 5.0;
+
+struct Sensor {
+    name: String,
+    grade: &'static str,
+    messages: Vec<NavShoeMessage>,
+}
+
+/// What one filter run leaves behind.
+struct Outcome {
+    realtime: Vec<Fix>,
+    path: Vec<PathPoint>,
+    learned: Option<PriorMap>,
+}
+
+/// One filter run to do.
+struct Job {
+    sensor: usize,
+    prior: &'static str,
+    seed: u64,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let walks: &[&str] = match args.walk.as_str() {
+        "short" => &["short"],
+        "long" => &["long"],
+        "all" => &["short", "long"],
+        other => bail!("--walk must be short, long or all, not `{other}`"),
+    };
+    let file = load_filter_file(args.config.as_deref())?;
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let plan = sim::building::office();
+    let plan_prior = if args.no_prior {
+        None
+    } else {
+        eprintln!("building the known-plan prior ...");
+        let map = prior::build_from_plan(&plan, &prior::PriorConfig::default(), &mut |_| {})?;
+        Some(Arc::new(map))
+    };
+    let mut tables = Vec::new();
+    for name in walks {
+        let walk = if *name == "short" { sim::walks::short_walk(&plan)? } else { sim::walks::long_walk(&plan)? };
+        let table = evaluate_walk(&args, &file, &plan, &walk, plan_prior.clone())?;
+        println!("{}", table.to_markdown());
+        tables.push(table);
+    }
+    let json = args.out.join("eval.json");
+    std::fs::write(&json, serde_json::to_string_pretty(&tables)?).with_context(|| format!("writing {}", json.display()))?;
+    eprintln!("wrote {} and the pictures in {}", json.display(), args.out.display());
+    Ok(())
+}
+
+fn evaluate_walk(
+    args: &Args,
+    file: &FilterFile,
+    plan: &floorplan::FloorPlan,
+    walk: &TrueWalk,
+    plan_prior: Option<Arc<PriorMap>>,
+) -> anyhow::Result<Table> {
+    let mut sensors: Vec<Sensor> = (1..=5)
+        .map(|seed| Sensor { name: format!("{seed} (mtw)"), grade: "mtw", messages: SensorModel::mtw(seed).messages(walk) })
+        .collect();
+    sensors.push(Sensor { name: "6 (mti600)".into(), grade: "mti600", messages: SensorModel::mti600(6).messages(walk) });
+    let s = &walk.start;
+    let start = StartPose { x: s.x, y: s.y, z: s.z, heading: s.heading, level: s.level, sigma_xy: 0.0, sigma_heading: 0.0 };
+    let bars = MultiProgress::new();
+    let runner = Runner { args, file, sensors: &sensors, start: &start, walk, bars: &bars };
+
+    // Stage 1: no prior and the known plan, every sensor.
+    let mut jobs: Vec<Job> = (0..sensors.len()).map(|sensor| Job { sensor, prior: "none", seed: 1 }).collect();
+    if plan_prior.is_some() {
+        jobs.extend((0..sensors.len()).map(|sensor| Job { sensor, prior: "plan", seed: 1 }));
+    }
+    let outcomes = runner.run_all(&jobs, |job| if job.prior == "plan" { plan_prior.clone() } else { None })?;
+    // Stage 2: the map learned by the mti600 without prior, as a prior for every sensor.
+    let mti600 = sensors.len() - 1;
+    let learned = outcomes[mti600].learned.clone().map(Arc::new);
+    let learned_jobs: Vec<Job> = match (&plan_prior, &learned) {
+        (Some(_), Some(_)) => (0..sensors.len()).map(|sensor| Job { sensor, prior: "learned", seed: 1 }).collect(),
+        _ => Vec::new(),
+    };
+    let learned_outcomes = runner.run_all(&learned_jobs, |_| learned.clone())?;
+
+    let cell = |o: &Outcome, realtime: bool| {
+        let fixes = if realtime { o.realtime.clone() } else { path_fixes(&o.path) };
+        accuracy(&errors_at_gtps(&walk.gtp_visits, &fixes))
+    };
+    let mut columns = vec!["no prior RT".to_string(), "no prior non-RT".to_string()];
+    if plan_prior.is_some() {
+        columns.push("known plan RT".into());
+    }
+    if !learned_jobs.is_empty() {
+        columns.push("learned (mti600) RT".into());
+    }
+    let rows: Vec<Row> = (0..sensors.len())
+        .map(|i| {
+            let mut cells: Vec<Option<Accuracy>> = vec![cell(&outcomes[i], true), cell(&outcomes[i], false)];
+            if plan_prior.is_some() {
+                cells.push(cell(&outcomes[sensors.len() + i], true));
+            }
+            if !learned_jobs.is_empty() {
+                cells.push(cell(&learned_outcomes[i], true));
+            }
+            Row { sensor: sensors[i].name.clone(), cells }
+        })
+        .collect();
+    let particles = filter_config(file, "mtw", "none", args.particles, 1)?.particles;
+    let mut table = Table::new(walk, particles, columns, rows);
+
+    // Convergence: the first and the last sensor, K seeds, no prior.
+    if args.seeds > 0 {
+        let seed_jobs: Vec<Job> = [0, mti600]
+            .iter()
+            .flat_map(|&sensor| (1..=args.seeds).map(move |seed| Job { sensor, prior: "none", seed }))
+            .collect();
+        let seed_outcomes = runner.run_all(&seed_jobs, |_| None)?;
+        for (k, &sensor) in [0, mti600].iter().enumerate() {
+            let chunk = &seed_outcomes[k * args.seeds as usize..(k + 1) * args.seeds as usize];
+            let results: Vec<Accuracy> = chunk.iter().filter_map(|o| cell(o, false)).collect();
+            table.convergence.push(Convergence {
+                sensor: sensors[sensor].name.clone(),
+                column: "no prior".into(),
+                seeds: args.seeds as usize,
+                converged: results.iter().filter(|a| a.mean <= CONVERGED_MEAN && a.max <= CONVERGED_MAX).count(),
+                mean_errors: results.iter().map(|a| a.mean).collect(),
+            });
+        }
+    }
+
+    // Pictures: sensor 1 without prior, non-real-time path, per level.
+    let fused: Vec<(f64, f64, i32)> = outcomes[0].path.iter().map(|p| (p.x, p.y, p.level)).collect();
+    let levels: std::collections::BTreeSet<i32> = walk.samples.iter().map(|s| s.level).collect();
+    for level in levels {
+        let title = format!("{} walk, sensor {}, no prior, non-real-time", walk.name, sensors[0].name);
+        let png = fused_png(plan, walk, level, &sensors[0].messages, &fused, &title)?;
+        let path = args.out.join(format!("{}_level{level}.png", walk.name));
+        std::fs::write(&path, png).with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(table)
+}
+
+fn path_fixes(path: &[PathPoint]) -> Vec<Fix> {
+    path.iter().map(|p| Fix { t: p.t, x: p.x, y: p.y, z: p.z }).collect()
+}
+
+struct Runner<'a> {
+    args: &'a Args,
+    file: &'a FilterFile,
+    sensors: &'a [Sensor],
+    start: &'a StartPose,
+    walk: &'a TrueWalk,
+    bars: &'a MultiProgress,
+}
+
+impl Runner<'_> {
+    /// Runs the jobs on two threads; outcomes in job order.
+    fn run_all(
+        &self,
+        jobs: &[Job],
+        prior_for: impl Fn(&Job) -> Option<Arc<PriorMap>> + Sync,
+    ) -> anyhow::Result<Vec<Outcome>> {
+        let next = AtomicUsize::new(0);
+        let results: Mutex<Vec<Option<anyhow::Result<Outcome>>>> = Mutex::new((0..jobs.len()).map(|_| None).collect());
+        std::thread::scope(|scope| {
+            for _ in 0..2 {
+                scope.spawn(|| {
+                    loop {
+                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        let Some(job) = jobs.get(i) else { break };
+                        let outcome = self.run_one(job, prior_for(job));
+                        results.lock().expect("no worker panics holding the lock")[i] = Some(outcome);
+                    }
+                });
+            }
+        });
+        results
+            .into_inner()
+            .expect("workers finished")
+            .into_iter()
+            .map(|r| r.expect("every job ran"))
+            .collect()
+    }
+
+    fn run_one(&self, job: &Job, prior: Option<Arc<PriorMap>>) -> anyhow::Result<Outcome> {
+        let sensor = &self.sensors[job.sensor];
+        let config = filter_config(self.file, sensor.grade, job.prior, self.args.particles, job.seed)?;
+        let bar = self.bars.add(ProgressBar::new(sensor.messages.len() as u64));
+        bar.set_style(ProgressStyle::with_template("{prefix:40} {bar:30} {pos}/{len}").expect("static template"));
+        bar.set_prefix(format!("{} sensor {} {} seed {}", self.walk.name, sensor.name, job.prior, job.seed));
+        let mut slam = FootSlam::new(config, self.start.clone(), prior);
+        let mut realtime = Vec::with_capacity(sensor.messages.len());
+        for (i, m) in sensor.messages.iter().enumerate() {
+            if let Ok(e) = slam.update(m) {
+                realtime.push(Fix { t: e.t, x: e.x, y: e.y, z: e.z });
+            }
+            if i % 50 == 0 {
+                bar.set_position(i as u64);
+            }
+        }
+        bar.finish_and_clear();
+        let learned = (job.prior == "none").then(|| slam.learned_map());
+        Ok(Outcome { realtime, path: slam.path(), learned })
+    }
 }

@@ -1,8 +1,15 @@
-//! PLACEHOLDER: replaced by the owner of this subcommand.
+//! `lantern serve`: the operations-centre server.
+
+use std::path::PathBuf;
 
 #[derive(clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// TOML configuration (`config/server.toml`); `LANTERN_*` variables override it.
+    #[arg(long, short)]
+    config: Option<PathBuf>,
+}
 
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("not built yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let config = lantern::Config::load(args.config.as_deref())?;
+    lantern::run(config)
 }

@@ -1,8 +1,183 @@
-//! PLACEHOLDER: replaced by the owner of this subcommand.
+//! `lantern track`: FootSLAM over a recorded walk file.
+//!
+//! Reads a walk file (JSON Lines of NavShoe messages, docs/formats.md "Walk file"), fuses every
+//! message, writes one `estimate` line per fused message and then the non-real-time path as
+//! `path` lines (docs/formats.md "Track output"), and prints a summary on stderr.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use anyhow::{Context, bail};
+use footslam::{FilterConfig, FilterFile, FootSlam, InputError, NavShoeMessage, StartPose};
+use indicatif::{ProgressBar, ProgressStyle};
+
+/// The built-in filter configuration (config/filter.toml).
+const FILTER_TOML: &str = include_str!("../../../config/filter.toml");
 
 #[derive(clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Walk file: JSON Lines of {seq, t, x, y, z, heading, stairs}.
+    #[arg(long)]
+    walk: PathBuf,
+    /// Known start pose in the building frame: x,y,z,heading (metres, radians).
+    #[arg(long, value_parser = parse_start, allow_hyphen_values = true)]
+    start: [f64; 4],
+    /// Level of the start pose.
+    #[arg(long, default_value_t = 0, allow_hyphen_values = true)]
+    level: i32,
+    /// Prior map file (from `lantern prior build`).
+    #[arg(long)]
+    prior: Option<PathBuf>,
+    /// Prior kind for the profile when --prior is given: plan, scan or learned.
+    #[arg(long, default_value = "plan")]
+    prior_kind: String,
+    /// Number of particles (default from the configuration: 10,000).
+    #[arg(long)]
+    particles: Option<usize>,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Sensor grade: mtw or mti600 (selects sigma_heading, sigma_scale, PMWF).
+    #[arg(long, default_value = "mtw")]
+    grade: String,
+    /// Filter configuration file replacing the built-in config/filter.toml.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Skip lines that do not parse (reported with their line number) instead of failing.
+    #[arg(long)]
+    skip_bad_lines: bool,
+    /// Output: JSON Lines of estimates, then the path.
+    #[arg(long)]
+    out: PathBuf,
+}
 
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("not built yet")
+fn parse_start(s: &str) -> Result<[f64; 4], String> {
+    let parts: Vec<&str> = s.split(',').collect();
+    if parts.len() != 4 {
+        return Err(format!("expected x,y,z,heading (4 numbers), got {} parts", parts.len()));
+    }
+    let mut out = [0.0; 4];
+    for (i, (p, name)) in parts.iter().zip(["x", "y", "z", "heading"]).enumerate() {
+        out[i] = p.trim().parse().map_err(|e| format!("start {name} `{p}`: {e}"))?;
+        if !out[i].is_finite() {
+            return Err(format!("start {name} is not finite"));
+        }
+    }
+    Ok(out)
+}
+
+/// The filter file: `path` if given, else the built-in one.
+pub fn load_filter_file(path: Option<&Path>) -> anyhow::Result<FilterFile> {
+    let text = match path {
+        Some(p) => std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?,
+        None => FILTER_TOML.to_string(),
+    };
+    let name = path.map_or("built-in config/filter.toml".to_string(), |p| p.display().to_string());
+    toml::from_str(&text).with_context(|| format!("parsing {name}"))
+}
+
+/// The configuration for a grade and prior kind, with optional overrides, checked.
+pub fn filter_config(
+    file: &FilterFile,
+    grade: &str,
+    prior: &str,
+    particles: Option<usize>,
+    seed: u64,
+) -> anyhow::Result<FilterConfig> {
+    let mut config = file.config_for(grade, prior).map_err(anyhow::Error::msg)?;
+    if let Some(n) = particles {
+        config.particles = n;
+    }
+    config.seed = seed;
+    let problems = config.problems();
+    if !problems.is_empty() {
+        bail!("filter configuration: {}", problems.join("; "));
+    }
+    Ok(config)
+}
+
+/// Parses a walk file; bad lines fail the read or, with `skip`, are reported and skipped.
+pub fn read_walk(path: &Path, skip: bool) -> anyhow::Result<Vec<NavShoeMessage>> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading walk file {}", path.display()))?;
+    let mut messages = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        match serde_json::from_str::<NavShoeMessage>(line) {
+            Ok(m) => messages.push(m),
+            Err(e) if skip => eprintln!("{}:{}: skipped: {e}", path.display(), i + 1),
+            Err(e) => bail!("{}:{}: {e} (use --skip-bad-lines to skip such lines)", path.display(), i + 1),
+        }
+    }
+    Ok(messages)
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let file = load_filter_file(args.config.as_deref())?;
+    let prior_kind = if args.prior.is_some() { args.prior_kind.as_str() } else { "none" };
+    let config = filter_config(&file, &args.grade, prior_kind, args.particles, args.seed)?;
+    let prior = match &args.prior {
+        Some(p) => {
+            let bytes = std::fs::read(p).with_context(|| format!("reading prior {}", p.display()))?;
+            let file = prior::read_prior(&bytes).with_context(|| format!("prior {}", p.display()))?;
+            Some(Arc::new(file.map))
+        }
+        None => None,
+    };
+    let messages = read_walk(&args.walk, args.skip_bad_lines)?;
+    let [x, y, z, heading] = args.start;
+    let start = StartPose { x, y, z, heading, level: args.level, sigma_xy: 0.0, sigma_heading: 0.0 };
+    let mut slam = FootSlam::new(config, start, prior);
+
+    let bar = ProgressBar::new(messages.len() as u64);
+    bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} messages {eta}").expect("static template"));
+    let mut out = String::new();
+    let mut last = None;
+    for m in &messages {
+        bar.inc(1);
+        match slam.update(m) {
+            Ok(e) => {
+                out += &estimate_line(&e)?;
+                last = Some(e);
+            }
+            Err(InputError::Duplicate { .. }) => {}
+            Err(e) => bar.println(format!("seq {}: rejected: {e}", m.seq)),
+        }
+    }
+    bar.finish_and_clear();
+    for p in slam.path() {
+        let mut v = serde_json::to_value(&p)?;
+        v.as_object_mut().expect("a struct").insert("type".into(), "path".into());
+        out += &(serde_json::to_string(&v)? + "\n");
+    }
+    std::fs::write(&args.out, out).with_context(|| format!("writing {}", args.out.display()))?;
+    let s = slam.stats();
+    eprintln!(
+        "{} messages: {} fused, {} duplicates ignored, {} rejected, {} gaps; {} resamplings",
+        messages.len(),
+        s.fused,
+        s.duplicates,
+        s.rejected,
+        s.gaps,
+        s.resamplings
+    );
+    if let Some(e) = last {
+        eprintln!(
+            "last estimate: x {:.2} y {:.2} z {:.2} level {} (95 % radius {:.2} m, {}converged); wrote {}",
+            e.x,
+            e.y,
+            e.z,
+            e.level,
+            e.radius95,
+            if e.converged { "" } else { "not " },
+            args.out.display()
+        );
+    }
+    Ok(())
+}
+
+fn estimate_line(e: &footslam::Estimate) -> anyhow::Result<String> {
+    let mut v = serde_json::to_value(e)?;
+    v.as_object_mut().expect("a struct").insert("type".into(), "estimate".into());
+    Ok(serde_json::to_string(&v)? + "\n")
 }

@@ -1,0 +1,191 @@
+//! Store and forward: every message joins the backlog; the backlog goes to the server as one
+//! POST whenever the link allows, and stays queued (with back-off) when it does not.
+
+use crate::backlog::Backlog;
+use crate::backoff::Backoff;
+use footslam::NavShoeMessage;
+use std::time::{Duration, Instant};
+
+/// Where the messages of one responder go.
+#[derive(Clone, Debug)]
+pub struct Endpoint {
+    /// `http://host:port` of the server.
+    pub base_url: String,
+    pub incident: String,
+    pub responder: String,
+    /// A token with the `field` role.
+    pub token: String,
+}
+
+impl Endpoint {
+    pub fn messages_url(&self) -> String {
+        format!(
+            "{}/api/v1/incidents/{}/responders/{}/messages",
+            self.base_url.trim_end_matches('/'),
+            self.incident,
+            self.responder
+        )
+    }
+}
+
+/// A failure that retrying cannot fix.
+#[derive(Debug, thiserror::Error)]
+pub enum UploadError {
+    #[error("the server refused the messages with HTTP {status} at {url}: {body}")]
+    Rejected {
+        status: u16,
+        url: String,
+        body: String,
+    },
+    #[error("{pending} messages still undelivered when the deadline passed (last failure: {last_failure})")]
+    Deadline {
+        pending: usize,
+        last_failure: String,
+    },
+}
+
+/// What the link did, for the operator's summary.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Stats {
+    pub posts: u64,
+    pub failures: u64,
+    pub delivered: u64,
+    pub duplicates: u64,
+    pub largest_batch: usize,
+    pub last_failure: String,
+}
+
+pub struct Uploader {
+    agent: ureq::Agent,
+    url: String,
+    authorization: String,
+    backlog: Backlog,
+    backoff: Backoff,
+    stats: Stats,
+}
+
+/// Messages kept while the link is down: a day at one per second.
+const BACKLOG_CAPACITY: usize = 86_400;
+
+impl Uploader {
+    /// `timeout` bounds each POST; `backoff` spaces the retries.
+    pub fn new(endpoint: &Endpoint, timeout: Duration, backoff: Backoff) -> Self {
+        let agent = ureq::Agent::config_builder()
+            .timeout_global(Some(timeout))
+            .http_status_as_error(false)
+            .build()
+            .into();
+        Uploader {
+            agent,
+            url: endpoint.messages_url(),
+            authorization: format!("Bearer {}", endpoint.token),
+            backlog: Backlog::new(BACKLOG_CAPACITY),
+            backoff,
+            stats: Stats::default(),
+        }
+    }
+
+    /// Queues a message and, if the back-off allows, sends the whole backlog.
+    pub fn offer(&mut self, message: NavShoeMessage, now: Instant) -> Result<(), UploadError> {
+        self.backlog.push(message);
+        self.try_send(now).map(|_| ())
+    }
+
+    /// One attempt, if anything waits and the back-off allows; true when the server took it.
+    pub fn try_send(&mut self, now: Instant) -> Result<bool, UploadError> {
+        if self.backlog.is_empty() || !self.backoff.ready(now) {
+            return Ok(false);
+        }
+        let batch = self.backlog.len();
+        self.stats.posts += 1;
+        self.stats.largest_batch = self.stats.largest_batch.max(batch);
+        match self.post(self.backlog.body()) {
+            Ok((status, body)) if (200..300).contains(&status) => {
+                self.accepted(batch, &body);
+                self.backoff.succeeded();
+                Ok(true)
+            }
+            Ok((status, body)) if !retryable(status) => Err(UploadError::Rejected {
+                status,
+                url: self.url.clone(),
+                body,
+            }),
+            Ok((status, body)) => {
+                self.failed(now, format!("HTTP {status}: {body}"));
+                Ok(false)
+            }
+            Err(e) => {
+                self.failed(now, e.to_string());
+                Ok(false)
+            }
+        }
+    }
+
+    /// Keeps trying until the backlog is empty or `deadline` passes (sleeping between tries).
+    pub fn drain(&mut self, deadline: Instant) -> Result<(), UploadError> {
+        loop {
+            let now = Instant::now();
+            self.try_send(now)?;
+            if self.backlog.is_empty() {
+                return Ok(());
+            }
+            let next = self.backoff.next_attempt().unwrap_or(now);
+            if next > deadline {
+                return Err(UploadError::Deadline {
+                    pending: self.backlog.len(),
+                    last_failure: self.stats.last_failure.clone(),
+                });
+            }
+            std::thread::sleep(next.saturating_duration_since(Instant::now()));
+        }
+    }
+
+    pub fn pending(&self) -> usize {
+        self.backlog.len()
+    }
+
+    pub fn stats(&self) -> &Stats {
+        &self.stats
+    }
+
+    /// Messages the full backlog had to discard (oldest first).
+    pub fn dropped(&self) -> u64 {
+        self.backlog.dropped()
+    }
+
+    fn post(&self, body: String) -> Result<(u16, String), ureq::Error> {
+        let mut response = self
+            .agent
+            .post(&self.url)
+            .header("Authorization", &self.authorization)
+            .header("Content-Type", "application/json")
+            .send(body)?;
+        let status = response.status().as_u16();
+        let text = response.body_mut().read_to_string().unwrap_or_default();
+        Ok((status, text))
+    }
+
+    /// The server answers `{"accepted", "duplicates", "last_seq"}`: forget what it holds.
+    fn accepted(&mut self, batch: usize, body: &str) {
+        let answer: serde_json::Value = serde_json::from_str(body).unwrap_or_default();
+        match answer["last_seq"].as_u64() {
+            Some(last_seq) => {
+                self.backlog.acknowledge(last_seq);
+            }
+            None => self.backlog.acknowledge_first(batch),
+        }
+        self.stats.delivered += answer["accepted"].as_u64().unwrap_or(batch as u64);
+        self.stats.duplicates += answer["duplicates"].as_u64().unwrap_or(0);
+    }
+
+    fn failed(&mut self, now: Instant, why: String) {
+        self.stats.failures += 1;
+        self.stats.last_failure = why;
+        self.backoff.failed(now);
+    }
+}
+
+/// Server trouble and throttling pass; a bad token or a bad message does not.
+fn retryable(status: u16) -> bool {
+    status >= 500 || status == 408 || status == 429
+}

@@ -1,0 +1,81 @@
+//! One filter update at 1,000 and 10,000 particles after 10 and 60 minutes of walking, with
+//! shared maps and with the deep-copy baseline; prints the filter's memory after the warm-up.
+//!
+//! The walk is this crate's synthetic corridor-and-loops walk with consumer-grade drift
+//! (`footslam::synthetic`). Both variants warm up with shared maps (a deep-copy warm-up of an hour
+//! at 10,000 particles takes gigabytes and minutes); the baseline then deep-copies at every
+//! resampling from the same state, which is its steady state after the first resampling.
+//!
+//! Times are the thread's CPU time (`CLOCK_THREAD_CPUTIME_ID`): the figure for one core, even on a
+//! machine shared with other work.
+//!
+//! Run: `cargo bench -p footslam --bench filter_update`
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use footslam::synthetic::{Drift, corridor_and_loops};
+use footslam::{FilterConfig, FootSlam, MapSharing, NavShoeMessage, StartPose};
+
+fn start() -> StartPose {
+    StartPose { x: 0.0, y: 0.0, z: 0.0, heading: 0.0, level: 0, sigma_xy: 0.0, sigma_heading: 0.0 }
+}
+
+/// CPU time of this thread: one core's work, whatever else runs on the machine.
+fn thread_cpu_time() -> Duration {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: clock_gettime only writes the timespec we pass.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    assert_eq!(rc, 0, "CLOCK_THREAD_CPUTIME_ID is not available");
+    Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
+}
+
+/// A filter after `minutes` of the walk (with shared maps), switched to `sharing`.
+fn warm_up(messages: &[NavShoeMessage], particles: usize, minutes: usize, sharing: MapSharing) -> (FootSlam, usize) {
+    let config = FilterConfig { particles, seed: 1, ..FilterConfig::default() };
+    let mut slam = FootSlam::new(config, start(), None);
+    let warm = minutes * 60;
+    for m in &messages[..warm] {
+        slam.update(m).expect("synthetic messages are valid");
+    }
+    eprintln!(
+        "memory after {minutes} min, {particles} particles: {:.1} MB ({} resamplings)",
+        slam.memory_bytes() as f64 / 1e6,
+        slam.stats().resamplings
+    );
+    slam.set_map_sharing(sharing);
+    (slam, warm)
+}
+
+fn bench_updates(c: &mut Criterion) {
+    let mut group = c.benchmark_group("filter_update");
+    group.sample_size(10).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(8));
+    for minutes in [10usize, 60] {
+        // Enough walk for the warm-up plus every measured update.
+        let walk = corridor_and_loops(minutes * 60 + 6000, Drift::consumer(), 1);
+        for particles in [1_000usize, 10_000] {
+            for sharing in [MapSharing::Shared, MapSharing::DeepCopy] {
+                // Warmed up on first use, so that a name filter skips the warm-up too.
+                let mut state: Option<(FootSlam, usize)> = None;
+                let name = format!("{particles}p_{minutes}min_{sharing:?}");
+                group.bench_function(name, |b| {
+                    let (slam, next) = state.get_or_insert_with(|| warm_up(&walk.messages, particles, minutes, sharing));
+                    b.iter_custom(|iters| {
+                        let begin = thread_cpu_time();
+                        for _ in 0..iters {
+                            let m = &walk.messages[(*next).min(walk.messages.len() - 1)];
+                            black_box(slam.update(m).ok());
+                            *next += 1;
+                        }
+                        thread_cpu_time() - begin
+                    })
+                });
+            }
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_updates);
+criterion_main!(benches);

@@ -1,0 +1,119 @@
+//! One particle: a pose in the building frame, its own odometry error state and its own map.
+//!
+//! Motion model (docs/footslam.md, "Noise model"): per message the particle's heading offset (the
+//! rotation from the NavShoe frame to the building frame) takes a random-walk step whose variance
+//! grows with elapsed time and with the angle turned, plus the particle's own gyro scale error
+//! times the turn; the NavShoe displacement is rotated by the offset, scaled by the particle's
+//! step-scale error and blurred by a small additive noise that grows with the distance walked.
+
+use rand::Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+use crate::ancestry::{History, Pose};
+use crate::counts::TransitionCounts;
+use crate::filter::GAP_SECONDS;
+use crate::hexgrid::{Crossing, Face, HexGrid, PrismId};
+use crate::transition::{PriorAlpha, transition_factor};
+
+/// `sigma_heading` is the heading-offset random walk accumulated over this many seconds.
+pub const HEADING_SIGMA_SECONDS: f64 = 3600.0;
+
+/// What the NavShoe reported between two fused messages, in its own frame.
+#[derive(Clone, Copy, Debug)]
+pub struct Step {
+    pub dx: f64,
+    pub dy: f64,
+    pub dz: f64,
+    /// Heading change, wrapped to [-pi, pi].
+    pub dheading: f64,
+    /// Seconds since the last fused message.
+    pub dt: f64,
+}
+
+/// Noise magnitudes of the motion model, derived from the configuration.
+#[derive(Clone, Copy, Debug)]
+pub struct MotionNoise {
+    /// Heading random walk, radians per square root of second.
+    pub heading_per_sqrt_s: f64,
+    /// Heading noise per radian turned.
+    pub turn: f64,
+    /// Horizontal position noise, metres per square root of metre walked.
+    pub step_per_sqrt_m: f64,
+}
+
+#[derive(Clone)]
+pub struct Particle {
+    pub pos: [f64; 3],
+    /// Building heading = NavShoe heading + offset.
+    pub offset: f64,
+    pub scale: f64,
+    pub gyro_scale: f64,
+    pub prism: PrismId,
+    pub entered_by: Option<Face>,
+    pub weight: f64,
+    /// Sum of the log weight factors of this particle's whole line (kept across resampling).
+    pub log_likelihood: f64,
+    pub counts: TransitionCounts,
+    pub history: History,
+}
+
+fn normal<R: Rng>(rng: &mut R) -> f64 {
+    StandardNormal.sample(rng)
+}
+
+impl Particle {
+    /// Moves by one NavShoe step with this particle's errors and fresh noise.
+    pub fn propagate<R: Rng>(&mut self, step: &Step, noise: &MotionNoise, rng: &mut R) {
+        let dt = step.dt.max(0.0);
+        let turn = step.dheading.abs();
+        // The offset drifts with time and with every turn (gyro scale-factor error).
+        let sigma = (noise.heading_per_sqrt_s.powi(2) * dt + (noise.turn * turn).powi(2)).sqrt();
+        self.offset += self.gyro_scale * step.dheading + sigma * normal(rng);
+        // The step as this particle believes it happened.
+        let (sin, cos) = self.offset.sin_cos();
+        let k = 1.0 + self.scale;
+        // Position noise grows with the distance walked (a standing foot does not jitter across
+        // faces); across a gap it also grows with the time nobody heard from the unit.
+        let distance = step.dx.hypot(step.dy);
+        let gap = if dt > GAP_SECONDS { dt } else { 0.0 };
+        let blur = noise.step_per_sqrt_m * (distance + gap).sqrt();
+        self.pos[0] += k * (cos * step.dx - sin * step.dy) + blur * normal(rng);
+        self.pos[1] += k * (sin * step.dx + cos * step.dy) + blur * normal(rng);
+        self.pos[2] += step.dz;
+    }
+
+    /// Traces the segment from `from` to the current position through the grid, counts every
+    /// crossing and returns the log of the product of the weight factors.
+    pub fn cross(
+        &mut self,
+        grid: &HexGrid,
+        from: [f64; 3],
+        alpha: &PriorAlpha,
+        fold: Option<i32>,
+        scratch: &mut Vec<Crossing>,
+    ) -> f64 {
+        scratch.clear();
+        self.prism = grid.traverse_from(self.prism, from, self.pos, scratch);
+        // With alike floors, counts are kept per layer within a floor.
+        let key = |id: PrismId| match fold {
+            Some(layers) => PrismId { layer: id.layer.rem_euclid(layers), ..id },
+            None => id,
+        };
+        let mut log_factor = 0.0;
+        for c in scratch.iter() {
+            let counts = self.counts.get(key(c.from));
+            log_factor += transition_factor(&counts, self.entered_by, &alpha.alpha(c.from), c.face).ln();
+            // One counter per physical face, seen from both prisms.
+            self.counts.add(key(c.from), c.face);
+            self.counts.add(key(c.to), c.face.opposite());
+            self.entered_by = Some(c.face.opposite());
+        }
+        log_factor
+    }
+
+    /// Appends the current pose (with building heading `heading`) to the history.
+    pub fn record(&mut self, heading: f64) {
+        let [x, y, z] = self.pos;
+        self.history.push(Pose { x: x as f32, y: y as f32, z: z as f32, heading: heading as f32 });
+    }
+}

@@ -1,0 +1,47 @@
+//! Sensor and prior profiles: the filter defaults plus, per sensor grade and prior kind, the
+//! three parameters the paper tunes (its Table 4): sigma_heading, sigma_scale and PMWF. The values
+//! live in `config/filter.toml`; this is their typed form (parsing TOML is the caller's job).
+
+use serde::{Deserialize, Serialize};
+
+use crate::config::FilterConfig;
+
+/// The parameters of one (sensor grade, prior kind) pair.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Profile {
+    /// `mtw` or `mti600`.
+    pub grade: String,
+    /// `none`, `plan` (known floor plan), `scan` (building scan) or `learned` (an earlier walk).
+    pub prior: String,
+    pub sigma_heading: f64,
+    pub sigma_scale: f64,
+    /// Absent for `none`.
+    #[serde(default)]
+    pub pmwf: Option<f64>,
+}
+
+/// The whole filter configuration file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FilterFile {
+    #[serde(default)]
+    pub filter: FilterConfig,
+    #[serde(default, rename = "profile")]
+    pub profiles: Vec<Profile>,
+}
+
+impl FilterFile {
+    /// The filter configuration for a sensor grade and a prior kind.
+    pub fn config_for(&self, grade: &str, prior: &str) -> Result<FilterConfig, String> {
+        let p = self.profiles.iter().find(|p| p.grade == grade && p.prior == prior).ok_or_else(|| {
+            let known: Vec<String> = self.profiles.iter().map(|p| format!("{}/{}", p.grade, p.prior)).collect();
+            format!("no profile for grade `{grade}` with prior `{prior}` (known: {})", known.join(", "))
+        })?;
+        let mut config = self.filter.clone();
+        config.sigma_heading = p.sigma_heading;
+        config.sigma_scale = p.sigma_scale;
+        if let Some(pmwf) = p.pmwf {
+            config.pmwf = pmwf;
+        }
+        Ok(config)
+    }
+}

@@ -1,0 +1,118 @@
+//! The map weight of one transition: the Dirichlet-multinomial predictive probability of leaving a
+//! prism through a face, given the particle's own counts and the prior pseudo-counts, compared
+//! with the uninformed probability 1/8.
+//!
+//! Two choices against the shrinking-map trap (docs/footslam.md): a crossing is counted on the
+//! physical face shared by both prisms (so walking back is as likely as walking on), and the
+//! particle's own entry into the prism it now leaves is not counted as evidence for the exit.
+
+use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
+
+use crate::counts::FaceCounts;
+use crate::hexgrid::{Face, PrismId};
+use crate::prior_map::PriorMap;
+
+/// A negative prior counter (a `not_allowed` area) cannot push a pseudo-count below this share of
+/// `alpha0`: the face stays possible, only very unlikely.
+const MIN_ALPHA_SHARE: f64 = 1e-3;
+
+/// Pseudo-counts alpha(H, e) = alpha0 + PMWF * C(H, e) for every prism, looked up fast.
+pub struct PriorAlpha {
+    alpha0: f64,
+    pmwf: f64,
+    counters: HashMap<PrismId, [f32; Face::COUNT], BuildHasherDefault<PrismHasher>>,
+}
+
+impl PriorAlpha {
+    pub fn new(prior: Option<&PriorMap>, alpha0: f64, pmwf: f64) -> Self {
+        let mut counters = HashMap::default();
+        if let Some(prior) = prior {
+            counters.extend(prior.counters.iter().map(|(k, v)| (*k, *v)));
+        }
+        PriorAlpha { alpha0, pmwf, counters }
+    }
+
+    /// alpha(H, e) for the 8 faces of `id`.
+    pub fn alpha(&self, id: PrismId) -> [f64; Face::COUNT] {
+        match self.counters.get(&id) {
+            None => [self.alpha0; Face::COUNT],
+            Some(c) => std::array::from_fn(|e| {
+                (self.alpha0 + self.pmwf * c[e] as f64).max(self.alpha0 * MIN_ALPHA_SHARE)
+            }),
+        }
+    }
+}
+
+/// Multiplicative weight factor for leaving a prism with `counts` through `face`, having entered
+/// it through `entered_by` (whose count the particle itself added).
+pub fn transition_factor(
+    counts: &FaceCounts,
+    entered_by: Option<Face>,
+    alpha: &[f64; Face::COUNT],
+    face: Face,
+) -> f64 {
+    let mut n: [f64; Face::COUNT] = std::array::from_fn(|e| counts[e] as f64);
+    if let Some(entry) = entered_by {
+        n[entry.index()] = (n[entry.index()] - 1.0).max(0.0);
+    }
+    let total: f64 = n.iter().zip(alpha).map(|(n, a)| n + a).sum();
+    let p = (n[face.index()] + alpha[face.index()]) / total;
+    // 1/8 is what a prism that nobody knows anything about predicts.
+    p * Face::COUNT as f64
+}
+
+/// A cheap hash for prism ids (multiply-xorshift); the keys are not adversarial.
+#[derive(Default)]
+pub struct PrismHasher(u64);
+
+impl Hasher for PrismHasher {
+    fn finish(&self) -> u64 {
+        let h = self.0.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        h ^ (h >> 29)
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = (self.0.rotate_left(8) ^ b as u64).wrapping_mul(0x100_0000_01B3);
+        }
+    }
+    fn write_i32(&mut self, v: i32) {
+        self.0 = (self.0.rotate_left(21) ^ v as u32 as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unknown_prism_is_neutral_and_revisits_are_rewarded() {
+        let alpha = [0.5; 8];
+        // Fresh prism, entered through face 3 (counted): leaving through 0 is neutral.
+        let mut counts = [0u16; 8];
+        counts[3] = 1;
+        let f = transition_factor(&counts, Some(Face(3)), &alpha, Face(0));
+        assert!((f - 1.0).abs() < 1e-12);
+        // A corridor walked once: faces 3 and 0 counted. Coming back in through 0 and leaving
+        // through 3 is twice as likely as the uninformed guess.
+        counts[0] = 2;
+        let back = transition_factor(&counts, Some(Face(0)), &alpha, Face(3));
+        assert!((back - 8.0 * 1.5 / 6.0).abs() < 1e-12, "{back}");
+        let into_wall = transition_factor(&counts, Some(Face(0)), &alpha, Face(1));
+        assert!(into_wall < 1.0);
+    }
+
+    #[test]
+    fn prior_counters_scale_with_pmwf_and_negative_ones_stay_positive() {
+        let mut prior = PriorMap::default();
+        let id = PrismId { q: 1, r: 2, layer: 0 };
+        prior.counters.insert(id, [10.0, 0.0, 0.0, 10.0, 0.0, 0.0, -1e6, 0.0]);
+        let a = PriorAlpha::new(Some(&prior), 0.5, 0.1);
+        let alpha = a.alpha(id);
+        assert!((alpha[0] - 1.5).abs() < 1e-12);
+        assert!((alpha[1] - 0.5).abs() < 1e-12);
+        assert!(alpha[6] > 0.0 && alpha[6] < 0.01);
+        assert_eq!(a.alpha(PrismId { q: 0, r: 0, layer: 0 }), [0.5; 8]);
+        assert!(transition_factor(&[0; 8], None, &alpha, Face(0)) > 1.0);
+    }
+}

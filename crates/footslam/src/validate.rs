@@ -1,0 +1,48 @@
+//! Checks on one incoming message before it is fused: every rejection names its field.
+//!
+//! Behaviour (docs/footslam.md, "Bad input"): a NaN or infinite field, a heading outside
+//! [-pi, pi], a jump faster than [`MAX_SPEED`], an out-of-order `seq` and a `t` that goes backwards
+//! are rejected; a repeated `seq` is reported as a duplicate and ignored. A rejected message leaves
+//! the filter unchanged: the next message is compared with the last fused one.
+
+use crate::filter::InputError;
+use crate::message::NavShoeMessage;
+
+/// Fastest plausible displacement of a walking or running responder, metres per second. A jump of
+/// more than `MAX_SPEED * max(dt, 1 s)` is rejected.
+pub const MAX_SPEED: f64 = 10.0;
+
+/// Headings may exceed pi by this much through rounding in the sender.
+const HEADING_SLACK: f64 = 1e-9;
+
+/// Field checks that need no history.
+pub fn check_fields(m: &NavShoeMessage) -> Result<(), InputError> {
+    for (field, value) in [("t", m.t), ("x", m.x), ("y", m.y), ("z", m.z), ("heading", m.heading)] {
+        if !value.is_finite() {
+            return Err(InputError::NonFinite { field });
+        }
+    }
+    if m.heading.abs() > std::f64::consts::PI + HEADING_SLACK {
+        return Err(InputError::HeadingOutOfRange { value: m.heading });
+    }
+    Ok(())
+}
+
+/// Checks against the last fused message.
+pub fn check_against(last: &NavShoeMessage, m: &NavShoeMessage) -> Result<(), InputError> {
+    if m.seq == last.seq {
+        return Err(InputError::Duplicate { seq: m.seq });
+    }
+    if m.seq < last.seq {
+        return Err(InputError::OutOfOrder { seq: m.seq, last: last.seq });
+    }
+    if m.t < last.t {
+        return Err(InputError::TimeBackwards { t: m.t, last: last.t });
+    }
+    let seconds = m.t - last.t;
+    let metres = ((m.x - last.x).powi(2) + (m.y - last.y).powi(2) + (m.z - last.z).powi(2)).sqrt();
+    if metres > MAX_SPEED * seconds.max(1.0) {
+        return Err(InputError::Jump { metres, seconds });
+    }
+    Ok(())
+}

@@ -1,0 +1,184 @@
+//! From a 3D scan to a floor plan: levels, walls, doors and stairs from a point cloud, and the
+//! quality of the result against a reference plan.
+//!
+//! Why a crate of its own rather than a module of `crates/prior`: its dependencies (the point-cloud
+//! readers and their LAS/LAZ/E57 stack) stay out of the prior build. The readers themselves are
+//! `crates/pointcloud`, shared with the Potree converter.
+//!
+//! The pipeline streams the cloud three times, so no pass holds the points:
+//! 1. bounds ([`pointcloud::scan_bounds`]);
+//! 2. [`levels`]: the height histogram of near-horizontal surfaces gives floors and ceilings;
+//! 3. [`grid`]: per level a plan grid of point moments, bounds and height profiles.
+//!
+//! Then, per level, all on the grid: [`walls`] (wall cells, a PCA line per cell, region growing,
+//! one regression line per group, the paper's section 2.3), [`contour`] (merge fragments of one
+//! wall, intersect adjacent ends into closed contours), [`doors`] (door-wide gaps empty to door
+//! height, and operator doors), [`stairs`] (operator polygons) and [`plan`] (the
+//! [`floorplan::FloorPlan`]). [`quality`] compares a plan with a reference; [`render`] draws a
+//! level as a PNG. [`pca`] and [`segment`] are the geometry underneath.
+
+pub mod contour;
+pub mod doors;
+pub mod grid;
+pub mod levels;
+pub mod operator;
+pub mod pca;
+pub mod plan;
+pub mod quality;
+pub mod render;
+pub mod segment;
+pub mod stairs;
+pub mod walls;
+
+use grid::LevelGrid;
+use levels::{HeightHistogram, LevelSpan};
+use pointcloud::{Point, PointSource};
+
+pub use operator::OperatorInput;
+pub use plan::{LevelResult, Reconstruction};
+
+/// Parameters of the reconstruction; the defaults suit a hand-held scan with 1-3 cm noise.
+#[derive(Clone, Debug)]
+pub struct Config {
+    /// Plan grid cell, metres (the paper: chosen against the noise of the points).
+    pub cell: f64,
+    /// Height histogram bin, metres.
+    pub z_bin: f64,
+    /// A horizontal surface covers at least this share of the largest one.
+    pub surface_share: f64,
+    /// Bounds of a storey's clear height (floor to ceiling), metres.
+    pub storey_height: (f64, f64),
+    /// Points a cell needs to be a wall cell.
+    pub min_cell_points: usize,
+    /// Share of the storey's height profile a wall cell must cover.
+    pub wall_height_share: f64,
+    /// The PCA line of a cell is fitted over the (2 * block + 1)^2 wall cells around it.
+    pub pca_block: usize,
+    /// Largest rho = sigma_min / sigma_max of a line cell.
+    pub rho_max: f64,
+    /// Region growing: largest angle between neighbouring line cells, degrees.
+    pub angle_threshold_deg: f64,
+    /// Smallest group of cells, and shortest wall, kept.
+    pub min_group_cells: usize,
+    pub min_wall_length: f64,
+    /// Two faces of one wall are at most this far apart, metres.
+    pub wall_thickness: f64,
+    /// Pieces of one wall lie within this distance of each other's line, metres.
+    pub collinear_tolerance: f64,
+    /// Door width range and door height, metres.
+    pub door_width: (f64, f64),
+    pub door_height: f64,
+    /// Segment ends this close to another wall's line are intersected with it, metres.
+    pub corner_snap: f64,
+    /// Number of the lowest level found (-1 for a basement).
+    pub first_level: i32,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config {
+            cell: 0.1,
+            z_bin: 0.05,
+            surface_share: 0.25,
+            storey_height: (2.0, 6.0),
+            min_cell_points: 4,
+            wall_height_share: 0.6,
+            pca_block: 2,
+            rho_max: 0.35,
+            angle_threshold_deg: 10.0,
+            min_group_cells: 4,
+            min_wall_length: 0.5,
+            wall_thickness: 0.35,
+            collinear_tolerance: 0.15,
+            door_width: (0.7, 1.4),
+            door_height: 2.0,
+            corner_snap: 0.7,
+            first_level: 0,
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error(transparent)]
+    Read(#[from] pointcloud::Error),
+    #[error("{path}: the cloud holds no points")]
+    Empty { path: String },
+    #[error("{path}: no floor found: the height histogram has no near-horizontal surface (is the up axis right? try --up y)")]
+    NoLevels { path: String },
+}
+
+/// Stages reported to the progress callback, with the points read so far in that stage.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stage {
+    Bounds,
+    Levels,
+    Grid,
+    Walls,
+}
+
+/// Streams every chunk of the cloud through `f`, reporting progress.
+fn pass(source: &mut dyn PointSource, stage: Stage, progress: &mut dyn FnMut(Stage, u64), mut f: impl FnMut(&Point)) -> Result<u64, Error> {
+    let mut chunk = Vec::new();
+    let mut n = 0u64;
+    while source.next_chunk(&mut chunk)? {
+        chunk.iter().for_each(&mut f);
+        n += chunk.len() as u64;
+        progress(stage, n);
+    }
+    source.rewind()?;
+    Ok(n)
+}
+
+/// The whole pipeline: a cloud (and the operator's doors and stairs) to a floor plan.
+pub fn reconstruct(source: &mut dyn PointSource, cfg: &Config, operator: &OperatorInput, progress: &mut dyn FnMut(Stage, u64)) -> Result<Reconstruction, Error> {
+    let path = source.header().path.display().to_string();
+    let mut warnings = Vec::new();
+    // Pass 1: bounds, and whether they look like a building in metres with z up.
+    let mut bounds = pointcloud::Bounds3::empty();
+    let count = pass(source, Stage::Bounds, progress, |p| bounds.add(p))?;
+    if count == 0 {
+        return Err(Error::Empty { path });
+    }
+    warnings.extend(pointcloud::check_extents(&bounds).iter().map(|w| format!("{path}: {w}")));
+    // Pass 2: floors and ceilings from the height histogram.
+    let mut hist = HeightHistogram::new(&bounds, cfg.z_bin);
+    pass(source, Stage::Levels, progress, |p| hist.add(p))?;
+    let spans = levels::find_levels(&hist.surfaces(cfg.surface_share), hist.top(), cfg.storey_height.0, cfg.storey_height.1);
+    if spans.is_empty() {
+        return Err(Error::NoLevels { path });
+    }
+    for s in spans.iter().filter(|s| !s.ceiling_found) {
+        warnings.push(format!("{path}: no ceiling found above the floor at z = {:.2} m; the level is taken up to {:.2} m", s.floor, s.ceiling));
+    }
+    // Pass 3: one plan grid per level, fed with the points between its floor and ceiling.
+    let cell = grid_cell(&bounds, spans.len(), cfg.cell, &path, &mut warnings);
+    let (min, max) = ([bounds.min[0], bounds.min[1]], [bounds.max[0], bounds.max[1]]);
+    let mut grids: Vec<LevelGrid> = spans.iter().map(|s| LevelGrid::new(*s, min, max, cell)).collect();
+    pass(source, Stage::Grid, progress, |p| {
+        if let Some(g) = grids.iter_mut().find(|g| in_band(&g.span, p.z)) {
+            g.add(p);
+        }
+    })?;
+    warnings.extend(source.warnings());
+    progress(Stage::Walls, count);
+    Ok(plan::build(grids, cfg, operator, warnings, count))
+}
+
+/// Points this far inside the floor and ceiling belong to walls and furniture, not to the
+/// horizontal surfaces themselves.
+fn in_band(span: &LevelSpan, z: f64) -> bool {
+    z > span.floor + 0.15 && z < span.ceiling - 0.15
+}
+
+/// The configured cell, coarsened when the grids of all levels would pass ~40 million cells.
+fn grid_cell(b: &pointcloud::Bounds3, levels: usize, cell: f64, path: &str, warnings: &mut Vec<String>) -> f64 {
+    let mut c = cell;
+    while (b.size()[0] / c + 1.0) * (b.size()[1] / c + 1.0) * levels as f64 > 4e7 {
+        c *= 1.5;
+    }
+    if c > cell {
+        warnings.push(format!("{path}: the cloud is {:.0} m x {:.0} m; the grid cell is coarsened to {c:.2} m", b.size()[0], b.size()[1]));
+    }
+    c
+}

@@ -1,0 +1,186 @@
+//! Server configuration: TOML defaults (`config/server.toml`) with `LANTERN_*` environment
+//! overrides (`LANTERN_LISTEN=0.0.0.0:8080`, `LANTERN_FILTER__PARTICLES=500`; a double
+//! underscore separates nested keys).
+
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+
+use figment::Figment;
+use figment::providers::{Env, Format, Serialized, Toml};
+use serde::{Deserialize, Serialize};
+
+use crate::auth::Role;
+
+/// Everything the service reads at start.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Config {
+    /// Address to listen on; port 0 picks a free port (printed at start).
+    pub listen: SocketAddr,
+    /// SQLite database file; created with its folder on first start.
+    pub database: PathBuf,
+    /// Folder for uploaded point clouds and their derived assets.
+    pub data_dir: PathBuf,
+    /// The built viewer, served at `/`.
+    pub web_dir: PathBuf,
+    /// Log lines as JSON objects instead of text.
+    pub json_logs: bool,
+    pub tokens: Vec<TokenConfig>,
+    pub limits: Limits,
+    pub filter: footslam::FilterConfig,
+    pub trackers: Trackers,
+    pub live: Live,
+    pub tak: Option<Tak>,
+}
+
+/// One API token. Give `token` (plain) or `sha256` (hex digest of the token, so the config
+/// carries no secret). A `field` token may be bound to one responder (and incident).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TokenConfig {
+    pub name: String,
+    pub role: Role,
+    #[serde(default)]
+    pub token: Option<String>,
+    #[serde(default)]
+    pub sha256: Option<String>,
+    #[serde(default)]
+    pub responder: Option<String>,
+    #[serde(default)]
+    pub incident: Option<i64>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Limits {
+    /// Largest JSON body (message batches, floor plans), bytes. Point-cloud uploads are streamed
+    /// to disk and not limited.
+    pub body_bytes: usize,
+    /// Largest number of messages in one batch.
+    pub batch_messages: usize,
+    /// Requests per second per token (sustained) and burst.
+    pub requests_per_second: u32,
+    pub burst: u32,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Trackers {
+    /// Commands waiting for one tracker; a full queue holds back the poster (back-pressure).
+    pub queue: usize,
+    /// FeetSLAM: a responder's tracker starts from the building prior combined with what the
+    /// other responders of the incident have walked so far.
+    pub map_sharing: bool,
+    /// Weight of each other responder's learned map when `map_sharing` is on.
+    pub map_sharing_weight: f32,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Live {
+    /// Updates buffered per incident; a client further behind gets a fresh snapshot.
+    pub channel: usize,
+    /// Points of trail in each responder state.
+    pub trail: usize,
+    /// A client that does not take a frame within this time is disconnected, milliseconds.
+    pub send_timeout_ms: u64,
+}
+
+/// Cursor on Target push to a TAK server.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Tak {
+    /// e.g. `127.0.0.1:8087` (TCP) or `239.2.3.1:6969` (UDP).
+    pub address: SocketAddr,
+    pub protocol: TakProtocol,
+    /// Seconds between pushes of every responder's position.
+    #[serde(default = "default_tak_interval")]
+    pub interval_s: f64,
+    /// Seconds a report stays valid (`stale` - `time`).
+    #[serde(default = "default_tak_stale")]
+    pub stale_s: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TakProtocol {
+    Tcp,
+    Udp,
+}
+
+fn default_tak_interval() -> f64 {
+    2.0
+}
+
+fn default_tak_stale() -> f64 {
+    30.0
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config {
+            listen: "127.0.0.1:8080".parse().expect("literal address"),
+            database: PathBuf::from("data/lantern.db"),
+            data_dir: PathBuf::from("data/assets"),
+            web_dir: PathBuf::from("web/dist"),
+            json_logs: false,
+            tokens: Vec::new(),
+            limits: Limits::default(),
+            filter: footslam::FilterConfig::default(),
+            trackers: Trackers::default(),
+            live: Live::default(),
+            tak: None,
+        }
+    }
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits { body_bytes: 16 << 20, batch_messages: 10_000, requests_per_second: 50, burst: 200 }
+    }
+}
+
+impl Default for Trackers {
+    fn default() -> Self {
+        Trackers { queue: 1024, map_sharing: false, map_sharing_weight: 1.0 }
+    }
+}
+
+impl Default for Live {
+    fn default() -> Self {
+        Live { channel: 256, trail: 60, send_timeout_ms: 5_000 }
+    }
+}
+
+impl Config {
+    /// Defaults, then the TOML file (if given), then `LANTERN_*` variables.
+    pub fn load(file: Option<&Path>) -> anyhow::Result<Config> {
+        let mut figment = Figment::from(Serialized::defaults(Config::default()));
+        if let Some(file) = file {
+            anyhow::ensure!(file.exists(), "config file {} does not exist", file.display());
+            figment = figment.merge(Toml::file(file));
+        }
+        let config: Config = figment
+            .merge(Env::prefixed("LANTERN_").split("__"))
+            .extract()
+            .map_err(|e| anyhow::anyhow!("config: {e}"))?;
+        config.check()?;
+        Ok(config)
+    }
+
+    /// Refuses configurations that would misbehave later.
+    pub fn check(&self) -> anyhow::Result<()> {
+        for (i, t) in self.tokens.iter().enumerate() {
+            anyhow::ensure!(
+                t.token.is_some() != t.sha256.is_some(),
+                "tokens[{i}] ({}): give exactly one of `token` and `sha256`",
+                t.name
+            );
+        }
+        anyhow::ensure!(self.trackers.queue > 0, "trackers.queue must be > 0");
+        anyhow::ensure!(self.live.channel > 0, "live.channel must be > 0");
+        anyhow::ensure!(self.filter.particles > 0, "filter.particles must be > 0");
+        anyhow::ensure!(self.limits.requests_per_second > 0, "limits.requests_per_second must be > 0");
+        Ok(())
+    }
+}

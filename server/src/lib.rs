@@ -1,0 +1,167 @@
+//! The Lantern operations-centre service: field units post NavShoe messages once a second, one
+//! FootSLAM filter per responder fuses them, and every open viewer is pushed the fused positions.
+//!
+//! Layout, one file per concept:
+//! - [`config`]: TOML defaults with `LANTERN_*` environment overrides.
+//! - [`db`]: the SQLite pool and the migrations in `migrations/`.
+//! - [`auth`]: bearer tokens -> roles (field, commander, operator, admin), per-token rate limits.
+//! - [`error`]: JSON problem-details bodies `{"error","message",...}` naming what is wrong.
+//! - [`ingest`]: POST messages (one or a batch): validated, committed, then queued to the tracker.
+//! - [`tracker`]: one filter thread per responder, bounded queues, the batched estimate writer.
+//! - [`registry`]: incidents and responders as stored; trackers started with their priors, and
+//!   rebuilt at start by replaying stored messages.
+//! - [`live`]: per-incident state and broadcast; the websocket (snapshot, updates, re-snapshot).
+//! - [`reads`]: positions, trails, non-real-time paths, GeoJSON/CSV/CoT exports.
+//! - [`cot`] and [`tak`]: Cursor on Target events and the push to a TAK server.
+//! - [`incidents`], [`buildings`], [`pointcloud`], [`jobs`]: the operator resources and the
+//!   background jobs (prior build, Potree conversion) with progress.
+//! - [`observe`]: health, readiness, metrics, the OpenAPI document.
+//!
+//! [`serve`] is the one entry point: it runs until its shutdown future resolves, then stops
+//! taking requests, lets the trackers fuse what is queued, flushes the estimates and closes the
+//! database.
+
+pub mod auth;
+pub mod buildings;
+pub mod config;
+pub mod cot;
+pub mod db;
+pub mod error;
+pub mod incidents;
+pub mod ingest;
+pub mod jobs;
+pub mod live;
+pub mod observe;
+pub mod pointcloud;
+pub mod reads;
+pub mod registry;
+pub mod state;
+pub mod tak;
+pub mod tracker;
+
+use std::future::Future;
+use std::net::SocketAddr;
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+
+use axum::Router;
+use axum::extract::DefaultBodyLimit;
+use axum::routing::{get, post, put};
+use tokio::net::TcpListener;
+use tokio::sync::{mpsc, watch};
+use tower_http::services::ServeDir;
+use tower_http::trace::TraceLayer;
+
+pub use config::Config;
+use state::AppState;
+
+/// All routes of the API and the static viewer.
+pub fn router(app: Arc<AppState>) -> Router {
+    let api = Router::new()
+        .route("/api/v1/health", get(observe::health))
+        .route("/healthz", get(observe::health))
+        .route("/readyz", get(observe::ready))
+        .route("/metrics", get(observe::metrics))
+        .route("/api/v1/openapi.json", get(observe::openapi))
+        .route("/api/v1/buildings", post(buildings::create).get(buildings::list))
+        .route("/api/v1/buildings/{building}", get(buildings::get))
+        .route("/api/v1/buildings/{building}/plan", get(buildings::plan))
+        .route("/api/v1/buildings/{building}/prior/hexagons", get(buildings::prior_hexagons))
+        .route("/api/v1/buildings/{building}/pointcloud", put(buildings::upload_pointcloud))
+        .route("/api/v1/buildings/{building}/pointcloud/{file}", get(buildings::pointcloud_file))
+        .route("/api/v1/jobs/{job}", get(jobs::get_job))
+        .route("/api/v1/incidents", post(incidents::create).get(incidents::list))
+        .route("/api/v1/incidents/{incident}", get(incidents::get))
+        .route("/api/v1/incidents/{incident}/responders", post(incidents::create_responder).get(incidents::list_responders))
+        .route("/api/v1/incidents/{incident}/responders/{responder}/messages", post(ingest::post_messages))
+        .route("/api/v1/incidents/{incident}/responders/{responder}/path", get(reads::path))
+        .route("/api/v1/incidents/{incident}/positions", get(reads::positions))
+        .route("/api/v1/incidents/{incident}/trails", get(reads::trails))
+        .route("/api/v1/incidents/{incident}/export.geojson", get(reads::export_geojson))
+        .route("/api/v1/incidents/{incident}/export.csv", get(reads::export_csv))
+        .route("/api/v1/incidents/{incident}/cot", get(reads::export_cot))
+        .route("/api/v1/incidents/{incident}/live", get(live::websocket));
+    api.fallback_service(ServeDir::new(&app.config.web_dir))
+        .layer(axum::middleware::map_response(observe::json_errors))
+        .layer(DefaultBodyLimit::max(app.config.limits.body_bytes))
+        .layer(TraceLayer::new_for_http())
+        .with_state(app)
+}
+
+/// Runs the service on `listener` until `shutdown` resolves, then drains and returns.
+pub async fn serve(config: Config, listener: TcpListener, shutdown: impl Future<Output = ()> + Send + 'static) -> anyhow::Result<()> {
+    let pool = db::open(&config.database).await?;
+    // The estimate writer, fed by every tracker; bounded, so a slow disk slows the trackers.
+    let (writer_tx, writer_rx) = mpsc::channel(8192);
+    let writer = tokio::spawn(tracker::write_estimates(pool.clone(), writer_rx));
+    let app = Arc::new(AppState::new(config.clone(), pool.clone(), observe::recorder(), writer_tx)?);
+    app.jobs.fail_interrupted().await?;
+
+    // Trackers rebuilt from the stored messages before the first new one is taken.
+    let replayed = registry::replay_all(&app).await?;
+    app.ready.store(true, Ordering::Release);
+    tracing::info!(replayed, "stored messages handed to the trackers");
+
+    let (stop_tx, stop_rx) = watch::channel(false);
+    let tak = config.tak.clone().map(|t| tokio::spawn(tak::push(app.clone(), t, stop_rx)));
+
+    let service = router(app.clone()).into_make_service_with_connect_info::<SocketAddr>();
+    axum::serve(listener, service).with_graceful_shutdown(shutdown).await?;
+
+    // Shutdown: no more requests; stop pushing, drain the trackers, flush the estimates.
+    tracing::info!("shutting down: draining trackers");
+    let _ = stop_tx.send(true);
+    if let Some(t) = tak {
+        let _ = t.await;
+    }
+    let draining = app.clone();
+    tokio::task::spawn_blocking(move || draining.trackers.drain()).await?;
+    app.close_writer();
+    drop(app);
+    writer.await?;
+    pool.close().await;
+    tracing::info!("stopped");
+    Ok(())
+}
+
+/// Resolves on Ctrl-C or SIGTERM.
+pub async fn stop_signal() {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let term = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! {
+        _ = ctrl_c => {}
+        _ = term => {}
+    }
+}
+
+/// Logs to stderr, as text or JSON lines; `RUST_LOG` filters (default `info`).
+pub fn init_logging(json: bool) {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info,sqlx=warn".into());
+    let builder = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr);
+    let _ = if json { builder.json().try_init() } else { builder.try_init() };
+}
+
+/// `lantern serve`: binds, prints the address, serves until Ctrl-C or SIGTERM.
+pub fn run(config: Config) -> anyhow::Result<()> {
+    init_logging(config.json_logs);
+    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
+    runtime.block_on(async move {
+        let listener = TcpListener::bind(config.listen).await?;
+        let addr = listener.local_addr()?;
+        // Tests and scripts read this line to find the port.
+        println!("lantern listening on http://{addr}");
+        serve(config, listener, stop_signal()).await
+    })
+}

@@ -1,0 +1,99 @@
+//! Health, readiness, Prometheus metrics, the OpenAPI document, and the layer that turns every
+//! plain-text error (unknown route, bad path parameter, body too large) into a JSON error body.
+
+use std::sync::atomic::Ordering;
+use std::sync::{Arc, OnceLock};
+
+use axum::Json;
+use axum::body::Body;
+use axum::extract::State;
+use axum::http::{StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use metrics_exporter_prometheus::{PrometheusBuilder, PrometheusHandle};
+use serde_json::{Value, json};
+use utoipa::OpenApi;
+
+use crate::error::ApiError;
+use crate::state::AppState;
+
+/// The process-wide metrics recorder (installed once, shared by every server in the process).
+pub fn recorder() -> PrometheusHandle {
+    static HANDLE: OnceLock<PrometheusHandle> = OnceLock::new();
+    HANDLE
+        .get_or_init(|| {
+            PrometheusBuilder::new()
+                .set_buckets(&[0.0005, 0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.25, 0.5, 1.0])
+                .expect("static buckets")
+                .install_recorder()
+                .expect("first metrics recorder of the process")
+        })
+        .clone()
+}
+
+#[utoipa::path(get, path = "/api/v1/health", tag = "observability", responses((status = 200, description = "`{\"status\":\"ok\"}`")))]
+pub async fn health() -> Json<Value> {
+    Json(json!({"status": "ok", "version": env!("CARGO_PKG_VERSION")}))
+}
+
+/// Ready once the stored messages have been handed back to the trackers.
+pub async fn ready(State(app): State<Arc<AppState>>) -> Response {
+    if app.ready.load(Ordering::Acquire) {
+        Json(json!({"status": "ready"})).into_response()
+    } else {
+        ApiError::unavailable("replaying stored messages".into()).into_response()
+    }
+}
+
+pub async fn metrics(State(app): State<Arc<AppState>>) -> Response {
+    ([(header::CONTENT_TYPE, "text/plain; version=0.0.4")], app.metrics.render()).into_response()
+}
+
+#[derive(OpenApi)]
+#[openapi(
+    info(title = "Lantern operations-centre API", description = "See docs/api.md. Bearer tokens; roles field, commander, operator, admin."),
+    paths(
+        health,
+        crate::buildings::create, crate::buildings::list, crate::buildings::get, crate::buildings::plan,
+        crate::buildings::prior_hexagons, crate::buildings::upload_pointcloud, crate::buildings::pointcloud_file,
+        crate::jobs::get_job,
+        crate::incidents::create, crate::incidents::list, crate::incidents::get,
+        crate::incidents::create_responder, crate::incidents::list_responders,
+        crate::ingest::post_messages,
+        crate::reads::positions, crate::reads::trails, crate::reads::path,
+        crate::reads::export_geojson, crate::reads::export_csv, crate::reads::export_cot,
+        crate::live::websocket,
+    ),
+    components(schemas(crate::ingest::IngestReply, crate::jobs::JobView, crate::incidents::NewIncident,
+        crate::incidents::NewResponder, crate::incidents::WirePose))
+)]
+pub struct ApiDoc;
+
+pub async fn openapi() -> Response {
+    ([(header::CONTENT_TYPE, "application/json")], ApiDoc::openapi().to_json().unwrap_or_default()).into_response()
+}
+
+/// Wraps non-JSON error responses (axum's rejections, unknown routes) in our error body.
+pub async fn json_errors(response: Response) -> Response {
+    let status = response.status();
+    let is_json = response
+        .headers()
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|v| v.contains("json"));
+    if !(status.is_client_error() || status.is_server_error()) || is_json {
+        return response;
+    }
+    let (_, body) = response.into_parts();
+    let text = axum::body::to_bytes(Body::new(body), 64 << 10).await.unwrap_or_default();
+    let text = String::from_utf8_lossy(&text).trim().to_string();
+    let code = match status {
+        StatusCode::NOT_FOUND => "not_found",
+        StatusCode::PAYLOAD_TOO_LARGE => "too_large",
+        StatusCode::METHOD_NOT_ALLOWED => "method_not_allowed",
+        StatusCode::UNSUPPORTED_MEDIA_TYPE => "unsupported_media_type",
+        s if s.is_server_error() => "internal",
+        _ => "bad_request",
+    };
+    let message = if text.is_empty() { status.canonical_reason().unwrap_or("error").to_string() } else { text };
+    ApiError::new(status, code, message).into_response()
+}

@@ -1,0 +1,258 @@
+//! Reads of an incident: current positions, trails over a time range, the non-real-time path,
+//! and the exports (GeoJSON, CSV, Cursor on Target). The export bodies are built by functions
+//! that take the pool, so `lantern export` produces the same bytes offline.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use axum::Json;
+use axum::extract::{Path, Query, State};
+use axum::http::header;
+use axum::response::{IntoResponse, Response};
+use floorplan::GeoReference;
+use serde::{Deserialize, Serialize};
+use serde_json::{Value, json};
+use sqlx::{Row, SqlitePool};
+
+use crate::auth::Caller;
+use crate::cot;
+use crate::error::{ApiError, ApiResult};
+use crate::live::ResponderState;
+use crate::registry;
+use crate::state::AppState;
+
+/// One stored fused estimate.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct TrackPoint {
+    #[serde(skip)]
+    pub responder: String,
+    pub seq: u64,
+    /// Unix ms (server clock) the message was received.
+    pub at: i64,
+    pub t: f64,
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+    pub level: i32,
+    pub heading: f64,
+    pub radius95: f64,
+    pub converged: bool,
+}
+
+/// Stored estimates of an incident with `from <= at <= to` (unix ms), by responder then seq.
+pub async fn tracks(pool: &SqlitePool, incident: i64, from: Option<i64>, to: Option<i64>) -> sqlx::Result<Vec<TrackPoint>> {
+    let rows = sqlx::query("SELECT * FROM estimates WHERE incident = ? AND at >= ? AND at <= ? ORDER BY responder, seq")
+        .bind(incident)
+        .bind(from.unwrap_or(i64::MIN))
+        .bind(to.unwrap_or(i64::MAX))
+        .fetch_all(pool)
+        .await?;
+    Ok(rows
+        .iter()
+        .map(|r| TrackPoint {
+            responder: r.get("responder"),
+            seq: r.get::<i64, _>("seq") as u64,
+            at: r.get("at"),
+            t: r.get("t"),
+            x: r.get("x"),
+            y: r.get("y"),
+            z: r.get("z"),
+            level: r.get("level"),
+            heading: r.get("heading"),
+            radius95: r.get("radius95"),
+            converged: r.get("converged"),
+        })
+        .collect())
+}
+
+fn by_responder(points: Vec<TrackPoint>) -> BTreeMap<String, Vec<TrackPoint>> {
+    let mut out: BTreeMap<String, Vec<TrackPoint>> = BTreeMap::new();
+    for p in points {
+        out.entry(p.responder.clone()).or_default().push(p);
+    }
+    out
+}
+
+/// The incident's geo-reference, else its building's.
+pub async fn georef(pool: &SqlitePool, incident: i64) -> sqlx::Result<Option<GeoReference>> {
+    let row = sqlx::query("SELECT i.georef AS own, b.georef AS building FROM incidents i LEFT JOIN buildings b ON b.id = i.building WHERE i.id = ?")
+        .bind(incident)
+        .fetch_optional(pool)
+        .await?;
+    let Some(row) = row else { return Ok(None) };
+    let text: Option<String> = row.get::<Option<String>, _>("own").or(row.get("building"));
+    Ok(text.and_then(|t| serde_json::from_str(&t).ok()))
+}
+
+/// GeoJSON FeatureCollection: one LineString per responder. Coordinates are WGS-84
+/// `[lon, lat, hae]` when the incident is geo-referenced, else building-frame metres (the
+/// member `lantern_frame` says which).
+pub fn geojson(incident: i64, points: Vec<TrackPoint>, georef: Option<&GeoReference>) -> Value {
+    let coordinate = |p: &TrackPoint| match georef {
+        Some(g) => {
+            let (lat, lon, hae) = cot::to_wgs84(g, p.x, p.y, p.z);
+            json!([lon, lat, hae])
+        }
+        None => json!([p.x, p.y, p.z]),
+    };
+    let features: Vec<Value> = by_responder(points)
+        .into_iter()
+        .map(|(responder, points)| {
+            let last = points.last().cloned();
+            json!({
+                "type": "Feature",
+                "geometry": {"type": "LineString", "coordinates": points.iter().map(coordinate).collect::<Vec<_>>()},
+                "properties": {
+                    "incident": incident,
+                    "responder": responder,
+                    "seq": points.iter().map(|p| p.seq).collect::<Vec<_>>(),
+                    "at": points.iter().map(|p| p.at).collect::<Vec<_>>(),
+                    "level": points.iter().map(|p| p.level).collect::<Vec<_>>(),
+                    "radius95": points.iter().map(|p| p.radius95).collect::<Vec<_>>(),
+                    "last": last,
+                }
+            })
+        })
+        .collect();
+    json!({
+        "type": "FeatureCollection",
+        "lantern_frame": if georef.is_some() { "wgs84" } else { "building" },
+        "features": features,
+    })
+}
+
+/// CSV, one row per fused estimate, header first.
+pub fn csv(points: &[TrackPoint]) -> anyhow::Result<Vec<u8>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(["responder", "seq", "at_ms", "t", "x", "y", "z", "level", "heading", "radius95", "converged"])?;
+    for p in points {
+        w.write_record([
+            p.responder.clone(),
+            p.seq.to_string(),
+            p.at.to_string(),
+            format!("{:.3}", p.t),
+            format!("{:.3}", p.x),
+            format!("{:.3}", p.y),
+            format!("{:.3}", p.z),
+            p.level.to_string(),
+            format!("{:.4}", p.heading),
+            format!("{:.3}", p.radius95),
+            u8::from(p.converged).to_string(),
+        ])?;
+    }
+    Ok(w.into_inner()?)
+}
+
+/// The last stored position of every responder as CoT events, one per line.
+pub async fn cot_events(pool: &SqlitePool, incident: i64, stale_s: f64) -> anyhow::Result<String> {
+    let g = georef(pool, incident).await?.ok_or_else(|| {
+        anyhow::anyhow!("incident {incident} has no geo-reference (give `georef` to the incident or its building)")
+    })?;
+    let rows = sqlx::query(
+        "SELECT e.*, r.callsign, r.team FROM estimates e JOIN responders r ON r.incident = e.incident AND r.id = e.responder
+         WHERE e.incident = ? AND e.seq = (SELECT MAX(seq) FROM estimates WHERE incident = e.incident AND responder = e.responder)
+         ORDER BY e.responder",
+    )
+    .bind(incident)
+    .fetch_all(pool)
+    .await?;
+    let mut out = String::new();
+    for r in &rows {
+        let report = cot::Report {
+            incident,
+            responder: r.get("responder"),
+            callsign: r.get("callsign"),
+            team: r.get("team"),
+            x: r.get("x"),
+            y: r.get("y"),
+            z: r.get("z"),
+            level: r.get("level"),
+            heading: r.get("heading"),
+            radius95: r.get("radius95"),
+            at: r.get("at"),
+        };
+        out.push_str(&cot::event(&g, &report, stale_s));
+        out.push('\n');
+    }
+    Ok(out)
+}
+
+#[utoipa::path(get, path = "/api/v1/incidents/{incident}/positions", tag = "reads", params(("incident" = i64, Path)),
+    responses((status = 200, description = "[ResponderState]")))]
+pub async fn positions(State(app): State<Arc<AppState>>, caller: Caller, Path(incident): Path<i64>) -> ApiResult<Json<Vec<ResponderState>>> {
+    caller.require_reader()?;
+    registry::incident_exists(&app, incident).await?;
+    Ok(Json(app.hubs.get(incident).states()))
+}
+
+#[derive(Deserialize)]
+pub struct Range {
+    /// Unix ms, inclusive.
+    from: Option<i64>,
+    to: Option<i64>,
+}
+
+#[utoipa::path(get, path = "/api/v1/incidents/{incident}/trails", tag = "reads",
+    params(("incident" = i64, Path), ("from" = Option<i64>, Query, description = "unix ms"), ("to" = Option<i64>, Query, description = "unix ms")),
+    responses((status = 200, description = "`{responders:[{id, points:[...]}]}`")))]
+pub async fn trails(
+    State(app): State<Arc<AppState>>,
+    caller: Caller,
+    Path(incident): Path<i64>,
+    Query(range): Query<Range>,
+) -> ApiResult<Json<Value>> {
+    caller.require_reader()?;
+    registry::incident_exists(&app, incident).await?;
+    let points = tracks(&app.pool, incident, range.from, range.to).await?;
+    let responders: Vec<Value> = by_responder(points).into_iter().map(|(id, points)| json!({"id": id, "points": points})).collect();
+    Ok(Json(json!({"responders": responders})))
+}
+
+#[utoipa::path(get, path = "/api/v1/incidents/{incident}/responders/{responder}/path", tag = "reads",
+    params(("incident" = i64, Path), ("responder" = String, Path)),
+    responses((status = 200, description = "`{id, points:[{seq,t,x,y,z,level,heading}]}`: the best particle's whole history")))]
+pub async fn path(
+    State(app): State<Arc<AppState>>,
+    caller: Caller,
+    Path((incident, responder)): Path<(i64, String)>,
+) -> ApiResult<Json<Value>> {
+    caller.require_reader()?;
+    let meta = registry::responder(&app, incident, &responder).await?;
+    let tracker = app
+        .trackers
+        .get(incident, &meta.id)
+        .ok_or_else(|| ApiError::not_found(format!("responder `{responder}` has no messages yet")))?;
+    let points = tracker.path().await.map_err(|e| ApiError::unavailable(e.to_string()))?;
+    Ok(Json(json!({"id": responder, "points": points})))
+}
+
+#[utoipa::path(get, path = "/api/v1/incidents/{incident}/export.geojson", tag = "exports", params(("incident" = i64, Path)),
+    responses((status = 200, description = "GeoJSON FeatureCollection of trails")))]
+pub async fn export_geojson(State(app): State<Arc<AppState>>, caller: Caller, Path(incident): Path<i64>) -> ApiResult<Response> {
+    caller.require_reader()?;
+    registry::incident_exists(&app, incident).await?;
+    let points = tracks(&app.pool, incident, None, None).await?;
+    let g = georef(&app.pool, incident).await?;
+    let body = geojson(incident, points, g.as_ref()).to_string();
+    Ok(([(header::CONTENT_TYPE, "application/geo+json")], body).into_response())
+}
+
+#[utoipa::path(get, path = "/api/v1/incidents/{incident}/export.csv", tag = "exports", params(("incident" = i64, Path)),
+    responses((status = 200, description = "CSV, one row per fused estimate")))]
+pub async fn export_csv(State(app): State<Arc<AppState>>, caller: Caller, Path(incident): Path<i64>) -> ApiResult<Response> {
+    caller.require_reader()?;
+    registry::incident_exists(&app, incident).await?;
+    let points = tracks(&app.pool, incident, None, None).await?;
+    let body = csv(&points).map_err(|e| ApiError::internal(e.to_string()))?;
+    Ok(([(header::CONTENT_TYPE, "text/csv")], body).into_response())
+}
+
+#[utoipa::path(get, path = "/api/v1/incidents/{incident}/cot", tag = "exports", params(("incident" = i64, Path)),
+    responses((status = 200, description = "CoT events, one per line"), (status = 422, description = "incident not geo-referenced")))]
+pub async fn export_cot(State(app): State<Arc<AppState>>, caller: Caller, Path(incident): Path<i64>) -> ApiResult<Response> {
+    caller.require_reader()?;
+    registry::incident_exists(&app, incident).await?;
+    let stale = app.config.tak.as_ref().map_or(30.0, |t| t.stale_s);
+    let body = cot_events(&app.pool, incident, stale).await.map_err(|e| ApiError::unprocessable(e.to_string()))?;
+    Ok(([(header::CONTENT_TYPE, "application/xml")], body).into_response())
+}

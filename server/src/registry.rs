@@ -1,0 +1,228 @@
+//! Incidents and responders as stored, and the trackers built from them: at first message, and
+//! at start by replaying every stored message (same seed, same order: same fused positions).
+
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+
+use footslam::{FootSlam, NavShoeMessage, PriorMap, StartPose, Stairs};
+use sqlx::Row;
+
+use crate::error::{ApiError, ApiResult};
+use crate::state::AppState;
+use crate::tracker::{Command, Spawn, StoredMessage, Tracker};
+
+/// A responder of an incident, as the tracker and the viewer need it.
+#[derive(Clone, Debug)]
+pub struct ResponderMeta {
+    pub incident: i64,
+    pub id: String,
+    pub callsign: String,
+    pub team: String,
+    pub grade: String,
+    pub start: StartPose,
+}
+
+pub async fn incident_exists(app: &AppState, incident: i64) -> ApiResult<()> {
+    let found = sqlx::query("SELECT 1 FROM incidents WHERE id = ?").bind(incident).fetch_optional(&app.pool).await?;
+    found.map(|_| ()).ok_or_else(|| ApiError::not_found(format!("incident {incident} does not exist")))
+}
+
+/// The building of an incident, if it has one.
+pub async fn incident_building(app: &AppState, incident: i64) -> ApiResult<Option<String>> {
+    let row = sqlx::query("SELECT building FROM incidents WHERE id = ?").bind(incident).fetch_optional(&app.pool).await?;
+    let row = row.ok_or_else(|| ApiError::not_found(format!("incident {incident} does not exist")))?;
+    Ok(row.get("building"))
+}
+
+fn meta_from_row(row: &sqlx::sqlite::SqliteRow) -> ApiResult<ResponderMeta> {
+    let start: String = row.get("start");
+    let start = serde_json::from_str(&start).map_err(|e| ApiError::internal(format!("stored start pose: {e}")))?;
+    Ok(ResponderMeta {
+        incident: row.get("incident"),
+        id: row.get("id"),
+        callsign: row.get("callsign"),
+        team: row.get("team"),
+        grade: row.get("grade"),
+        start,
+    })
+}
+
+pub async fn responder(app: &AppState, incident: i64, id: &str) -> ApiResult<ResponderMeta> {
+    let row = sqlx::query("SELECT * FROM responders WHERE incident = ? AND id = ?")
+        .bind(incident)
+        .bind(id)
+        .fetch_optional(&app.pool)
+        .await?;
+    let row = row.ok_or_else(|| ApiError::not_found(format!("responder `{id}` is not in incident {incident}")))?;
+    meta_from_row(&row)
+}
+
+pub async fn responders(app: &AppState, incident: Option<i64>) -> ApiResult<Vec<ResponderMeta>> {
+    let rows = match incident {
+        Some(i) => sqlx::query("SELECT * FROM responders WHERE incident = ? ORDER BY id").bind(i).fetch_all(&app.pool).await?,
+        None => sqlx::query("SELECT * FROM responders ORDER BY incident, id").fetch_all(&app.pool).await?,
+    };
+    rows.iter().map(meta_from_row).collect()
+}
+
+/// Priors of buildings, read once from SQLite (the prior crate's binary format).
+#[derive(Default)]
+pub struct PriorCache {
+    by_building: Mutex<HashMap<String, Option<Arc<PriorMap>>>>,
+}
+
+impl PriorCache {
+    pub fn forget(&self, building: &str) {
+        self.by_building.lock().expect("prior cache lock").remove(building);
+    }
+
+    async fn get(&self, app: &AppState, building: &str) -> ApiResult<Option<Arc<PriorMap>>> {
+        if let Some(cached) = self.by_building.lock().expect("prior cache lock").get(building) {
+            return Ok(cached.clone());
+        }
+        let row = sqlx::query("SELECT data FROM priors WHERE building = ? AND kind = 'plan'")
+            .bind(building)
+            .fetch_optional(&app.pool)
+            .await?;
+        let prior = match row {
+            Some(row) => {
+                let bytes: Vec<u8> = row.get("data");
+                let file = prior::format::read_prior(&bytes)
+                    .map_err(|e| ApiError::internal(format!("stored prior of building `{building}`: {e}")))?;
+                Some(Arc::new(file.map))
+            }
+            None => None,
+        };
+        self.by_building.lock().expect("prior cache lock").insert(building.to_string(), prior.clone());
+        Ok(prior)
+    }
+}
+
+/// A stable seed per responder, so a replay after restart draws the same random numbers.
+fn responder_seed(base: u64, incident: i64, responder: &str) -> u64 {
+    // FNV-1a over the incident and responder ids.
+    let mut hash: u64 = 0xcbf2_9ce4_8422_2325 ^ base;
+    for byte in incident.to_le_bytes().iter().chain(responder.as_bytes()) {
+        hash = (hash ^ u64::from(*byte)).wrapping_mul(0x0100_0000_01b3);
+    }
+    hash
+}
+
+/// The responder's running tracker, started (with the incident's prior) if it is not running.
+pub async fn tracker(app: &Arc<AppState>, meta: &ResponderMeta) -> ApiResult<Arc<Tracker>> {
+    let _starting = app.tracker_start.lock().await;
+    if let Some(t) = app.trackers.get(meta.incident, &meta.id) {
+        return Ok(t);
+    }
+    let prior = incident_prior(app, meta).await?;
+    let mut config = app.config.filter.clone();
+    config.seed = responder_seed(config.seed, meta.incident, &meta.id);
+    let slam = FootSlam::new(config, meta.start.clone(), prior);
+    let hub = app.hubs.get(meta.incident);
+    hub.register(meta);
+    let spawn = Spawn {
+        incident: meta.incident,
+        responder: meta.id.clone(),
+        slam,
+        hub,
+        writer: app.estimate_writer()?,
+        queue: app.config.trackers.queue,
+    };
+    app.trackers.spawn(spawn).map_err(|e| ApiError::internal(format!("starting tracker: {e}")))
+}
+
+/// The building prior, combined with the other responders' learned maps when FeetSLAM map
+/// sharing is on.
+async fn incident_prior(app: &Arc<AppState>, meta: &ResponderMeta) -> ApiResult<Option<Arc<PriorMap>>> {
+    let building_prior = match incident_building(app, meta.incident).await? {
+        Some(building) => app.priors.get(app, &building).await?,
+        None => None,
+    };
+    if !app.config.trackers.map_sharing {
+        return Ok(building_prior);
+    }
+    let mut learned = Vec::new();
+    for (_, other) in app.trackers.of_incident(meta.incident) {
+        if let Ok(map) = other.learned_map().await {
+            learned.push(map);
+        }
+    }
+    if learned.is_empty() {
+        return Ok(building_prior);
+    }
+    let weight = f64::from(app.config.trackers.map_sharing_weight);
+    let mut parts: Vec<(&PriorMap, f64)> = learned.iter().map(|m| (m, weight)).collect();
+    if let Some(p) = building_prior.as_deref() {
+        parts.push((p, 1.0));
+    }
+    let combined = prior::combine::try_combine(&parts).map_err(|e| ApiError::internal(format!("map sharing: {e}")))?;
+    Ok(Some(Arc::new(combined)))
+}
+
+fn stairs_from_str(s: &str) -> Stairs {
+    match s {
+        "up" => Stairs::Up,
+        "down" => Stairs::Down,
+        _ => Stairs::None,
+    }
+}
+
+pub fn stairs_str(s: Stairs) -> &'static str {
+    match s {
+        Stairs::Up => "up",
+        Stairs::Down => "down",
+        Stairs::None => "none",
+    }
+}
+
+/// The stored messages a restarted tracker fuses: all in seq order, except those that came late
+/// the first time (older than a fused one, never fused themselves), so the replay fuses exactly
+/// what the live tracker fused.
+pub async fn replay_messages(app: &AppState, incident: i64, responder: &str) -> sqlx::Result<Vec<StoredMessage>> {
+    let rows = sqlx::query(
+        "SELECT m.seq, m.t, m.x, m.y, m.z, m.heading, m.stairs, m.received_at, e.seq IS NOT NULL AS fused
+         FROM messages m LEFT JOIN estimates e
+           ON e.incident = m.incident AND e.responder = m.responder AND e.seq = m.seq
+         WHERE m.incident = ? AND m.responder = ? ORDER BY m.seq",
+    )
+    .bind(incident)
+    .bind(responder)
+    .fetch_all(&app.pool)
+    .await?;
+    let last_fused = rows.iter().filter(|r| r.get::<bool, _>("fused")).map(|r| r.get::<i64, _>("seq")).max();
+    let keep = |r: &&sqlx::sqlite::SqliteRow| r.get::<bool, _>("fused") || last_fused.is_none_or(|l| r.get::<i64, _>("seq") > l);
+    Ok(rows.iter().filter(keep).map(stored_from_row).collect())
+}
+
+fn stored_from_row(r: &sqlx::sqlite::SqliteRow) -> StoredMessage {
+    StoredMessage {
+        message: NavShoeMessage {
+            seq: r.get::<i64, _>("seq") as u64,
+            t: r.get("t"),
+            x: r.get("x"),
+            y: r.get("y"),
+            z: r.get("z"),
+            heading: r.get("heading"),
+            stairs: stairs_from_str(r.get("stairs")),
+        },
+        received_at: r.get("received_at"),
+    }
+}
+
+/// At start: every responder's tracker, fed its stored messages.
+pub async fn replay_all(app: &Arc<AppState>) -> anyhow::Result<usize> {
+    let mut replayed = 0;
+    for meta in responders(app, None).await.map_err(|e| anyhow::anyhow!("{e}"))? {
+        app.hubs.get(meta.incident).register(&meta);
+        let messages = replay_messages(app, meta.incident, &meta.id).await?;
+        if messages.is_empty() {
+            continue;
+        }
+        let tracker = tracker(app, &meta).await.map_err(|e| anyhow::anyhow!("{e}"))?;
+        replayed += messages.len();
+        for chunk in messages.chunks(1000) {
+            tracker.send(Command::Fuse(chunk.to_vec())).await?;
+        }
+    }
+    Ok(replayed)
+}

@@ -1,0 +1,80 @@
+// The level bar: show all levels, one level, or all up to a level (a cut-away). Listeners get
+// the set of visible level numbers and the height range they cover.
+
+export class LevelBar {
+  constructor(nav) {
+    this.nav = nav;
+    this.levels = [];
+    this.mode = 'all';
+    this.level = null;
+    this.listeners = [];
+  }
+
+  setLevels(levels) {
+    this.levels = levels;
+    this.mode = 'all';
+    this.level = null;
+    this.render();
+    this.emit();
+  }
+
+  onChange(listener) {
+    this.listeners.push(listener);
+  }
+
+  // mode: 'all' | 'only' | 'upto'.
+  select(mode, level = null) {
+    this.mode = mode;
+    this.level = level;
+    this.render();
+    this.emit();
+  }
+
+  visible() {
+    if (this.mode === 'all') return new Set(this.levels.map((l) => l.level));
+    if (this.mode === 'only') return new Set([this.level]);
+    return new Set(this.levels.filter((l) => l.level <= this.level).map((l) => l.level));
+  }
+
+  // [bottom, top] in metres of the visible levels, or null when all are shown.
+  heightRange() {
+    if (this.mode === 'all') return null;
+    const shown = this.levels.filter((l) => this.visible().has(l.level));
+    if (shown.length === 0) return null;
+    return [Math.min(...shown.map((l) => l.elevation)) - 0.3, Math.max(...shown.map((l) => l.elevation + l.height))];
+  }
+
+  emit() {
+    const visible = this.visible();
+    for (const listener of this.listeners) listener(visible, this.heightRange());
+  }
+
+  render() {
+    this.nav.replaceChildren();
+    const all = this.button('All levels', this.mode === 'all', () => this.select('all'));
+    all.dataset.mode = 'all';
+    this.nav.append(all);
+    for (const l of [...this.levels].reverse()) {
+      const only = this.button(l.name || `Level ${l.level}`, this.mode === 'only' && this.level === l.level, () => this.select('only', l.level));
+      Object.assign(only.dataset, { mode: 'only', level: l.level });
+      only.title = `Show only ${l.name}`;
+      const upto = this.button('≤', this.mode === 'upto' && this.level === l.level, () => this.select('upto', l.level));
+      Object.assign(upto.dataset, { mode: 'upto', level: l.level });
+      upto.title = `Show all levels up to ${l.name}`;
+      const row = document.createElement('div');
+      row.style.display = 'flex';
+      row.style.gap = '4px';
+      only.style.flex = '1';
+      row.append(only, upto);
+      this.nav.append(row);
+    }
+  }
+
+  button(text, on, click) {
+    const b = document.createElement('button');
+    b.textContent = text;
+    b.classList.toggle('on', on);
+    b.addEventListener('click', click);
+    return b;
+  }
+}
