@@ -72,15 +72,14 @@ impl ErrorFilter {
         let s = self.p[(i, i)] + r;
         let column: [f64; 15] = std::array::from_fn(|k| self.p[(k, i)]);
         let innovation = (z - self.dx[i]) / s;
-        for k in 0..15 {
-            self.dx[k] += column[k] * innovation;
+        for (x, c) in self.dx.iter_mut().zip(&column) {
+            *x += c * innovation;
         }
         // P - P e_i e_i^T P / s: symmetric by construction.
         for (j, cj) in column.iter().enumerate() {
             let scaled = cj / s;
-            let mut col = self.p.column_mut(j);
-            for k in 0..15 {
-                col[k] -= column[k] * scaled;
+            for (p, c) in self.p.column_mut(j).iter_mut().zip(&column) {
+                *p -= c * scaled;
             }
         }
     }

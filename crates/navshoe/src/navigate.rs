@@ -3,7 +3,7 @@
 use crate::config::Config;
 use crate::navigator::{Navigation, Navigator};
 use crate::sample::{Recording, Warning};
-use crate::units::quiet_windows;
+use crate::units::first_quiet_window;
 
 /// Why a recording cannot be navigated.
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -23,10 +23,7 @@ pub fn navigate(recording: &Recording, config: &Config) -> Result<Navigation, Na
         return Err(NavError::TooShort);
     }
     let dt = recording.median_dt();
-    let rest = quiet_windows(samples, dt)
-        .into_iter()
-        .next()
-        .ok_or(NavError::NeverRests {
+    let rest = first_quiet_window(samples, dt).ok_or(NavError::NeverRests {
             seconds: recording.duration(),
         })?;
     let mut navigator = Navigator::start(*config, &samples[rest.start..rest.end], dt);

@@ -52,27 +52,55 @@ pub struct QuietWindow {
 
 /// The still windows of a recording, in time order (accelerometer only: no gyro unit assumed).
 pub fn quiet_windows(samples: &[ImuSample], dt: f64) -> Vec<QuietWindow> {
-    let len = ((QUIET_WINDOW_S / dt.max(1e-6)).round() as usize).max(3);
-    let mut out = Vec::new();
-    let mut start = 0;
-    while start + len <= samples.len() {
-        let window = &samples[start..start + len];
-        let (mean, std) = mean_std(window.iter().map(|s| s.acc));
-        let magnitude = norm(mean);
-        if std.iter().all(|&s| s < QUIET_RELATIVE_STD * magnitude) && magnitude > 0.0 {
-            let (mean_gyro, _) = mean_std(window.iter().map(|s| s.gyro));
-            out.push(QuietWindow {
-                start,
-                end: start + len,
-                mean_acc: mean,
-                mean_gyro,
-            });
-            start += len;
-        } else {
-            start += len / 2;
+    QuietWindows::new(samples, dt).collect()
+}
+
+/// The first still window, found without scanning the rest of the recording.
+pub fn first_quiet_window(samples: &[ImuSample], dt: f64) -> Option<QuietWindow> {
+    QuietWindows::new(samples, dt).next()
+}
+
+/// Slides a window of `QUIET_WINDOW_S` by half its length, and by a whole one after a hit.
+struct QuietWindows<'a> {
+    samples: &'a [ImuSample],
+    len: usize,
+    start: usize,
+}
+
+impl<'a> QuietWindows<'a> {
+    fn new(samples: &'a [ImuSample], dt: f64) -> Self {
+        let len = ((QUIET_WINDOW_S / dt.max(1e-6)).round() as usize).max(3);
+        QuietWindows {
+            samples,
+            len,
+            start: 0,
         }
     }
-    out
+}
+
+impl Iterator for QuietWindows<'_> {
+    type Item = QuietWindow;
+
+    fn next(&mut self) -> Option<QuietWindow> {
+        while self.start + self.len <= self.samples.len() {
+            let start = self.start;
+            let window = &self.samples[start..start + self.len];
+            let (mean, std) = mean_std(window.iter().map(|s| s.acc));
+            let magnitude = norm(mean);
+            if magnitude > 0.0 && std.iter().all(|&s| s < QUIET_RELATIVE_STD * magnitude) {
+                self.start += self.len;
+                let (mean_gyro, _) = mean_std(window.iter().map(|s| s.gyro));
+                return Some(QuietWindow {
+                    start,
+                    end: start + self.len,
+                    mean_acc: mean,
+                    mean_gyro,
+                });
+            }
+            self.start += self.len / 2;
+        }
+        None
+    }
 }
 
 /// Checks the accelerometer and gyroscope units against the rest phase and the walk.

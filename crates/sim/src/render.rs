@@ -19,7 +19,13 @@ pub fn level_png(plan: &FloorPlan, level: i32, walks: &[&TrueWalk]) -> Result<Ve
             _ => {}
         }
     }
-    let on_level = |w: &TrueWalk| w.samples.iter().filter(|s| s.level == level).map(|s| [s.x, s.y]).collect::<Vec<_>>();
+    let on_level = |w: &TrueWalk| {
+        w.samples
+            .iter()
+            .filter(|s| s.level == level)
+            .map(|s| [s.x, s.y])
+            .collect::<Vec<_>>()
+    };
     for w in walks {
         pts.extend(on_level(w));
     }
@@ -33,7 +39,11 @@ pub fn level_png(plan: &FloorPlan, level: i32, walks: &[&TrueWalk]) -> Result<Ve
     }
     let name = plan.level(level).map_or(String::new(), |l| l.name.clone());
     let walk_names: Vec<&str> = walks.iter().map(|w| w.name.as_str()).collect();
-    c.title(&format!("{} - level {level} ({name}) - walks: {}", plan.name, walk_names.join(", ")));
+    c.title(&format!(
+        "{} - level {level} ({name}) - walks: {}",
+        plan.name,
+        walk_names.join(", ")
+    ));
     c.scale_bar();
     c.png()
 }
@@ -51,7 +61,9 @@ fn draw_plan(c: &mut Canvas, plan: &FloorPlan, level: i32) {
     for f in plan.features_on(level) {
         match &f.kind {
             FeatureKind::Outline { polygon } => c.polygon(polygon, Color::rgb(245, 245, 240)),
-            FeatureKind::Room { polygon, closed: true, .. } => c.polygon(polygon, Color::LIGHT_GREY),
+            FeatureKind::Room {
+                polygon, closed: true, ..
+            } => c.polygon(polygon, Color::LIGHT_GREY),
             FeatureKind::NotAllowed { polygon } => c.polygon(polygon, Color::RED.with_alpha(70)),
             FeatureKind::Stairs { polygon, .. } => c.polygon(polygon, Color::ORANGE.with_alpha(90)),
             _ => {}
@@ -99,9 +111,16 @@ pub fn to_building(start: &StartPose, m: &NavShoeMessage) -> Point2 {
 }
 
 /// The true path of a walk (all levels, black) and each sensor's drifted path in colour.
-pub fn drift_png(plan: &FloorPlan, walk: &TrueWalk, sensors: &[(String, Vec<NavShoeMessage>)]) -> Result<Vec<u8>, PictureError> {
+pub fn drift_png(
+    plan: &FloorPlan,
+    walk: &TrueWalk,
+    sensors: &[(String, Vec<NavShoeMessage>)],
+) -> Result<Vec<u8>, PictureError> {
     let truth: Vec<Point2> = walk.samples.iter().map(|s| [s.x, s.y]).collect();
-    let paths: Vec<Vec<Point2>> = sensors.iter().map(|(_, m)| m.iter().map(|m| to_building(&walk.start, m)).collect()).collect();
+    let paths: Vec<Vec<Point2>> = sensors
+        .iter()
+        .map(|(_, m)| m.iter().map(|m| to_building(&walk.start, m)).collect())
+        .collect();
     let bounds = Bounds::around(truth.iter().chain(paths.iter().flatten()), 5.0);
     let mut c = canvas(bounds)?;
     draw_plan(&mut c, plan, 0);
@@ -112,7 +131,10 @@ pub fn drift_png(plan: &FloorPlan, walk: &TrueWalk, sensors: &[(String, Vec<NavS
         let (x, y) = (10, 24 + 12 * i as i32);
         c.text_px(x, y, &sensors[i].0, color, 1);
     }
-    c.title(&format!("{} walk: true path (black) and NavShoe output aligned at the start", walk.name));
+    c.title(&format!(
+        "{} walk: true path (black) and NavShoe output aligned at the start",
+        walk.name
+    ));
     c.scale_bar();
     c.png()
 }

@@ -46,7 +46,13 @@ pub struct ScanConfig {
 
 impl Default for ScanConfig {
     fn default() -> Self {
-        ScanConfig { points: 2_000_000, seed: 1, noise_m: 0.015, room_coverage: 0.7, clutter: true }
+        ScanConfig {
+            points: 2_000_000,
+            seed: 1,
+            noise_m: 0.015,
+            room_coverage: 0.7,
+            clutter: true,
+        }
     }
 }
 
@@ -69,8 +75,19 @@ const CUPBOARD: [u8; 3] = [200, 200, 210];
 /// A surface to sample: a vertical rectangle over a segment, or a horizontal polygon with holes.
 #[derive(Clone, Debug)]
 enum Surface {
-    Vertical { a: Point2, b: Point2, z0: f64, z1: f64, color: [u8; 3] },
-    Horizontal { ring: Vec<Point2>, holes: Vec<Vec<Point2>>, z: f64, color: [u8; 3] },
+    Vertical {
+        a: Point2,
+        b: Point2,
+        z0: f64,
+        z1: f64,
+        color: [u8; 3],
+    },
+    Horizontal {
+        ring: Vec<Point2>,
+        holes: Vec<Vec<Point2>>,
+        z: f64,
+        color: [u8; 3],
+    },
 }
 
 impl Surface {
@@ -88,7 +105,10 @@ impl Surface {
         match self {
             Surface::Vertical { a, b, z0, z1, color } => {
                 let (u, v): (f64, f64) = (rng.random(), rng.random());
-                ([a[0] + u * (b[0] - a[0]), a[1] + u * (b[1] - a[1]), z0 + v * (z1 - z0)], *color)
+                (
+                    [a[0] + u * (b[0] - a[0]), a[1] + u * (b[1] - a[1]), z0 + v * (z1 - z0)],
+                    *color,
+                )
             }
             Surface::Horizontal { ring, holes, z, color } => {
                 let (lo, hi) = bbox(ring);
@@ -106,7 +126,11 @@ impl Surface {
 }
 
 fn ring_area(ring: &[Point2]) -> f64 {
-    0.5 * ring.windows(2).map(|w| w[0][0] * w[1][1] - w[1][0] * w[0][1]).sum::<f64>().abs()
+    0.5 * ring
+        .windows(2)
+        .map(|w| w[0][0] * w[1][1] - w[1][0] * w[0][1])
+        .sum::<f64>()
+        .abs()
 }
 
 fn bbox(ring: &[Point2]) -> (Point2, Point2) {
@@ -136,7 +160,12 @@ impl Scan {
         let mut rng = StdRng::seed_from_u64(config.seed);
         let (surfaces, scanned_rooms) = surfaces::of_plan(plan, &config, &mut rng);
         let counts = share(&surfaces, config.points);
-        Scan { surfaces, counts, config, scanned_rooms }
+        Scan {
+            surfaces,
+            counts,
+            config,
+            scanned_rooms,
+        }
     }
 
     /// Number of points the iterator yields.
@@ -165,7 +194,14 @@ impl Scan {
                 let (x, y, z) = (p[0] + jitter(), p[1] + jitter(), p[2] + jitter());
                 let shade = rng.random_range(-12i16..=12);
                 let ch = |v: u8| (v as i16 + shade).clamp(0, 255) as u8;
-                ScanPoint { x, y, z, r: ch(c[0]), g: ch(c[1]), b: ch(c[2]) }
+                ScanPoint {
+                    x,
+                    y,
+                    z,
+                    r: ch(c[0]),
+                    g: ch(c[1]),
+                    b: ch(c[2]),
+                }
             })
         })
     }

@@ -4,7 +4,7 @@
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 use pointcloud::{PointSource, ReadOptions, UpAxis};
-use reconstruct::{Config, OperatorInput, Stage, quality};
+use reconstruct::{Config, OperatorInput, quality};
 use std::path::PathBuf;
 
 #[derive(clap::Args)]

@@ -36,8 +36,8 @@ pub fn parse(text: &str) -> Result<Recording, ReadError> {
             });
         }
         let mut v = [0.0; 7];
-        for q in 0..7 {
-            v[q] = number(line, cells[layout.index[q]], NAMES[q])? * layout.scale[q];
+        for (q, value) in v.iter_mut().enumerate() {
+            *value = number(line, cells[layout.index[q]], NAMES[q])? * layout.scale[q];
         }
         rows.push(Row {
             line,

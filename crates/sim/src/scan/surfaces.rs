@@ -33,7 +33,11 @@ pub(super) fn of_plan(plan: &FloorPlan, cfg: &ScanConfig, rng: &mut StdRng) -> (
         let (floor, ceiling) = (level.elevation, level.elevation + level.height - SLAB);
         let spaces = spaces(plan, level.level, cfg, rng);
         scanned_ids.extend(spaces.iter().filter(|s| s.scanned).map(|s| s.id.clone()));
-        let boxes: Vec<(usize, Box3)> = if cfg.clutter { furniture(&spaces, rng) } else { Vec::new() };
+        let boxes: Vec<(usize, Box3)> = if cfg.clutter {
+            furniture(&spaces, rng)
+        } else {
+            Vec::new()
+        };
         let stairs_here = stairs_polygons(plan, level.level);
         let stairs_below = stairs_polygons(plan, level.level - 1);
         let not_allowed: Vec<Vec<Point2>> = plan
@@ -47,7 +51,11 @@ pub(super) fn of_plan(plan: &FloorPlan, cfg: &ScanConfig, rng: &mut StdRng) -> (
         for (i, space) in spaces.iter().enumerate().filter(|(_, s)| s.scanned) {
             // No floor under furniture, over stairwells' flights or in shafts; no ceiling where flights go up.
             let within = |h: &Vec<Point2>| inside(&space.ring, centroid(h));
-            let mut holes: Vec<Vec<Point2>> = boxes.iter().filter(|b| b.0 == i).map(|b| rect(b.1.lo, b.1.hi)).collect();
+            let mut holes: Vec<Vec<Point2>> = boxes
+                .iter()
+                .filter(|b| b.0 == i)
+                .map(|b| rect(b.1.lo, b.1.hi))
+                .collect();
             holes.extend(not_allowed.iter().filter(|h| within(h)).cloned());
             let mut ceiling_holes = holes.clone();
             ceiling_holes.retain(|h| not_allowed.contains(h));
@@ -57,15 +65,31 @@ pub(super) fn of_plan(plan: &FloorPlan, cfg: &ScanConfig, rng: &mut StdRng) -> (
                 }
             }
             ceiling_holes.extend(stairs_here.iter().filter(|h| within(h)).cloned());
-            out.push(Surface::Horizontal { ring: space.ring.clone(), holes, z: floor, color: FLOOR });
-            out.push(Surface::Horizontal { ring: space.ring.clone(), holes: ceiling_holes, z: ceiling, color: CEILING });
+            out.push(Surface::Horizontal {
+                ring: space.ring.clone(),
+                holes,
+                z: floor,
+                color: FLOOR,
+            });
+            out.push(Surface::Horizontal {
+                ring: space.ring.clone(),
+                holes: ceiling_holes,
+                z: ceiling,
+                color: CEILING,
+            });
         }
         for (_, b) in &boxes {
             box_faces(b, floor, &mut out);
         }
         if let Some(next) = plan.levels.iter().find(|l| l.level == level.level + 1) {
             for f in plan.features_on(level.level) {
-                if let FeatureKind::Stairs { polygon, bottom_edge, top_edge, .. } = &f.kind {
+                if let FeatureKind::Stairs {
+                    polygon,
+                    bottom_edge,
+                    top_edge,
+                    ..
+                } = &f.kind
+                {
                     stairs(polygon, bottom_edge, top_edge, floor, next.elevation, &mut out);
                 }
             }
@@ -96,7 +120,11 @@ fn spaces(plan: &FloorPlan, level: i32, cfg: &ScanConfig, rng: &mut StdRng) -> V
                 let always = name.as_deref().is_some_and(circulation);
                 let scanned = !closed && (always || rng.random_bool(cfg.room_coverage.clamp(0.0, 1.0)));
                 let id = f.id.clone().unwrap_or_else(|| format!("L{level}-room"));
-                Some(Space { id, ring: polygon.clone(), scanned })
+                Some(Space {
+                    id,
+                    ring: polygon.clone(),
+                    scanned,
+                })
             }
             _ => None,
         })
@@ -127,11 +155,25 @@ fn furniture(spaces: &[Space], rng: &mut StdRng) -> Vec<(usize, Box3)> {
         if !is_office {
             continue;
         }
-        let c = [lo[0] + w * rng.random_range(0.4..0.6), lo[1] + d * rng.random_range(0.4..0.6)];
-        let desk = Box3 { lo: [c[0] - 0.8, c[1] - 0.4], hi: [c[0] + 0.8, c[1] + 0.4], height: 0.75, color: WOOD, back: None };
+        let c = [
+            lo[0] + w * rng.random_range(0.4..0.6),
+            lo[1] + d * rng.random_range(0.4..0.6),
+        ];
+        let desk = Box3 {
+            lo: [c[0] - 0.8, c[1] - 0.4],
+            hi: [c[0] + 0.8, c[1] + 0.4],
+            height: 0.75,
+            color: WOOD,
+            back: None,
+        };
         let y = rng.random_range(lo[1] + 0.8..hi[1] - 1.8);
-        let cupboard =
-            Box3 { lo: [lo[0] + 0.02, y], hi: [lo[0] + 0.47, y + 1.0], height: 2.0, color: CUPBOARD, back: Some(0) };
+        let cupboard = Box3 {
+            lo: [lo[0] + 0.02, y],
+            hi: [lo[0] + 0.47, y + 1.0],
+            height: 2.0,
+            color: CUPBOARD,
+            back: Some(0),
+        };
         out.push((i, desk));
         out.push((i, cupboard));
     }
@@ -141,17 +183,40 @@ fn furniture(spaces: &[Space], rng: &mut StdRng) -> Vec<(usize, Box3)> {
 /// Top and the four sides of a box, less the side against a wall.
 fn box_faces(b: &Box3, floor: f64, out: &mut Vec<Surface>) {
     let (lo, hi, z1) = (b.lo, b.hi, floor + b.height);
-    let sides = [([lo[0], lo[1]], [lo[0], hi[1]]), ([hi[0], lo[1]], [hi[0], hi[1]]), (lo, [hi[0], lo[1]]), ([lo[0], hi[1]], hi)];
+    let sides = [
+        ([lo[0], lo[1]], [lo[0], hi[1]]),
+        ([hi[0], lo[1]], [hi[0], hi[1]]),
+        (lo, [hi[0], lo[1]]),
+        ([lo[0], hi[1]], hi),
+    ];
     for (k, (a, c)) in sides.into_iter().enumerate() {
         if b.back != Some(k) {
-            out.push(Surface::Vertical { a, b: c, z0: floor, z1, color: b.color });
+            out.push(Surface::Vertical {
+                a,
+                b: c,
+                z0: floor,
+                z1,
+                color: b.color,
+            });
         }
     }
-    out.push(Surface::Horizontal { ring: rect(lo, hi), holes: vec![], z: z1, color: b.color });
+    out.push(Surface::Horizontal {
+        ring: rect(lo, hi),
+        holes: vec![],
+        z: z1,
+        color: b.color,
+    });
 }
 
 /// Wall pieces (and the lintels over doors) seen from a scanned space; glass is not seen.
-fn walls(plan: &FloorPlan, level: i32, (floor, ceiling): (f64, f64), spaces: &[Space], boxes: &[(usize, Box3)], out: &mut Vec<Surface>) {
+fn walls(
+    plan: &FloorPlan,
+    level: i32,
+    (floor, ceiling): (f64, f64),
+    spaces: &[Space],
+    boxes: &[(usize, Box3)],
+    out: &mut Vec<Surface>,
+) {
     for f in plan.features_on(level) {
         let (line, z0) = match &f.kind {
             FeatureKind::Wall { material: Some(m), .. } if m == "glass" => continue,
@@ -172,10 +237,13 @@ fn walls(plan: &FloorPlan, level: i32, (floor, ceiling): (f64, f64), spaces: &[S
                 let seen_from = |side: f64| -> Option<f64> {
                     let q = [m[0] + side * 0.15 * normal[0], m[1] + side * 0.15 * normal[1]];
                     let i = space_at(spaces, q)?;
-                    let hidden = boxes.iter().filter(|(j, b)| *j == i && b.back.is_some()).find(|(_, b)| {
-                        let r = [m[0] + side * 0.1 * normal[0], m[1] + side * 0.1 * normal[1]];
-                        (b.lo[0]..=b.hi[0]).contains(&r[0]) && (b.lo[1]..=b.hi[1]).contains(&r[1])
-                    });
+                    let hidden = boxes
+                        .iter()
+                        .filter(|(j, b)| *j == i && b.back.is_some())
+                        .find(|(_, b)| {
+                            let r = [m[0] + side * 0.1 * normal[0], m[1] + side * 0.1 * normal[1]];
+                            (b.lo[0]..=b.hi[0]).contains(&r[0]) && (b.lo[1]..=b.hi[1]).contains(&r[1])
+                        });
                     Some(hidden.map_or(z0, |(_, b)| z0.max(floor + b.height)))
                 };
                 let low = match (seen_from(1.0), seen_from(-1.0)) {
@@ -184,7 +252,13 @@ fn walls(plan: &FloorPlan, level: i32, (floor, ceiling): (f64, f64), spaces: &[S
                     (None, None) => continue,
                 };
                 if low < ceiling {
-                    out.push(Surface::Vertical { a: p(t0), b: p(t1), z0: low, z1: ceiling, color: WALL });
+                    out.push(Surface::Vertical {
+                        a: p(t0),
+                        b: p(t1),
+                        z0: low,
+                        z1: ceiling,
+                        color: WALL,
+                    });
                 }
             }
         }
@@ -205,14 +279,41 @@ fn stairs(polygon: &[Point2], bottom: &[Point2; 2], top: &[Point2; 2], z0: f64, 
         // First flight: rising northwards from the foot.
         let y = FLIGHT_FOOT + kf * run;
         let z = z0 + (kf + 1.0) * rise;
-        out.push(Surface::Vertical { a: [b.0, y], b: [b.1, y], z0: z - rise, z1: z, color: STAIR });
-        out.push(Surface::Horizontal { ring: rect([b.0, y], [b.1, y + run]), holes: vec![], z, color: STAIR });
+        out.push(Surface::Vertical {
+            a: [b.0, y],
+            b: [b.1, y],
+            z0: z - rise,
+            z1: z,
+            color: STAIR,
+        });
+        out.push(Surface::Horizontal {
+            ring: rect([b.0, y], [b.1, y + run]),
+            holes: vec![],
+            z,
+            color: STAIR,
+        });
         // Second flight: rising southwards from the half landing.
         let y = FLIGHT_HEAD - kf * run;
         let z = half + (kf + 1.0) * rise;
-        out.push(Surface::Vertical { a: [t.0, y], b: [t.1, y], z0: z - rise, z1: z, color: STAIR });
-        out.push(Surface::Horizontal { ring: rect([t.0, y - run], [t.1, y]), holes: vec![], z, color: STAIR });
+        out.push(Surface::Vertical {
+            a: [t.0, y],
+            b: [t.1, y],
+            z0: z - rise,
+            z1: z,
+            color: STAIR,
+        });
+        out.push(Surface::Horizontal {
+            ring: rect([t.0, y - run], [t.1, y]),
+            holes: vec![],
+            z,
+            color: STAIR,
+        });
     }
     let landing = rect([b.0.min(t.0), FLIGHT_HEAD], [b.1.max(t.1), hi[1]]);
-    out.push(Surface::Horizontal { ring: landing, holes: vec![], z: half, color: STAIR });
+    out.push(Surface::Horizontal {
+        ring: landing,
+        holes: vec![],
+        z: half,
+        color: STAIR,
+    });
 }

@@ -4,7 +4,11 @@ use super::*;
 use crate::building::office;
 
 fn cfg(points: u64, noise_m: f64) -> ScanConfig {
-    ScanConfig { points, noise_m, ..ScanConfig::default() }
+    ScanConfig {
+        points,
+        noise_m,
+        ..ScanConfig::default()
+    }
 }
 
 /// Distance from p to segment ab.
@@ -22,7 +26,13 @@ fn exact_count_and_reproducible() {
     assert_eq!(scan.points().count(), 100_000);
     let again = Scan::new(&plan, cfg(100_000, 0.015));
     assert!(scan.points().take(2000).eq(again.points().take(2000)));
-    let other = Scan::new(&plan, ScanConfig { seed: 2, ..cfg(100_000, 0.015) });
+    let other = Scan::new(
+        &plan,
+        ScanConfig {
+            seed: 2,
+            ..cfg(100_000, 0.015)
+        },
+    );
     assert!(!scan.points().take(100).eq(other.points().take(100)));
 }
 
@@ -46,7 +56,9 @@ fn glass_walls_and_door_openings_are_empty_walls_are_not() {
         plan.features_on(level)
             .filter(|f| pred(&f.kind))
             .flat_map(|f| match &f.kind {
-                FeatureKind::Wall { line, .. } | FeatureKind::Door { line } => line.windows(2).map(|w| (w[0], w[1])).collect(),
+                FeatureKind::Wall { line, .. } | FeatureKind::Door { line } => {
+                    line.windows(2).map(|w| (w[0], w[1])).collect()
+                }
                 _ => vec![],
             })
             .collect()
@@ -62,11 +74,25 @@ fn glass_walls_and_door_openings_are_empty_walls_are_not() {
         let (g, d, c) = (lines(&glass, level), lines(&door, level), lines(&concrete, level));
         assert!(!g.is_empty() && !d.is_empty());
         // Glass is not seen (away from its ends, where it meets concrete).
-        assert_eq!(pts.iter().filter(|p| near(&trim(&g), p, (0.1, 2.6))).count(), 0, "glass on level {level}");
+        assert_eq!(
+            pts.iter().filter(|p| near(&trim(&g), p, (0.1, 2.6))).count(),
+            0,
+            "glass on level {level}"
+        );
         // Door openings are empty between the jambs (not at the jambs, where the wall ends).
-        assert_eq!(pts.iter().filter(|p| near(&trim(&d), p, (0.05, 2.0))).count(), 0, "doors on level {level}");
-        assert!(pts.iter().filter(|p| near(&d, p, (2.1, 2.7))).count() > 100, "lintels on level {level}");
-        assert!(pts.iter().filter(|p| near(&c, p, (0.1, 2.6))).count() > 10_000, "walls on level {level}");
+        assert_eq!(
+            pts.iter().filter(|p| near(&trim(&d), p, (0.05, 2.0))).count(),
+            0,
+            "doors on level {level}"
+        );
+        assert!(
+            pts.iter().filter(|p| near(&d, p, (2.1, 2.7))).count() > 100,
+            "lintels on level {level}"
+        );
+        assert!(
+            pts.iter().filter(|p| near(&c, p, (0.1, 2.6))).count() > 10_000,
+            "walls on level {level}"
+        );
     }
 }
 
@@ -79,14 +105,30 @@ fn unscanned_rooms_have_no_floor_and_some_offices_are_skipped() {
         .iter()
         .filter(|f| matches!(&f.kind, FeatureKind::Room { name: Some(n), .. } if n == "Office"))
         .collect();
-    let scanned = offices.iter().filter(|f| scan.scanned_rooms.contains(f.id.as_ref().unwrap())).count();
+    let scanned = offices
+        .iter()
+        .filter(|f| scan.scanned_rooms.contains(f.id.as_ref().unwrap()))
+        .count();
     let share = scanned as f64 / offices.len() as f64;
-    assert!((0.55..0.85).contains(&share), "{scanned} of {} offices scanned", offices.len());
+    assert!(
+        (0.55..0.85).contains(&share),
+        "{scanned} of {} offices scanned",
+        offices.len()
+    );
     let pts: Vec<ScanPoint> = scan.points().collect();
-    for f in plan.features.iter().filter(|f| matches!(f.kind, FeatureKind::Room { .. })) {
-        let FeatureKind::Room { polygon, closed, .. } = &f.kind else { unreachable!() };
+    for f in plan
+        .features
+        .iter()
+        .filter(|f| matches!(f.kind, FeatureKind::Room { .. }))
+    {
+        let FeatureKind::Room { polygon, closed, .. } = &f.kind else {
+            unreachable!()
+        };
         let z = plan.level_z(f.level).unwrap();
-        let floor_pts = pts.iter().filter(|p| (p.z - z).abs() < 1e-9 && inside(polygon, [p.x, p.y])).count();
+        let floor_pts = pts
+            .iter()
+            .filter(|p| (p.z - z).abs() < 1e-9 && inside(polygon, [p.x, p.y]))
+            .count();
         let id = f.id.clone().unwrap();
         if *closed || !scan.scanned_rooms.contains(&id) {
             assert_eq!(floor_pts, 0, "{id}");
@@ -110,12 +152,22 @@ fn noise_stairs_and_clutter() {
         .collect();
     let mean = zs.iter().sum::<f64>() / zs.len() as f64;
     let sd = (zs.iter().map(|z| (z - mean).powi(2)).sum::<f64>() / zs.len() as f64).sqrt();
-    assert!(zs.len() > 500 && (sd - 0.02).abs() < 0.003, "{} points, sd {sd}", zs.len());
+    assert!(
+        zs.len() > 500 && (sd - 0.02).abs() < 0.003,
+        "{} points, sd {sd}",
+        zs.len()
+    );
     // Stair treads between floors, inside the stairwells.
-    let on_stairs = pts.iter().filter(|p| (p.x < 6.0 || p.x > 64.0) && p.y > 10.5 && (p.z / 3.0).fract().abs() > 0.1).count();
+    let on_stairs = pts
+        .iter()
+        .filter(|p| (p.x < 6.0 || p.x > 64.0) && p.y > 10.5 && (p.z / 3.0).fract().abs() > 0.1)
+        .count();
     assert!(on_stairs > 1000, "{on_stairs}");
     // Desks: horizontal points at 0.75 m above a floor inside offices.
-    let desks = pts.iter().filter(|p| ((p.z + 3.0).rem_euclid(3.0) - 0.75).abs() < 0.05 && p.y < 6.5).count();
+    let desks = pts
+        .iter()
+        .filter(|p| ((p.z + 3.0).rem_euclid(3.0) - 0.75).abs() < 0.05 && p.y < 6.5)
+        .count();
     assert!(desks > 200, "{desks}");
 }
 
@@ -124,7 +176,15 @@ fn ply_encoding() {
     let h = ply_header(3);
     assert!(h.starts_with("ply\nformat binary_little_endian 1.0\n") && h.contains("element vertex 3\n"));
     assert!(h.ends_with("property uchar blue\nend_header\n"));
-    let rec = ScanPoint { x: 1.5, y: -2.0, z: 0.25, r: 1, g: 2, b: 255 }.ply_record();
+    let rec = ScanPoint {
+        x: 1.5,
+        y: -2.0,
+        z: 0.25,
+        r: 1,
+        g: 2,
+        b: 255,
+    }
+    .ply_record();
     assert_eq!(&rec[0..4], &1.5f32.to_le_bytes());
     assert_eq!(&rec[4..8], &(-2.0f32).to_le_bytes());
     assert_eq!(&rec[12..], &[1, 2, 255]);
