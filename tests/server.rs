@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use futures_util::{SinkExt, StreamExt};
+use futures_util::StreamExt;
 use serde_json::{Value, json};
 use tokio_tungstenite::tungstenite::Message;
 
@@ -23,6 +23,8 @@ struct Server {
     base: String,
     dir: PathBuf,
     http: reqwest::Client,
+    /// Set when the folder is handed to a restarted server; otherwise removed on drop.
+    keep_dir: bool,
 }
 
 fn config_text(dir: &Path, extra: &str) -> String {
@@ -90,19 +92,38 @@ impl Server {
             .expect("start lantern serve");
         let stdout = child.stdout.take().expect("stdout");
         let mut line = String::new();
-        BufReader::new(stdout).read_line(&mut line).expect("read the address line");
-        let base = line.trim().strip_prefix("lantern listening on ").unwrap_or_else(|| panic!("unexpected first line {line:?}")).to_string();
-        Server { child, base, dir, http: reqwest::Client::new() }
+        BufReader::new(stdout)
+            .read_line(&mut line)
+            .expect("read the address line");
+        let base = line
+            .trim()
+            .strip_prefix("lantern listening on ")
+            .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
+            .to_string();
+        Server {
+            child,
+            base,
+            dir,
+            http: reqwest::Client::new(),
+            keep_dir: false,
+        }
     }
 
     /// SIGKILL: no drain, no flush.
     fn kill9(mut self) -> PathBuf {
         self.child.kill().expect("kill -9");
         self.child.wait().expect("reap");
+        self.keep_dir = true;
         self.dir.clone()
     }
 
-    async fn call(&self, method: reqwest::Method, path: &str, token: Option<&str>, body: Option<String>) -> (u16, Value) {
+    async fn call(
+        &self,
+        method: reqwest::Method,
+        path: &str,
+        token: Option<&str>,
+        body: Option<String>,
+    ) -> (u16, Value) {
         let mut request = self.http.request(method, format!("{}{path}", self.base));
         if let Some(t) = token {
             request = request.bearer_auth(t);
@@ -121,11 +142,18 @@ impl Server {
     }
 
     async fn post(&self, path: &str, token: &str, body: Value) -> (u16, Value) {
-        self.call(reqwest::Method::POST, path, Some(token), Some(body.to_string())).await
+        self.call(reqwest::Method::POST, path, Some(token), Some(body.to_string()))
+            .await
     }
 
     async fn text(&self, path: &str, token: &str) -> (u16, String) {
-        let response = self.http.get(format!("{}{path}", self.base)).bearer_auth(token).send().await.expect("request");
+        let response = self
+            .http
+            .get(format!("{}{path}", self.base))
+            .bearer_auth(token)
+            .send()
+            .await
+            .expect("request");
         (response.status().as_u16(), response.text().await.expect("body"))
     }
 
@@ -139,7 +167,13 @@ impl Server {
         assert_eq!(status, 201, "{created}");
         let id = created["id"].as_i64().expect("id");
         for r in ["r1", "r2"] {
-            let (status, reply) = self.post(&format!("/api/v1/incidents/{id}/responders"), OPERATOR, json!({"id": r, "callsign": format!("Unit {r}"), "team": "Cyan"})).await;
+            let (status, reply) = self
+                .post(
+                    &format!("/api/v1/incidents/{id}/responders"),
+                    OPERATOR,
+                    json!({"id": r, "callsign": format!("Unit {r}"), "team": "Cyan"}),
+                )
+                .await;
             assert_eq!(status, 201, "{reply}");
         }
         id
@@ -149,12 +183,19 @@ impl Server {
     async fn wait_fused(&self, incident: i64, responder: &str, seq: u64) -> Value {
         let deadline = Instant::now() + Duration::from_secs(60);
         loop {
-            let (_, states) = self.get(&format!("/api/v1/incidents/{incident}/positions"), COMMANDER).await;
-            let state = states.as_array().and_then(|a| a.iter().find(|s| s["id"] == responder).cloned());
+            let (_, states) = self
+                .get(&format!("/api/v1/incidents/{incident}/positions"), COMMANDER)
+                .await;
+            let state = states
+                .as_array()
+                .and_then(|a| a.iter().find(|s| s["id"] == responder).cloned());
             if let Some(s) = state.filter(|s| s["seq"].as_u64() == Some(seq)) {
                 return s;
             }
-            assert!(Instant::now() < deadline, "responder {responder} never fused seq {seq}: {states}");
+            assert!(
+                Instant::now() < deadline,
+                "responder {responder} never fused seq {seq}: {states}"
+            );
             tokio::time::sleep(Duration::from_millis(50)).await;
         }
     }
@@ -164,6 +205,9 @@ impl Drop for Server {
     fn drop(&mut self) {
         let _ = self.child.kill();
         let _ = self.child.wait();
+        if !self.keep_dir {
+            let _ = std::fs::remove_dir_all(&self.dir);
+        }
     }
 }
 
@@ -172,7 +216,11 @@ fn walk(n: u64) -> Vec<Value> {
     (0..n)
         .map(|seq| {
             let t = seq as f64;
-            let (x, y, heading) = if seq < 20 { (t, 0.0, 0.0) } else { (20.0, t - 20.0, std::f64::consts::FRAC_PI_2) };
+            let (x, y, heading) = if seq < 20 {
+                (t, 0.0, 0.0)
+            } else {
+                (20.0, t - 20.0, std::f64::consts::FRAC_PI_2)
+            };
             json!({"seq": seq, "t": t, "x": x, "y": y, "z": 0.0, "heading": heading})
         })
         .collect()
@@ -208,16 +256,30 @@ async fn ingest_is_idempotent_durable_and_replayed_after_kill_9() {
     }
     // The same message again (the acknowledgement was lost): a duplicate, not an error.
     let (status, reply) = server.post(&path, FIELD_R1, msgs[9].clone()).await;
-    assert_eq!((status, reply["accepted"].as_u64(), reply["duplicates"].as_u64()), (200, Some(0), Some(1)), "{reply}");
+    assert_eq!(
+        (status, reply["accepted"].as_u64(), reply["duplicates"].as_u64()),
+        (200, Some(0), Some(1)),
+        "{reply}"
+    );
     // Catch-up after a radio gap: a batch overlapping what was stored.
     let (status, reply) = server.post(&path, FIELD_R1, Value::Array(msgs[5..40].to_vec())).await;
     assert_eq!(status, 200, "{reply}");
-    assert_eq!((reply["accepted"].as_u64(), reply["duplicates"].as_u64(), reply["last_seq"].as_u64()), (Some(30), Some(5), Some(39)));
+    assert_eq!(
+        (
+            reply["accepted"].as_u64(),
+            reply["duplicates"].as_u64(),
+            reply["last_seq"].as_u64()
+        ),
+        (Some(30), Some(5), Some(39))
+    );
     let before = server.wait_fused(incident, "r1", 39).await;
     assert_eq!(before["trail"].as_array().map(Vec::len), Some(40));
     // The walk ends 20 m east, 19 m north of the start: the fused position must be near it.
     let (x, y) = (before["x"].as_f64().unwrap(), before["y"].as_f64().unwrap());
-    assert!((x - 20.0).hypot(y - 19.0) < 5.0, "fused end ({x}, {y}) far from (20, 19)");
+    assert!(
+        (x - 20.0).hypot(y - 19.0) < 5.0,
+        "fused end ({x}, {y}) far from (20, 19)"
+    );
 
     // kill -9, restart on the same database: every message is there, the replay gives the
     // same fused position bit for bit.
@@ -229,7 +291,13 @@ async fn ingest_is_idempotent_durable_and_replayed_after_kill_9() {
         assert_eq!(before[field], after[field], "{field} differs after replay");
     }
     // And the restarted tracker goes on from there.
-    let (status, reply) = server.post(&path, FIELD_R1, json!({"seq": 40, "t": 40.0, "x": 20.0, "y": 20.0, "z": 0.0, "heading": 1.5707})).await;
+    let (status, reply) = server
+        .post(
+            &path,
+            FIELD_R1,
+            json!({"seq": 40, "t": 40.0, "x": 20.0, "y": 20.0, "z": 0.0, "heading": std::f64::consts::FRAC_PI_2}),
+        )
+        .await;
     assert_eq!((status, reply["accepted"].as_u64()), (200, Some(1)));
     server.wait_fused(incident, "r1", 40).await;
 }
@@ -272,24 +340,58 @@ async fn bad_input_gets_4xx_json_naming_the_problem() {
     let incident = server.incident(None).await;
     let path = messages_path(incident, "r1");
     let post_raw = |body: String| {
-        let request = server.http.post(format!("{}{path}", server.base)).bearer_auth(FIELD_R1).header("content-type", "application/json").body(body);
+        let request = server
+            .http
+            .post(format!("{}{path}", server.base))
+            .bearer_auth(FIELD_R1)
+            .header("content-type", "application/json")
+            .body(body);
         async move {
             let r = request.send().await.expect("request");
             let status = r.status().as_u16();
-            let content_type = r.headers().get("content-type").map(|v| v.to_str().unwrap_or("").to_string()).unwrap_or_default();
+            let content_type = r
+                .headers()
+                .get("content-type")
+                .map(|v| v.to_str().unwrap_or("").to_string())
+                .unwrap_or_default();
             let value: Value = serde_json::from_str(&r.text().await.expect("body")).expect("a JSON error body");
             (status, content_type, value)
         }
     };
     let cases: Vec<(String, u16, &str)> = vec![
         ("{\"seq\": 1, \"t\": ".into(), 400, "not JSON"),
-        (r#"{"seq": 0, "t": 0, "x": 0, "y": 0, "z": 0, "heading": 0, "colour": 3}"#.into(), 400, "unknown field `colour`"),
-        (r#"{"seq": "zero", "t": 0, "x": 0, "y": 0, "z": 0, "heading": 0}"#.into(), 400, "invalid type: string \"zero\""),
-        (r#"{"seq": 0, "t": 0, "x": 0, "y": 0, "z": 0}"#.into(), 400, "missing field `heading`"),
-        (r#"{"seq": 0, "t": 0, "x": 0, "y": 0, "z": 0, "heading": 4.0}"#.into(), 400, "field `heading` = 4"),
-        (r#"[{"seq": 0, "t": 0, "x": 0, "y": 0, "z": 0, "heading": 0}, {"seq": 1, "t": 1, "x": 0, "y": 0, "z": 0}]"#.into(), 400, "message[1]: missing field `heading`"),
+        (
+            r#"{"seq": 0, "t": 0, "x": 0, "y": 0, "z": 0, "heading": 0, "colour": 3}"#.into(),
+            400,
+            "unknown field `colour`",
+        ),
+        (
+            r#"{"seq": "zero", "t": 0, "x": 0, "y": 0, "z": 0, "heading": 0}"#.into(),
+            400,
+            "invalid type: string \"zero\"",
+        ),
+        (
+            r#"{"seq": 0, "t": 0, "x": 0, "y": 0, "z": 0}"#.into(),
+            400,
+            "missing field `heading`",
+        ),
+        (
+            r#"{"seq": 0, "t": 0, "x": 0, "y": 0, "z": 0, "heading": 4.0}"#.into(),
+            400,
+            "field `heading` = 4",
+        ),
+        (
+            r#"[{"seq": 0, "t": 0, "x": 0, "y": 0, "z": 0, "heading": 0}, {"seq": 1, "t": 1, "x": 0, "y": 0, "z": 0}]"#
+                .into(),
+            400,
+            "message[1]: missing field `heading`",
+        ),
         ("42".into(), 400, "a message object or an array"),
-        (serde_json::to_string(&walk(101)).unwrap(), 413, "exceeds the limit of 100"),
+        (
+            serde_json::to_string(&walk(101)).unwrap(),
+            413,
+            "exceeds the limit of 100",
+        ),
         (format!("[{}]", vec!["{}"; 30_000].join(",")), 413, "too large"),
     ];
     for (body, status, needle) in cases {
@@ -303,7 +405,9 @@ async fn bad_input_gets_4xx_json_naming_the_problem() {
     // Nothing was stored by the bad posts.
     assert_eq!(count_rows(&server.dir, incident, "r1").await.len(), 0);
     // Unknown responder, unknown route, bad path parameter: JSON too.
-    let (status, value) = server.post(&messages_path(incident, "r9"), ADMIN, walk(1)[0].clone()).await;
+    let (status, value) = server
+        .post(&messages_path(incident, "r9"), ADMIN, walk(1)[0].clone())
+        .await;
     assert_eq!(status, 404);
     assert!(value["message"].as_str().unwrap().contains("responder `r9`"), "{value}");
     let (status, value) = server.get("/api/v1/incidents/abc/positions", COMMANDER).await;
@@ -322,20 +426,44 @@ async fn roles_allow_and_refuse() {
     assert_eq!(status, 401, "{value}");
     assert_eq!(server.get(&positions, "nope").await.0, 401);
     // Field units post only for their own responder, and read nothing.
-    assert_eq!(server.post(&messages_path(incident, "r1"), FIELD_R1, m.clone()).await.0, 200);
+    assert_eq!(
+        server.post(&messages_path(incident, "r1"), FIELD_R1, m.clone()).await.0,
+        200
+    );
     let (status, value) = server.post(&messages_path(incident, "r2"), FIELD_R1, m.clone()).await;
     assert_eq!(status, 403);
-    assert!(value["message"].as_str().unwrap().contains("only for its own responder"), "{value}");
+    assert!(
+        value["message"]
+            .as_str()
+            .unwrap()
+            .contains("only for its own responder"),
+        "{value}"
+    );
     assert_eq!(server.get(&positions, FIELD_R1).await.0, 403);
     // Commanders read (their token configured by digest) but do not post or create.
     assert_eq!(server.get(&positions, COMMANDER).await.0, 200);
-    assert_eq!(server.post(&messages_path(incident, "r2"), COMMANDER, m.clone()).await.0, 403);
+    assert_eq!(
+        server
+            .post(&messages_path(incident, "r2"), COMMANDER, m.clone())
+            .await
+            .0,
+        403
+    );
     let incident_body = json!({"name": "x", "start": {"x": 0, "y": 0, "z": 0}});
-    assert_eq!(server.post("/api/v1/incidents", COMMANDER, incident_body.clone()).await.0, 403);
+    assert_eq!(
+        server
+            .post("/api/v1/incidents", COMMANDER, incident_body.clone())
+            .await
+            .0,
+        403
+    );
     // Operators create and read; admins post for anyone.
     assert_eq!(server.post("/api/v1/incidents", OPERATOR, incident_body).await.0, 201);
     assert_eq!(server.get(&positions, OPERATOR).await.0, 200);
-    assert_eq!(server.post(&messages_path(incident, "r2"), ADMIN, m.clone()).await.0, 200);
+    assert_eq!(
+        server.post(&messages_path(incident, "r2"), ADMIN, m.clone()).await.0,
+        200
+    );
     // A flood from one token is rate limited; another token is not affected.
     let mut limited = 0;
     for _ in 0..60 {
@@ -347,15 +475,27 @@ async fn roles_allow_and_refuse() {
     assert_eq!(server.get(&positions, COMMANDER).await.0, 200);
 }
 
-async fn connect_live(server: &Server, incident: i64) -> tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>> {
-    let url = format!("{}/api/v1/incidents/{incident}/live?token={COMMANDER}", server.base.replace("http://", "ws://"));
+async fn connect_live(
+    server: &Server,
+    incident: i64,
+) -> tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>> {
+    let url = format!(
+        "{}/api/v1/incidents/{incident}/live?token={COMMANDER}",
+        server.base.replace("http://", "ws://")
+    );
     let (ws, _) = tokio_tungstenite::connect_async(url).await.expect("websocket");
     ws
 }
 
-async fn next_json(ws: &mut (impl StreamExt<Item = Result<Message, tokio_tungstenite::tungstenite::Error>> + Unpin)) -> Value {
+async fn next_json(
+    ws: &mut (impl StreamExt<Item = Result<Message, tokio_tungstenite::tungstenite::Error>> + Unpin),
+) -> Value {
     loop {
-        let frame = tokio::time::timeout(Duration::from_secs(30), ws.next()).await.expect("a frame in time").expect("open").expect("frame");
+        let frame = tokio::time::timeout(Duration::from_secs(30), ws.next())
+            .await
+            .expect("a frame in time")
+            .expect("open")
+            .expect("frame");
         if let Message::Text(text) = frame {
             return serde_json::from_str(&text).expect("JSON frame");
         }
@@ -367,13 +507,21 @@ async fn live_stream_sends_snapshot_then_updates() {
     let server = Server::start("");
     let incident = server.incident(None).await;
     // A field token cannot watch.
-    let url = format!("{}/api/v1/incidents/{incident}/live?token={FIELD_R1}", server.base.replace("http://", "ws://"));
+    let url = format!(
+        "{}/api/v1/incidents/{incident}/live?token={FIELD_R1}",
+        server.base.replace("http://", "ws://")
+    );
     assert!(tokio_tungstenite::connect_async(url).await.is_err());
     let mut ws = connect_live(&server, incident).await;
     let snapshot = next_json(&mut ws).await;
     assert_eq!(snapshot["type"], "snapshot");
     assert_eq!(snapshot["incident"], incident);
-    let ids: Vec<&str> = snapshot["responders"].as_array().unwrap().iter().map(|r| r["id"].as_str().unwrap()).collect();
+    let ids: Vec<&str> = snapshot["responders"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["id"].as_str().unwrap())
+        .collect();
     assert_eq!(ids, ["r1", "r2"]);
     assert!(snapshot["responders"][0]["seq"].is_null());
     let msgs = walk(3);
@@ -401,7 +549,9 @@ async fn a_client_that_stops_reading_is_dropped_to_a_fresh_snapshot() {
     // fused: far more than the socket buffers hold and the channel keeps.
     let all = walk(6000);
     for chunk in all.chunks(1000) {
-        let (status, reply) = server.post(&messages_path(incident, "r1"), FIELD_R1, Value::Array(chunk.to_vec())).await;
+        let (status, reply) = server
+            .post(&messages_path(incident, "r1"), FIELD_R1, Value::Array(chunk.to_vec()))
+            .await;
         assert_eq!(status, 200, "{reply}");
     }
     server.wait_fused(incident, "r1", 5999).await;
@@ -423,7 +573,10 @@ async fn a_client_that_stops_reading_is_dropped_to_a_fresh_snapshot() {
         }
     }
     assert!(snapshots >= 1, "no fresh snapshot in {frames} frames");
-    assert!(frames < 6000, "{frames} frames: the missed updates were buffered, not dropped");
+    assert!(
+        frames < 6000,
+        "{frames} frames: the missed updates were buffered, not dropped"
+    );
     let (_, metrics) = server.text("/metrics", COMMANDER).await;
     assert!(metrics.contains("lantern_live_resnapshots_total"), "{metrics}");
 }
@@ -433,13 +586,17 @@ async fn exports_geojson_csv_and_cot() {
     let server = Server::start("");
     let georef = json!({"lat": 48.0833, "lon": 11.2789, "height": 600.0, "rotation_deg": 0.0});
     let incident = server.incident(Some(georef)).await;
-    let (status, _) = server.post(&messages_path(incident, "r1"), FIELD_R1, Value::Array(walk(25))).await;
+    let (status, _) = server
+        .post(&messages_path(incident, "r1"), FIELD_R1, Value::Array(walk(25)))
+        .await;
     assert_eq!(status, 200);
     let last = server.wait_fused(incident, "r1", 24).await;
     // Estimates reach SQLite in batches just after the live update.
     tokio::time::sleep(Duration::from_millis(500)).await;
 
-    let (status, geo) = server.get(&format!("/api/v1/incidents/{incident}/export.geojson"), COMMANDER).await;
+    let (status, geo) = server
+        .get(&format!("/api/v1/incidents/{incident}/export.geojson"), COMMANDER)
+        .await;
     assert_eq!(status, 200);
     assert_eq!(geo["type"], "FeatureCollection");
     assert_eq!(geo["lantern_frame"], "wgs84");
@@ -452,9 +609,14 @@ async fn exports_geojson_csv_and_cot() {
     // The fused end, converted: within metres of the origin plus (x east, y north).
     let expect_lat = 48.0833 + last["y"].as_f64().unwrap() / 111_200.0;
     let expect_lon = 11.2789 + last["x"].as_f64().unwrap() / (111_320.0 * 48.0833f64.to_radians().cos());
-    assert!((lat - expect_lat).abs() < 1e-5 && (lon - expect_lon).abs() < 1e-5, "({lat}, {lon}) vs ({expect_lat}, {expect_lon})");
+    assert!(
+        (lat - expect_lat).abs() < 1e-5 && (lon - expect_lon).abs() < 1e-5,
+        "({lat}, {lon}) vs ({expect_lat}, {expect_lon})"
+    );
 
-    let (status, csv) = server.text(&format!("/api/v1/incidents/{incident}/export.csv"), COMMANDER).await;
+    let (status, csv) = server
+        .text(&format!("/api/v1/incidents/{incident}/export.csv"), COMMANDER)
+        .await;
     assert_eq!(status, 200);
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(lines.len(), 26, "header and 25 rows");
@@ -463,12 +625,28 @@ async fn exports_geojson_csv_and_cot() {
     let x: f64 = lines[25].split(',').nth(4).unwrap().parse().unwrap();
     assert!((x - last["x"].as_f64().unwrap()).abs() < 1e-3);
 
-    let (status, cot) = server.text(&format!("/api/v1/incidents/{incident}/cot"), COMMANDER).await;
+    let (status, cot) = server
+        .text(&format!("/api/v1/incidents/{incident}/cot"), COMMANDER)
+        .await;
     assert_eq!(status, 200);
     assert_eq!(cot.lines().count(), 1);
-    assert!(cot.contains(&format!(r#"uid="lantern-incident{incident}-r1""#)), "{cot}");
-    assert!(cot.contains(r#"type="a-f-G-U-C""#) && cot.contains(r#"callsign="Unit r1""#), "{cot}");
-    let lat_attr: f64 = cot.split("lat=\"").nth(1).unwrap().split('"').next().unwrap().parse().unwrap();
+    assert!(
+        cot.contains(&format!(r#"uid="lantern-incident{incident}-r1""#)),
+        "{cot}"
+    );
+    assert!(
+        cot.contains(r#"type="a-f-G-U-C""#) && cot.contains(r#"callsign="Unit r1""#),
+        "{cot}"
+    );
+    let lat_attr: f64 = cot
+        .split("lat=\"")
+        .nth(1)
+        .unwrap()
+        .split('"')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
     assert!((lat_attr - expect_lat).abs() < 1e-5);
 
     // Without a geo-reference, CoT is refused with a reason.
@@ -478,12 +656,18 @@ async fn exports_geojson_csv_and_cot() {
     assert!(value["message"].as_str().unwrap().contains("geo-reference"));
 
     // Trails by time range: everything, then nothing before the epoch.
-    let (_, trails) = server.get(&format!("/api/v1/incidents/{incident}/trails"), COMMANDER).await;
+    let (_, trails) = server
+        .get(&format!("/api/v1/incidents/{incident}/trails"), COMMANDER)
+        .await;
     assert_eq!(trails["responders"][0]["points"].as_array().unwrap().len(), 25);
-    let (_, none) = server.get(&format!("/api/v1/incidents/{incident}/trails?to=0"), COMMANDER).await;
+    let (_, none) = server
+        .get(&format!("/api/v1/incidents/{incident}/trails?to=0"), COMMANDER)
+        .await;
     assert_eq!(none["responders"].as_array().unwrap().len(), 0);
     // The non-real-time path covers every fused message.
-    let (status, path) = server.get(&format!("/api/v1/incidents/{incident}/responders/r1/path"), COMMANDER).await;
+    let (status, path) = server
+        .get(&format!("/api/v1/incidents/{incident}/responders/r1/path"), COMMANDER)
+        .await;
     assert_eq!(status, 200, "{path}");
     assert_eq!(path["points"].as_array().unwrap().len(), 25);
 }
@@ -494,15 +678,67 @@ fn small_plan() -> String {
     let ring = |x0: f64, y0: f64, x1: f64, y1: f64| vec![[x0, y0], [x1, y0], [x1, y1], [x0, y1], [x0, y0]];
     let plan = FloorPlan {
         name: "Small Hall".into(),
-        georef: Some(GeoReference { lat: 48.0, lon: 11.0, height: 500.0, rotation_deg: 0.0 }),
-        levels: vec![Level { level: 0, name: "Ground".into(), elevation: 0.0, height: 3.0 }],
+        georef: Some(GeoReference {
+            lat: 48.0,
+            lon: 11.0,
+            height: 500.0,
+            rotation_deg: 0.0,
+        }),
+        levels: vec![Level {
+            level: 0,
+            name: "Ground".into(),
+            elevation: 0.0,
+            height: 3.0,
+        }],
         features: vec![
-            Feature { id: Some("outline".into()), level: 0, kind: FeatureKind::Outline { polygon: ring(0.0, 0.0, 12.0, 6.0) } },
-            Feature { id: Some("hall".into()), level: 0, kind: FeatureKind::Room { polygon: ring(0.0, 0.0, 8.0, 6.0), name: Some("Hall".into()), closed: false } },
-            Feature { id: Some("office".into()), level: 0, kind: FeatureKind::Room { polygon: ring(8.0, 0.0, 12.0, 6.0), name: Some("Office".into()), closed: false } },
-            Feature { id: Some("wall".into()), level: 0, kind: FeatureKind::Wall { line: vec![[8.0, 0.0], [8.0, 6.0]], material: None } },
-            Feature { id: Some("door".into()), level: 0, kind: FeatureKind::Door { line: vec![[8.0, 2.5], [8.0, 3.5]] } },
-            Feature { id: Some("S1".into()), level: 0, kind: FeatureKind::Gtp { name: "S1".into(), point: [1.0, 3.0] } },
+            Feature {
+                id: Some("outline".into()),
+                level: 0,
+                kind: FeatureKind::Outline {
+                    polygon: ring(0.0, 0.0, 12.0, 6.0),
+                },
+            },
+            Feature {
+                id: Some("hall".into()),
+                level: 0,
+                kind: FeatureKind::Room {
+                    polygon: ring(0.0, 0.0, 8.0, 6.0),
+                    name: Some("Hall".into()),
+                    closed: false,
+                },
+            },
+            Feature {
+                id: Some("office".into()),
+                level: 0,
+                kind: FeatureKind::Room {
+                    polygon: ring(8.0, 0.0, 12.0, 6.0),
+                    name: Some("Office".into()),
+                    closed: false,
+                },
+            },
+            Feature {
+                id: Some("wall".into()),
+                level: 0,
+                kind: FeatureKind::Wall {
+                    line: vec![[8.0, 0.0], [8.0, 6.0]],
+                    material: None,
+                },
+            },
+            Feature {
+                id: Some("door".into()),
+                level: 0,
+                kind: FeatureKind::Door {
+                    line: vec![[8.0, 2.5], [8.0, 3.5]],
+                },
+            },
+            Feature {
+                id: Some("S1".into()),
+                level: 0,
+                kind: FeatureKind::Gtp {
+                    name: "S1".into(),
+                    point: [1.0, 3.0],
+                },
+            },
         ],
     };
     plan.to_geojson_string()
@@ -516,7 +752,10 @@ async fn wait_job(server: &Server, job: i64) -> Value {
         assert_eq!(status, 200, "{j}");
         seen_progress.push(j["progress"].as_f64().unwrap());
         if j["state"] == "done" || j["state"] == "failed" {
-            assert!(seen_progress.windows(2).all(|w| w[1] >= w[0]), "progress went backwards: {seen_progress:?}");
+            assert!(
+                seen_progress.windows(2).all(|w| w[1] >= w[0]),
+                "progress went backwards: {seen_progress:?}"
+            );
             return j;
         }
         assert!(Instant::now() < deadline, "job {job} still {j}");
@@ -528,7 +767,14 @@ async fn wait_job(server: &Server, job: i64) -> Value {
 async fn building_upload_runs_the_prior_job_and_feeds_the_trackers() {
     let server = Server::start("");
     let plan = small_plan();
-    let (status, created) = server.call(reqwest::Method::POST, "/api/v1/buildings", Some(OPERATOR), Some(plan.clone())).await;
+    let (status, created) = server
+        .call(
+            reqwest::Method::POST,
+            "/api/v1/buildings",
+            Some(OPERATOR),
+            Some(plan.clone()),
+        )
+        .await;
     assert_eq!(status, 201, "{created}");
     assert_eq!(created["id"], "small-hall");
     let job = wait_job(&server, created["job"].as_i64().unwrap()).await;
@@ -538,13 +784,32 @@ async fn building_upload_runs_the_prior_job_and_feeds_the_trackers() {
     let (_, building) = server.get("/api/v1/buildings/small-hall", COMMANDER).await;
     assert_eq!(building["priors"], json!(["plan"]));
     assert_eq!(building["levels"][0]["name"], "Ground");
-    let (_, hex) = server.get("/api/v1/buildings/small-hall/prior/hexagons?level=0", COMMANDER).await;
+    let (_, hex) = server
+        .get("/api/v1/buildings/small-hall/prior/hexagons?level=0", COMMANDER)
+        .await;
     let hexagons = hex["hexagons"].as_array().unwrap();
     assert!(!hexagons.is_empty(), "{hex}");
-    assert!(hexagons.iter().all(|h| (-1.0..13.0).contains(&h["x"].as_f64().unwrap()) && (-1.0..7.0).contains(&h["y"].as_f64().unwrap())));
+    assert!(
+        hexagons.iter().all(
+            |h| (-1.0..13.0).contains(&h["x"].as_f64().unwrap()) && (-1.0..7.0).contains(&h["y"].as_f64().unwrap())
+        )
+    );
     // The same id again is a conflict; a broken plan names its problem.
-    assert_eq!(server.call(reqwest::Method::POST, "/api/v1/buildings", Some(OPERATOR), Some(plan)).await.0, 409);
-    let (status, bad) = server.call(reqwest::Method::POST, "/api/v1/buildings", Some(OPERATOR), Some(r#"{"type":"Feature"}"#.into())).await;
+    assert_eq!(
+        server
+            .call(reqwest::Method::POST, "/api/v1/buildings", Some(OPERATOR), Some(plan))
+            .await
+            .0,
+        409
+    );
+    let (status, bad) = server
+        .call(
+            reqwest::Method::POST,
+            "/api/v1/buildings",
+            Some(OPERATOR),
+            Some(r#"{"type":"Feature"}"#.into()),
+        )
+        .await;
     assert_eq!(status, 400);
     assert!(bad["message"].as_str().unwrap().contains("FeatureCollection"), "{bad}");
 
@@ -553,17 +818,41 @@ async fn building_upload_runs_the_prior_job_and_feeds_the_trackers() {
     let body = json!({"name": "fire", "building": "small-hall", "start": {"x": 0, "y": 0, "z": 0, "heading": 0.0}});
     let (_, incident) = server.post("/api/v1/incidents", OPERATOR, body).await;
     let incident = incident["id"].as_i64().unwrap();
-    let (status, r) = server.post(&format!("/api/v1/incidents/{incident}/responders"), OPERATOR, json!({"id": "r1", "callsign": "A", "entry": "S1"})).await;
+    let (status, r) = server
+        .post(
+            &format!("/api/v1/incidents/{incident}/responders"),
+            OPERATOR,
+            json!({"id": "r1", "callsign": "A", "entry": "S1"}),
+        )
+        .await;
     assert_eq!(status, 201, "{r}");
-    let (_, responders) = server.get(&format!("/api/v1/incidents/{incident}/responders"), COMMANDER).await;
-    assert_eq!((responders[0]["start"]["x"].as_f64(), responders[0]["start"]["y"].as_f64()), (Some(1.0), Some(3.0)));
-    let steps: Vec<Value> = (0..8).map(|s| json!({"seq": s, "t": s as f64, "x": 0.8 * s as f64, "y": 0.0, "z": 0.0, "heading": 0.0})).collect();
-    assert_eq!(server.post(&messages_path(incident, "r1"), ADMIN, Value::Array(steps)).await.0, 200);
+    let (_, responders) = server
+        .get(&format!("/api/v1/incidents/{incident}/responders"), COMMANDER)
+        .await;
+    assert_eq!(
+        (
+            responders[0]["start"]["x"].as_f64(),
+            responders[0]["start"]["y"].as_f64()
+        ),
+        (Some(1.0), Some(3.0))
+    );
+    let steps: Vec<Value> = (0..8)
+        .map(|s| json!({"seq": s, "t": s as f64, "x": 0.8 * s as f64, "y": 0.0, "z": 0.0, "heading": 0.0}))
+        .collect();
+    assert_eq!(
+        server
+            .post(&messages_path(incident, "r1"), ADMIN, Value::Array(steps))
+            .await
+            .0,
+        200
+    );
     let state = server.wait_fused(incident, "r1", 7).await;
     assert!((state["x"].as_f64().unwrap() - 6.6).abs() < 2.0, "{state}");
     // CoT uses the building's geo-reference.
     tokio::time::sleep(Duration::from_millis(300)).await;
-    let (status, cot) = server.text(&format!("/api/v1/incidents/{incident}/cot"), COMMANDER).await;
+    let (status, cot) = server
+        .text(&format!("/api/v1/incidents/{incident}/cot"), COMMANDER)
+        .await;
     assert_eq!(status, 200, "{cot}");
     assert!(cot.contains("lat=\"48.0000"), "{cot}");
 }
@@ -571,13 +860,25 @@ async fn building_upload_runs_the_prior_job_and_feeds_the_trackers() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn point_cloud_upload_is_streamed_and_converted_in_a_job() {
     let server = Server::start("");
-    let (status, _) = server.call(reqwest::Method::POST, "/api/v1/buildings?id=hall", Some(OPERATOR), Some(small_plan())).await;
+    let (status, _) = server
+        .call(
+            reqwest::Method::POST,
+            "/api/v1/buildings?id=hall",
+            Some(OPERATOR),
+            Some(small_plan()),
+        )
+        .await;
     assert_eq!(status, 201);
     // 40,000 points of a 12 x 6 x 3 m box's floor and walls, as XYZ text (about 1 MB).
     let mut xyz = String::new();
     for i in 0..40_000u32 {
         let (u, v) = (f64::from(i % 200) / 200.0, f64::from(i / 200) / 200.0);
-        xyz.push_str(&format!("{:.3} {:.3} {:.3}\n", 12.0 * u, 6.0 * v, if i % 2 == 0 { 0.0 } else { 3.0 * v }));
+        xyz.push_str(&format!(
+            "{:.3} {:.3} {:.3}\n",
+            12.0 * u,
+            6.0 * v,
+            if i % 2 == 0 { 0.0 } else { 3.0 * v }
+        ));
     }
     let response = server
         .http
@@ -593,7 +894,9 @@ async fn point_cloud_upload_is_streamed_and_converted_in_a_job() {
     let job = wait_job(&server, reply["job"].as_i64().unwrap()).await;
     assert_eq!(job["state"], "done", "{job}");
     assert_eq!(job["result"]["points"].as_u64(), Some(40_000));
-    let (status, metadata) = server.get("/api/v1/buildings/hall/pointcloud/metadata.json", COMMANDER).await;
+    let (status, metadata) = server
+        .get("/api/v1/buildings/hall/pointcloud/metadata.json", COMMANDER)
+        .await;
     assert_eq!(status, 200);
     assert_eq!(metadata["points"].as_u64(), Some(40_000), "{metadata}");
     // HTTP Range on the octree.
@@ -610,7 +913,14 @@ async fn point_cloud_upload_is_streamed_and_converted_in_a_job() {
     let (_, building) = server.get("/api/v1/buildings/hall", COMMANDER).await;
     assert_eq!(building["has_pointcloud"], true);
     // A bad format is refused before anything is written.
-    let (status, value) = server.call(reqwest::Method::PUT, "/api/v1/buildings/hall/pointcloud?format=dwg", Some(OPERATOR), Some("x".into())).await;
+    let (status, value) = server
+        .call(
+            reqwest::Method::PUT,
+            "/api/v1/buildings/hall/pointcloud?format=dwg",
+            Some(OPERATOR),
+            Some("x".into()),
+        )
+        .await;
     assert_eq!(status, 400);
     assert!(value["message"].as_str().unwrap().contains("`format`"));
 }
@@ -619,18 +929,38 @@ async fn point_cloud_upload_is_streamed_and_converted_in_a_job() {
 async fn tak_push_over_udp_and_openapi_and_health() {
     let tak = tokio::net::UdpSocket::bind("127.0.0.1:0").await.unwrap();
     let addr = tak.local_addr().unwrap();
-    let server = Server::start(&format!("[tak]\naddress = \"{addr}\"\nprotocol = \"udp\"\ninterval_s = 0.2"));
-    let incident = server.incident(Some(json!({"lat": 48.0833, "lon": 11.2789, "height": 600.0, "rotation_deg": 0.0}))).await;
-    assert_eq!(server.post(&messages_path(incident, "r1"), FIELD_R1, Value::Array(walk(3))).await.0, 200);
+    let server = Server::start(&format!(
+        "[tak]\naddress = \"{addr}\"\nprotocol = \"udp\"\ninterval_s = 0.2"
+    ));
+    let incident = server
+        .incident(Some(
+            json!({"lat": 48.0833, "lon": 11.2789, "height": 600.0, "rotation_deg": 0.0}),
+        ))
+        .await;
+    assert_eq!(
+        server
+            .post(&messages_path(incident, "r1"), FIELD_R1, Value::Array(walk(3)))
+            .await
+            .0,
+        200
+    );
     let mut buf = vec![0u8; 65536];
-    let (n, _) = tokio::time::timeout(Duration::from_secs(20), tak.recv_from(&mut buf)).await.expect("a CoT datagram").unwrap();
+    let (n, _) = tokio::time::timeout(Duration::from_secs(20), tak.recv_from(&mut buf))
+        .await
+        .expect("a CoT datagram")
+        .unwrap();
     let event = String::from_utf8_lossy(&buf[..n]);
     assert!(event.starts_with("<event ") && event.ends_with("</event>"), "{event}");
     assert!(event.contains(&format!("lantern-incident{incident}-r1")));
 
-    let (status, doc) = server.call(reqwest::Method::GET, "/api/v1/openapi.json", None, None).await;
+    let (status, doc) = server
+        .call(reqwest::Method::GET, "/api/v1/openapi.json", None, None)
+        .await;
     assert_eq!(status, 200);
-    assert!(doc["paths"]["/api/v1/incidents/{incident}/responders/{responder}/messages"]["post"].is_object(), "{doc}");
+    assert!(
+        doc["paths"]["/api/v1/incidents/{incident}/responders/{responder}/messages"]["post"].is_object(),
+        "{doc}"
+    );
     assert!(doc["paths"]["/api/v1/incidents/{incident}/live"]["get"].is_object());
     let (status, health) = server.call(reqwest::Method::GET, "/api/v1/health", None, None).await;
     assert_eq!((status, health["status"].as_str()), (200, Some("ok")));

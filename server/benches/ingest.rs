@@ -15,28 +15,58 @@ use serde_json::json;
 const BATCH: u64 = 1000;
 
 fn ingest(c: &mut Criterion) {
-    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build().expect("runtime");
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .expect("runtime");
     let dir = tempfile::tempdir().expect("temp dir");
-    let mut config = Config { database: dir.path().join("bench.db"), ..Config::default() };
+    let mut config = Config {
+        database: dir.path().join("bench.db"),
+        ..Config::default()
+    };
     config.filter.particles = 64;
     config.limits.requests_per_second = 100_000;
     config.limits.burst = 100_000;
-    config.tokens = vec![TokenConfig { name: "admin".into(), role: Role::Admin, token: Some("bench".into()), sha256: None, responder: None, incident: None }];
+    config.tokens = vec![TokenConfig {
+        name: "admin".into(),
+        role: Role::Admin,
+        token: Some("bench".into()),
+        sha256: None,
+        responder: None,
+        incident: None,
+    }];
     let (base, http) = runtime.block_on(async {
         let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.expect("bind");
         let base = format!("http://{}", listener.local_addr().expect("addr"));
         tokio::spawn(lantern::serve(config, listener, std::future::pending()));
         let http = reqwest::Client::new();
         for _ in 0..100 {
-            if http.get(format!("{base}/readyz")).send().await.is_ok_and(|r| r.status().is_success()) {
+            if http
+                .get(format!("{base}/readyz"))
+                .send()
+                .await
+                .is_ok_and(|r| r.status().is_success())
+            {
                 break;
             }
             tokio::time::sleep(Duration::from_millis(50)).await;
         }
         let incident = json!({"name": "bench", "start": {"x": 0, "y": 0, "z": 0}});
-        let r = http.post(format!("{base}/api/v1/incidents")).bearer_auth("bench").json(&incident).send().await.expect("incident");
+        let r = http
+            .post(format!("{base}/api/v1/incidents"))
+            .bearer_auth("bench")
+            .json(&incident)
+            .send()
+            .await
+            .expect("incident");
         assert_eq!(r.status().as_u16(), 201);
-        let r = http.post(format!("{base}/api/v1/incidents/1/responders")).bearer_auth("bench").json(&json!({"id": "r1", "callsign": "B"})).send().await.expect("responder");
+        let r = http
+            .post(format!("{base}/api/v1/incidents/1/responders"))
+            .bearer_auth("bench")
+            .json(&json!({"id": "r1", "callsign": "B"}))
+            .send()
+            .await
+            .expect("responder");
         assert_eq!(r.status().as_u16(), 201);
         (base, http)
     });

@@ -94,11 +94,17 @@ impl Tokens {
         for (i, t) in tokens.iter().enumerate() {
             let digest = match (&t.token, &t.sha256) {
                 (Some(plain), _) => digest(plain),
-                (None, Some(hex)) => parse_hex_digest(hex)
-                    .ok_or_else(|| anyhow::anyhow!("tokens[{i}].sha256 is not 64 hex digits"))?,
+                (None, Some(hex)) => {
+                    parse_hex_digest(hex).ok_or_else(|| anyhow::anyhow!("tokens[{i}].sha256 is not 64 hex digits"))?
+                }
                 (None, None) => anyhow::bail!("tokens[{i}] has neither `token` nor `sha256`"),
             };
-            let caller = Caller { name: t.name.clone(), role: t.role, responder: t.responder.clone(), incident: t.incident };
+            let caller = Caller {
+                name: t.name.clone(),
+                role: t.role,
+                responder: t.responder.clone(),
+                incident: t.incident,
+            };
             by_digest.insert(digest, caller);
         }
         let per_second = NonZeroU32::new(limits.requests_per_second).unwrap_or(NonZeroU32::MIN);
@@ -115,7 +121,10 @@ impl Tokens {
             .ok_or_else(|| ApiError::unauthorized("the bearer token is not known".into()))?;
         if self.limiter.check_key(&caller.name).is_err() {
             metrics::counter!("lantern_rate_limited_total").increment(1);
-            return Err(ApiError::rate_limited(format!("token `{}` exceeded its request rate", caller.name)));
+            return Err(ApiError::rate_limited(format!(
+                "token `{}` exceeded its request rate",
+                caller.name
+            )));
         }
         Ok(caller.clone())
     }
@@ -146,7 +155,9 @@ fn presented_token(parts: &Parts) -> Option<String> {
         return value.strip_prefix("Bearer ").map(|t| t.trim().to_string());
     }
     let query = parts.uri.query()?;
-    query.split('&').find_map(|pair| pair.strip_prefix("token=").map(str::to_string))
+    query
+        .split('&')
+        .find_map(|pair| pair.strip_prefix("token=").map(str::to_string))
 }
 
 impl FromRequestParts<Arc<AppState>> for Caller {

@@ -27,14 +27,29 @@ pub struct CreateQuery {
 }
 
 fn slug(name: &str) -> String {
-    let s: String = name.chars().map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '-' }).collect();
+    let s: String = name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_lowercase()
+            } else {
+                '-'
+            }
+        })
+        .collect();
     let s = s.trim_matches('-').to_string();
     if s.is_empty() { "building".into() } else { s }
 }
 
 fn valid_id(id: &str) -> ApiResult<()> {
     let ok = !id.is_empty() && id.len() <= 64 && id.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
-    if ok { Ok(()) } else { Err(ApiError::bad_request(format!("building id `{id}`: use 1-64 of [A-Za-z0-9_-]"))) }
+    if ok {
+        Ok(())
+    } else {
+        Err(ApiError::bad_request(format!(
+            "building id `{id}`: use 1-64 of [A-Za-z0-9_-]"
+        )))
+    }
 }
 
 #[utoipa::path(post, path = "/api/v1/buildings", tag = "buildings",
@@ -47,38 +62,58 @@ pub async fn create(
     body: String,
 ) -> ApiResult<(StatusCode, Json<Value>)> {
     caller.require_operator()?;
-    let plan = floorplan::FloorPlan::from_geojson_str(&body).map_err(|e| ApiError::bad_request(format!("floor plan: {e}")))?;
+    let plan =
+        floorplan::FloorPlan::from_geojson_str(&body).map_err(|e| ApiError::bad_request(format!("floor plan: {e}")))?;
     let id = q.id.unwrap_or_else(|| slug(&plan.name));
     valid_id(&id)?;
     let levels = serde_json::to_string(&plan.levels).map_err(|e| ApiError::internal(e.to_string()))?;
-    let georef = plan.georef.as_ref().map(|g| serde_json::to_string(g).unwrap_or_default());
-    let inserted = sqlx::query("INSERT INTO buildings (id, name, plan, levels, georef, created_at) VALUES (?, ?, ?, ?, ?, ?)")
-        .bind(&id)
-        .bind(&plan.name)
-        .bind(&body)
-        .bind(levels)
-        .bind(georef)
-        .bind(now_ms())
-        .execute(&app.pool)
-        .await;
+    let georef = plan
+        .georef
+        .as_ref()
+        .map(|g| serde_json::to_string(g).unwrap_or_default());
+    let inserted =
+        sqlx::query("INSERT INTO buildings (id, name, plan, levels, georef, created_at) VALUES (?, ?, ?, ?, ?, ?)")
+            .bind(&id)
+            .bind(&plan.name)
+            .bind(&body)
+            .bind(levels)
+            .bind(georef)
+            .bind(now_ms())
+            .execute(&app.pool)
+            .await;
     if let Err(sqlx::Error::Database(e)) = &inserted
         && e.is_unique_violation()
     {
         return Err(ApiError::conflict(format!("building `{id}` exists")));
     }
     inserted?;
-    let job = app.jobs.create("prior", "waiting to build the prior from the plan").await?;
-    tokio::spawn(run_job(app.clone(), job, "building the prior from the plan", build_prior(app.clone(), id.clone(), plan, job)));
+    let job = app
+        .jobs
+        .create("prior", "waiting to build the prior from the plan")
+        .await?;
+    tokio::spawn(run_job(
+        app.clone(),
+        job,
+        "building the prior from the plan",
+        build_prior(app.clone(), id.clone(), plan, job),
+    ));
     Ok((StatusCode::CREATED, Json(json!({"id": id, "job": job}))))
 }
 
 /// The prior pipeline on a blocking thread, reporting progress, then the blob in SQLite.
-async fn build_prior(app: Arc<AppState>, building: String, plan: floorplan::FloorPlan, job: i64) -> Result<(String, Value), String> {
+async fn build_prior(
+    app: Arc<AppState>,
+    building: String,
+    plan: floorplan::FloorPlan,
+    job: i64,
+) -> Result<(String, Value), String> {
     let progress_app = app.clone();
     let built = tokio::task::spawn_blocking(move || {
         let cfg = prior::PriorConfig::default();
         let map = prior::build::build_from_plan(&plan, &cfg, &mut |f| progress_app.jobs.set_progress(job, f))?;
-        Ok::<_, prior::PriorError>(prior::format::write_prior(&prior::format::PriorFile::for_plan(&plan, map)))
+        Ok::<_, prior::PriorError>(prior::format::write_prior(&prior::format::PriorFile::for_plan(
+            &plan, map,
+        )))
     })
     .await
     .map_err(|e| format!("prior build panicked: {e}"))?
@@ -92,14 +127,23 @@ async fn build_prior(app: Arc<AppState>, building: String, plan: floorplan::Floo
         .await
         .map_err(|e| format!("storing the prior: {e}"))?;
     app.priors.forget(&building);
-    Ok((format!("prior of `{building}` built"), json!({"building": building, "prior": "plan", "bytes": bytes})))
+    Ok((
+        format!("prior of `{building}` built"),
+        json!({"building": building, "prior": "plan", "bytes": bytes}),
+    ))
 }
 
 async fn building_json(app: &AppState, row: &sqlx::sqlite::SqliteRow) -> ApiResult<Value> {
     let id: String = row.get("id");
     let levels: String = row.get("levels");
-    let priors = sqlx::query("SELECT kind FROM priors WHERE building = ? ORDER BY kind").bind(&id).fetch_all(&app.pool).await?;
-    let assets = sqlx::query("SELECT name FROM assets WHERE building = ? AND name = 'potree'").bind(&id).fetch_optional(&app.pool).await?;
+    let priors = sqlx::query("SELECT kind FROM priors WHERE building = ? ORDER BY kind")
+        .bind(&id)
+        .fetch_all(&app.pool)
+        .await?;
+    let assets = sqlx::query("SELECT name FROM assets WHERE building = ? AND name = 'potree'")
+        .bind(&id)
+        .fetch_optional(&app.pool)
+        .await?;
     Ok(json!({
         "id": id,
         "name": row.get::<String, _>("name"),
@@ -113,7 +157,9 @@ async fn building_json(app: &AppState, row: &sqlx::sqlite::SqliteRow) -> ApiResu
 #[utoipa::path(get, path = "/api/v1/buildings", tag = "buildings", responses((status = 200, description = "all buildings")))]
 pub async fn list(State(app): State<Arc<AppState>>, caller: Caller) -> ApiResult<Json<Vec<Value>>> {
     caller.require_reader()?;
-    let rows = sqlx::query("SELECT * FROM buildings ORDER BY id").fetch_all(&app.pool).await?;
+    let rows = sqlx::query("SELECT * FROM buildings ORDER BY id")
+        .fetch_all(&app.pool)
+        .await?;
     let mut out = Vec::with_capacity(rows.len());
     for row in &rows {
         out.push(building_json(&app, row).await?);
@@ -122,7 +168,10 @@ pub async fn list(State(app): State<Arc<AppState>>, caller: Caller) -> ApiResult
 }
 
 async fn building_row(app: &AppState, id: &str) -> ApiResult<sqlx::sqlite::SqliteRow> {
-    let row = sqlx::query("SELECT * FROM buildings WHERE id = ?").bind(id).fetch_optional(&app.pool).await?;
+    let row = sqlx::query("SELECT * FROM buildings WHERE id = ?")
+        .bind(id)
+        .fetch_optional(&app.pool)
+        .await?;
     row.ok_or_else(|| ApiError::not_found(format!("building `{id}` does not exist")))
 }
 
@@ -165,12 +214,25 @@ pub async fn prior_hexagons(
     Query(q): Query<HexagonQuery>,
 ) -> ApiResult<Json<Value>> {
     caller.require_reader()?;
-    let row = sqlx::query("SELECT data FROM priors WHERE building = ? AND kind = 'plan'").bind(&id).fetch_optional(&app.pool).await?;
+    let row = sqlx::query("SELECT data FROM priors WHERE building = ? AND kind = 'plan'")
+        .bind(&id)
+        .fetch_optional(&app.pool)
+        .await?;
     let row = row.ok_or_else(|| ApiError::not_found(format!("building `{id}` has no prior (yet)")))?;
-    let file = prior::format::read_prior(&row.get::<Vec<u8>, _>("data")).map_err(|e| ApiError::internal(format!("stored prior: {e}")))?;
-    let grid = file.map.grid.ok_or_else(|| ApiError::internal("stored prior has no grid".into()))?;
+    let file = prior::format::read_prior(&row.get::<Vec<u8>, _>("data"))
+        .map_err(|e| ApiError::internal(format!("stored prior: {e}")))?;
+    let grid = file
+        .map
+        .grid
+        .ok_or_else(|| ApiError::internal("stored prior has no grid".into()))?;
     // A prism belongs to the level whose floor is at or below its centre.
-    let level_of = |z: f64| file.levels.iter().filter(|(_, e)| *e <= z + 1e-6).max_by(|a, b| a.1.total_cmp(&b.1)).map(|(n, _)| *n);
+    let level_of = |z: f64| {
+        file.levels
+            .iter()
+            .filter(|(_, e)| *e <= z + 1e-6)
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(n, _)| *n)
+    };
     let mut hexagons: Vec<Value> = Vec::new();
     let mut prisms: Vec<_> = file.map.counters.iter().collect();
     prisms.sort_by_key(|(p, _)| (p.layer, p.r, p.q));
@@ -183,7 +245,9 @@ pub async fn prior_hexagons(
         }
         hexagons.push(json!({"q": p.q, "r": p.r, "layer": p.layer, "x": x, "y": y, "z": z, "counters": counters}));
     }
-    Ok(Json(json!({"radius": grid.radius, "layer_height": grid.layer_height, "hexagons": hexagons})))
+    Ok(Json(
+        json!({"radius": grid.radius, "layer_height": grid.layer_height, "hexagons": hexagons}),
+    ))
 }
 
 #[derive(Deserialize)]
@@ -206,20 +270,30 @@ pub async fn upload_pointcloud(
     building_row(&app, &id).await?;
     let format = q.format.to_ascii_lowercase();
     if !["las", "laz", "ply", "e57", "xyz"].contains(&format.as_str()) {
-        return Err(ApiError::bad_request(format!("query `format` = `{}`: expected las, laz, ply, e57 or xyz", q.format)));
+        return Err(ApiError::bad_request(format!(
+            "query `format` = `{}`: expected las, laz, ply, e57 or xyz",
+            q.format
+        )));
     }
     let dir = app.config.data_dir.join(&id);
-    tokio::fs::create_dir_all(&dir).await.map_err(|e| ApiError::internal(format!("creating {}: {e}", dir.display())))?;
+    tokio::fs::create_dir_all(&dir)
+        .await
+        .map_err(|e| ApiError::internal(format!("creating {}: {e}", dir.display())))?;
     let path = dir.join(format!("upload.{format}"));
     let bytes = stream_to_file(body, &path).await?;
-    sqlx::query("INSERT OR REPLACE INTO assets (building, name, path, bytes, created_at) VALUES (?, 'upload', ?, ?, ?)")
-        .bind(&id)
-        .bind(path.display().to_string())
-        .bind(bytes as i64)
-        .bind(now_ms())
-        .execute(&app.pool)
+    sqlx::query(
+        "INSERT OR REPLACE INTO assets (building, name, path, bytes, created_at) VALUES (?, 'upload', ?, ?, ?)",
+    )
+    .bind(&id)
+    .bind(path.display().to_string())
+    .bind(bytes as i64)
+    .bind(now_ms())
+    .execute(&app.pool)
+    .await?;
+    let job = app
+        .jobs
+        .create("pointcloud", "waiting to process the point cloud")
         .await?;
-    let job = app.jobs.create("pointcloud", "waiting to process the point cloud").await?;
     let potree_dir = dir.join("potree");
     let work = crate::pointcloud::process(app.clone(), id.clone(), path, format, potree_dir, job);
     tokio::spawn(run_job(app.clone(), job, "processing the point cloud", work));
@@ -233,7 +307,11 @@ async fn stream_to_file(body: Body, path: &std::path::Path) -> ApiResult<u64> {
     let mut file = tokio::fs::File::create(&partial).await.map_err(io)?;
     let mut stream = body.into_data_stream();
     let mut bytes = 0u64;
-    while let Some(chunk) = stream.try_next().await.map_err(|e| ApiError::bad_request(format!("upload interrupted: {e}")))? {
+    while let Some(chunk) = stream
+        .try_next()
+        .await
+        .map_err(|e| ApiError::bad_request(format!("upload interrupted: {e}")))?
+    {
         file.write_all(&chunk).await.map_err(io)?;
         bytes += chunk.len() as u64;
     }
@@ -254,12 +332,16 @@ pub async fn pointcloud_file(
 ) -> ApiResult<Response> {
     caller.require_reader()?;
     if !["metadata.json", "hierarchy.bin", "octree.bin"].contains(&file.as_str()) {
-        return Err(ApiError::not_found(format!("`{file}`: expected metadata.json, hierarchy.bin or octree.bin")));
+        return Err(ApiError::not_found(format!(
+            "`{file}`: expected metadata.json, hierarchy.bin or octree.bin"
+        )));
     }
     valid_id(&id)?;
     let path = app.config.data_dir.join(&id).join("potree").join(&file);
     if !path.exists() {
-        return Err(ApiError::not_found(format!("building `{id}` has no point-cloud octree (yet)")));
+        return Err(ApiError::not_found(format!(
+            "building `{id}` has no point-cloud octree (yet)"
+        )));
     }
     use tower::ServiceExt;
     let served = tower_http::services::ServeFile::new(path).oneshot(request).await;

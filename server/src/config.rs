@@ -136,19 +136,32 @@ impl Default for Config {
 
 impl Default for Limits {
     fn default() -> Self {
-        Limits { body_bytes: 16 << 20, batch_messages: 10_000, requests_per_second: 50, burst: 200 }
+        Limits {
+            body_bytes: 16 << 20,
+            batch_messages: 10_000,
+            requests_per_second: 50,
+            burst: 200,
+        }
     }
 }
 
 impl Default for Trackers {
     fn default() -> Self {
-        Trackers { queue: 1024, map_sharing: false, map_sharing_weight: 1.0 }
+        Trackers {
+            queue: 1024,
+            map_sharing: false,
+            map_sharing_weight: 1.0,
+        }
     }
 }
 
 impl Default for Live {
     fn default() -> Self {
-        Live { channel: 256, trail: 60, send_timeout_ms: 5_000 }
+        Live {
+            channel: 256,
+            trail: 60,
+            send_timeout_ms: 5_000,
+        }
     }
 }
 
@@ -180,7 +193,10 @@ impl Config {
         anyhow::ensure!(self.trackers.queue > 0, "trackers.queue must be > 0");
         anyhow::ensure!(self.live.channel > 0, "live.channel must be > 0");
         anyhow::ensure!(self.filter.particles > 0, "filter.particles must be > 0");
-        anyhow::ensure!(self.limits.requests_per_second > 0, "limits.requests_per_second must be > 0");
+        anyhow::ensure!(
+            self.limits.requests_per_second > 0,
+            "limits.requests_per_second must be > 0"
+        );
         Ok(())
     }
 }

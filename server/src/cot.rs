@@ -53,7 +53,11 @@ fn iso(ms: i64) -> String {
 }
 
 fn escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;").replace('\'', "&apos;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+        .replace('\'', "&apos;")
 }
 
 /// The `<event>` element (no XML declaration), valid for `stale_s` seconds.
@@ -98,7 +102,12 @@ mod tests {
     use super::*;
 
     fn origin() -> GeoReference {
-        GeoReference { lat: 48.0833, lon: 11.2789, height: 600.0, rotation_deg: 0.0 }
+        GeoReference {
+            lat: 48.0833,
+            lon: 11.2789,
+            height: 600.0,
+            rotation_deg: 0.0,
+        }
     }
 
     #[test]
@@ -112,7 +121,10 @@ mod tests {
 
     #[test]
     fn rotation_turns_building_x_to_north() {
-        let g = GeoReference { rotation_deg: 90.0, ..origin() };
+        let g = GeoReference {
+            rotation_deg: 90.0,
+            ..origin()
+        };
         let (lat, lon, _) = to_wgs84(&g, 100.0, 0.0, 0.0);
         assert!(lat > 48.0833 + 0.0008 && (lon - 11.2789).abs() < 1e-9);
         assert!((course_deg(&g, 0.0) - 0.0).abs() < 1e-9);

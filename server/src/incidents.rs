@@ -37,7 +37,9 @@ impl WirePose {
     fn check(&self, field: &str) -> ApiResult<StartPose> {
         for (name, v) in [("x", self.x), ("y", self.y), ("z", self.z), ("heading", self.heading)] {
             if !v.is_finite() {
-                return Err(ApiError::bad_request(format!("`{field}.{name}` is not a finite number")));
+                return Err(ApiError::bad_request(format!(
+                    "`{field}.{name}` is not a finite number"
+                )));
             }
         }
         Ok(StartPose {
@@ -71,21 +73,33 @@ fn parse<T: serde::de::DeserializeOwned>(body: &str, what: &str) -> ApiResult<T>
 
 #[utoipa::path(post, path = "/api/v1/incidents", tag = "incidents", request_body = NewIncident,
     responses((status = 201, description = "`{\"id\"}`"), (status = 400, description = "invalid, naming the field")))]
-pub async fn create(State(app): State<Arc<AppState>>, caller: Caller, body: String) -> ApiResult<(StatusCode, Json<Value>)> {
+pub async fn create(
+    State(app): State<Arc<AppState>>,
+    caller: Caller,
+    body: String,
+) -> ApiResult<(StatusCode, Json<Value>)> {
     caller.require_operator()?;
     let new: NewIncident = parse(&body, "incident")?;
     let start = new.start.check("start")?;
     if let Some(b) = &new.building {
-        crate::buildings::load_plan(&app, b).await.map_err(|_| ApiError::bad_request(format!("`building`: building `{b}` does not exist")))?;
+        crate::buildings::load_plan(&app, b)
+            .await
+            .map_err(|_| ApiError::bad_request(format!("`building`: building `{b}` does not exist")))?;
     }
-    let row = sqlx::query("INSERT INTO incidents (name, building, start, georef, created_at) VALUES (?, ?, ?, ?, ?) RETURNING id")
-        .bind(&new.name)
-        .bind(&new.building)
-        .bind(serde_json::to_string(&start).unwrap_or_default())
-        .bind(new.georef.as_ref().map(|g| serde_json::to_string(g).unwrap_or_default()))
-        .bind(now_ms())
-        .fetch_one(&app.pool)
-        .await?;
+    let row = sqlx::query(
+        "INSERT INTO incidents (name, building, start, georef, created_at) VALUES (?, ?, ?, ?, ?) RETURNING id",
+    )
+    .bind(&new.name)
+    .bind(&new.building)
+    .bind(serde_json::to_string(&start).unwrap_or_default())
+    .bind(
+        new.georef
+            .as_ref()
+            .map(|g| serde_json::to_string(g).unwrap_or_default()),
+    )
+    .bind(now_ms())
+    .fetch_one(&app.pool)
+    .await?;
     let id: i64 = row.get(0);
     app.hubs.get(id);
     Ok((StatusCode::CREATED, Json(json!({"id": id}))))
@@ -106,7 +120,9 @@ fn incident_json(row: &sqlx::sqlite::SqliteRow) -> Value {
 #[utoipa::path(get, path = "/api/v1/incidents", tag = "incidents", responses((status = 200, description = "all incidents")))]
 pub async fn list(State(app): State<Arc<AppState>>, caller: Caller) -> ApiResult<Json<Vec<Value>>> {
     caller.require_reader()?;
-    let rows = sqlx::query("SELECT * FROM incidents ORDER BY id").fetch_all(&app.pool).await?;
+    let rows = sqlx::query("SELECT * FROM incidents ORDER BY id")
+        .fetch_all(&app.pool)
+        .await?;
     Ok(Json(rows.iter().map(incident_json).collect()))
 }
 
@@ -114,8 +130,12 @@ pub async fn list(State(app): State<Arc<AppState>>, caller: Caller) -> ApiResult
     responses((status = 200, description = "the incident"), (status = 404, description = "no such incident")))]
 pub async fn get(State(app): State<Arc<AppState>>, caller: Caller, Path(id): Path<i64>) -> ApiResult<Json<Value>> {
     caller.require_reader()?;
-    let row = sqlx::query("SELECT * FROM incidents WHERE id = ?").bind(id).fetch_optional(&app.pool).await?;
-    row.map(|r| Json(incident_json(&r))).ok_or_else(|| ApiError::not_found(format!("incident {id} does not exist")))
+    let row = sqlx::query("SELECT * FROM incidents WHERE id = ?")
+        .bind(id)
+        .fetch_optional(&app.pool)
+        .await?;
+    row.map(|r| Json(incident_json(&r)))
+        .ok_or_else(|| ApiError::not_found(format!("incident {id} does not exist")))
 }
 
 #[derive(Deserialize, utoipa::ToSchema)]
@@ -147,29 +167,49 @@ pub async fn create_responder(
 ) -> ApiResult<(StatusCode, Json<Value>)> {
     caller.require_operator()?;
     let new: NewResponder = parse(&body, "responder")?;
-    let id_ok = !new.id.is_empty() && new.id.len() <= 64 && new.id.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c));
+    let id_ok = !new.id.is_empty()
+        && new.id.len() <= 64
+        && new.id.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c));
     if !id_ok {
-        return Err(ApiError::bad_request(format!("`id` = `{}`: use 1-64 of [A-Za-z0-9._-]", new.id)));
+        return Err(ApiError::bad_request(format!(
+            "`id` = `{}`: use 1-64 of [A-Za-z0-9._-]",
+            new.id
+        )));
     }
     if !["mtw", "mti600"].contains(&new.grade.as_str()) {
-        return Err(ApiError::bad_request(format!("`grade` = `{}`: expected mtw or mti600", new.grade)));
+        return Err(ApiError::bad_request(format!(
+            "`grade` = `{}`: expected mtw or mti600",
+            new.grade
+        )));
     }
     let start = responder_start(&app, incident, &new).await?;
-    let meta = ResponderMeta { incident, id: new.id, callsign: new.callsign, team: new.team, grade: new.grade, start };
-    let inserted = sqlx::query("INSERT INTO responders (incident, id, callsign, team, grade, start, created_at) VALUES (?, ?, ?, ?, ?, ?, ?)")
-        .bind(incident)
-        .bind(&meta.id)
-        .bind(&meta.callsign)
-        .bind(&meta.team)
-        .bind(&meta.grade)
-        .bind(serde_json::to_string(&meta.start).unwrap_or_default())
-        .bind(now_ms())
-        .execute(&app.pool)
-        .await;
+    let meta = ResponderMeta {
+        incident,
+        id: new.id,
+        callsign: new.callsign,
+        team: new.team,
+        grade: new.grade,
+        start,
+    };
+    let inserted = sqlx::query(
+        "INSERT INTO responders (incident, id, callsign, team, grade, start, created_at) VALUES (?, ?, ?, ?, ?, ?, ?)",
+    )
+    .bind(incident)
+    .bind(&meta.id)
+    .bind(&meta.callsign)
+    .bind(&meta.team)
+    .bind(&meta.grade)
+    .bind(serde_json::to_string(&meta.start).unwrap_or_default())
+    .bind(now_ms())
+    .execute(&app.pool)
+    .await;
     if let Err(sqlx::Error::Database(e)) = &inserted
         && e.is_unique_violation()
     {
-        return Err(ApiError::conflict(format!("responder `{}` exists in incident {incident}", meta.id)));
+        return Err(ApiError::conflict(format!(
+            "responder `{}` exists in incident {incident}",
+            meta.id
+        )));
     }
     inserted?;
     app.hubs.get(incident).register(&meta);
@@ -178,21 +218,32 @@ pub async fn create_responder(
 
 /// The start pose: given, or a named entry point of the plan, or the incident's default.
 async fn responder_start(app: &AppState, incident: i64, new: &NewResponder) -> ApiResult<StartPose> {
-    let row = sqlx::query("SELECT start, building FROM incidents WHERE id = ?").bind(incident).fetch_optional(&app.pool).await?;
+    let row = sqlx::query("SELECT start, building FROM incidents WHERE id = ?")
+        .bind(incident)
+        .fetch_optional(&app.pool)
+        .await?;
     let row = row.ok_or_else(|| ApiError::not_found(format!("incident {incident} does not exist")))?;
-    let default: StartPose = serde_json::from_str(&row.get::<String, _>("start")).map_err(|e| ApiError::internal(e.to_string()))?;
+    let default: StartPose =
+        serde_json::from_str(&row.get::<String, _>("start")).map_err(|e| ApiError::internal(e.to_string()))?;
     match (&new.start, &new.entry) {
         (Some(_), Some(_)) => Err(ApiError::bad_request("give `start` or `entry`, not both".into())),
         (Some(pose), None) => pose.check("start"),
         (None, Some(entry)) => {
             let building: Option<String> = row.get("building");
-            let building = building.ok_or_else(|| ApiError::bad_request(format!("`entry` = `{entry}`: the incident has no building")))?;
+            let building = building
+                .ok_or_else(|| ApiError::bad_request(format!("`entry` = `{entry}`: the incident has no building")))?;
             let plan = crate::buildings::load_plan(app, &building).await?;
-            let (level, [x, y]) = plan
-                .gtp(entry)
-                .ok_or_else(|| ApiError::bad_request(format!("`entry` = `{entry}`: no such point in building `{building}`")))?;
+            let (level, [x, y]) = plan.gtp(entry).ok_or_else(|| {
+                ApiError::bad_request(format!("`entry` = `{entry}`: no such point in building `{building}`"))
+            })?;
             let z = plan.level_z(level).unwrap_or(default.z);
-            Ok(StartPose { x, y, z, level, ..default })
+            Ok(StartPose {
+                x,
+                y,
+                z,
+                level,
+                ..default
+            })
         }
         (None, None) => Ok(default),
     }
@@ -200,7 +251,11 @@ async fn responder_start(app: &AppState, incident: i64, new: &NewResponder) -> A
 
 #[utoipa::path(get, path = "/api/v1/incidents/{incident}/responders", tag = "incidents", params(("incident" = i64, Path)),
     responses((status = 200, description = "the responders")))]
-pub async fn list_responders(State(app): State<Arc<AppState>>, caller: Caller, Path(incident): Path<i64>) -> ApiResult<Json<Vec<Value>>> {
+pub async fn list_responders(
+    State(app): State<Arc<AppState>>,
+    caller: Caller,
+    Path(incident): Path<i64>,
+) -> ApiResult<Json<Vec<Value>>> {
     caller.require_reader()?;
     registry::incident_exists(&app, incident).await?;
     let all = registry::responders(&app, Some(incident)).await?;

@@ -77,26 +77,42 @@ pub async fn post_messages(
     metrics::counter!("lantern_messages_total").increment(accepted.len() as u64);
     metrics::counter!("lantern_messages_duplicate_total").increment(reply.duplicates as u64);
     if !accepted.is_empty() {
-        tracker.send(Command::Fuse(accepted)).await.map_err(|e| ApiError::unavailable(e.to_string()))?;
+        tracker
+            .send(Command::Fuse(accepted))
+            .await
+            .map_err(|e| ApiError::unavailable(e.to_string()))?;
     }
     Ok(Json(reply))
 }
 
 /// One object or an array of objects; every problem names the message index and the field.
 fn parse(body: &[u8], limit: usize) -> ApiResult<Vec<NavShoeMessage>> {
-    let value: Value = serde_json::from_slice(body).map_err(|e| ApiError::bad_request(format!("body is not JSON: {e}")))?;
+    let value: Value =
+        serde_json::from_slice(body).map_err(|e| ApiError::bad_request(format!("body is not JSON: {e}")))?;
     let (items, batch) = match value {
         Value::Array(items) => (items, true),
         Value::Object(_) => (vec![value], false),
-        _ => return Err(ApiError::bad_request("body must be a message object or an array of messages".into())),
+        _ => {
+            return Err(ApiError::bad_request(
+                "body must be a message object or an array of messages".into(),
+            ));
+        }
     };
     if items.len() > limit {
-        return Err(ApiError::too_large(format!("batch of {} messages exceeds the limit of {limit}", items.len())));
+        return Err(ApiError::too_large(format!(
+            "batch of {} messages exceeds the limit of {limit}",
+            items.len()
+        )));
     }
     let mut messages = Vec::with_capacity(items.len());
     for (i, item) in items.into_iter().enumerate() {
-        let at = if batch { format!("message[{i}]") } else { "message".to_string() };
-        let wire: WireMessage = serde_json::from_value(item).map_err(|e| ApiError::bad_request(format!("{at}: {e}")))?;
+        let at = if batch {
+            format!("message[{i}]")
+        } else {
+            "message".to_string()
+        };
+        let wire: WireMessage =
+            serde_json::from_value(item).map_err(|e| ApiError::bad_request(format!("{at}: {e}")))?;
         let message = NavShoeMessage {
             seq: wire.seq,
             t: wire.t,
@@ -162,7 +178,10 @@ async fn store(
     let mut accepted: Vec<StoredMessage> = Vec::with_capacity(new_seqs.len());
     for m in messages {
         if new_seqs.remove(&m.seq) {
-            accepted.push(StoredMessage { message: m.clone(), received_at });
+            accepted.push(StoredMessage {
+                message: m.clone(),
+                received_at,
+            });
         }
     }
     Ok(accepted)

@@ -38,7 +38,10 @@ pub struct Jobs {
 
 impl Jobs {
     pub fn new(pool: sqlx::SqlitePool) -> Jobs {
-        Jobs { pool, progress: Mutex::new(HashMap::new()) }
+        Jobs {
+            pool,
+            progress: Mutex::new(HashMap::new()),
+        }
     }
 
     /// Jobs cut off by a stop are not silently "running" forever.
@@ -75,7 +78,10 @@ impl Jobs {
 
     /// Progress from a pipeline callback (any thread); not written to the database.
     pub fn set_progress(&self, id: i64, fraction: f64) {
-        self.progress.lock().expect("job progress lock").insert(id, fraction.clamp(0.0, 1.0));
+        self.progress
+            .lock()
+            .expect("job progress lock")
+            .insert(id, fraction.clamp(0.0, 1.0));
     }
 
     pub async fn done(&self, id: i64, message: &str, result: Value) -> sqlx::Result<()> {
@@ -83,11 +89,24 @@ impl Jobs {
     }
 
     pub async fn failed(&self, id: i64, message: &str) -> sqlx::Result<()> {
-        let progress = self.progress.lock().expect("job progress lock").get(&id).copied().unwrap_or(0.0);
+        let progress = self
+            .progress
+            .lock()
+            .expect("job progress lock")
+            .get(&id)
+            .copied()
+            .unwrap_or(0.0);
         self.finish(id, "failed", progress, message, None).await
     }
 
-    async fn finish(&self, id: i64, state: &str, progress: f64, message: &str, result: Option<Value>) -> sqlx::Result<()> {
+    async fn finish(
+        &self,
+        id: i64,
+        state: &str,
+        progress: f64,
+        message: &str,
+        result: Option<Value>,
+    ) -> sqlx::Result<()> {
         sqlx::query("UPDATE jobs SET state = ?, progress = ?, message = ?, result = ?, updated_at = ? WHERE id = ?")
             .bind(state)
             .bind(progress)
@@ -102,7 +121,10 @@ impl Jobs {
     }
 
     pub async fn get(&self, id: i64) -> ApiResult<JobView> {
-        let row = sqlx::query("SELECT * FROM jobs WHERE id = ?").bind(id).fetch_optional(&self.pool).await?;
+        let row = sqlx::query("SELECT * FROM jobs WHERE id = ?")
+            .bind(id)
+            .fetch_optional(&self.pool)
+            .await?;
         let row = row.ok_or_else(|| ApiError::not_found(format!("job {id} does not exist")))?;
         let state: String = row.get("state");
         let live = self.progress.lock().expect("job progress lock").get(&id).copied();
@@ -141,7 +163,11 @@ where
 
 #[utoipa::path(get, path = "/api/v1/jobs/{job}", tag = "jobs", params(("job" = i64, Path)),
     responses((status = 200, body = JobView), (status = 404, description = "no such job")))]
-pub async fn get_job(State(app): State<Arc<AppState>>, caller: Caller, Path(job): Path<i64>) -> ApiResult<Json<JobView>> {
+pub async fn get_job(
+    State(app): State<Arc<AppState>>,
+    caller: Caller,
+    Path(job): Path<i64>,
+) -> ApiResult<Json<JobView>> {
     caller.require_reader()?;
     Ok(Json(app.jobs.get(job).await?))
 }

@@ -66,18 +66,39 @@ pub fn router(app: Arc<AppState>) -> Router {
         .route("/api/v1/buildings", post(buildings::create).get(buildings::list))
         .route("/api/v1/buildings/{building}", get(buildings::get))
         .route("/api/v1/buildings/{building}/plan", get(buildings::plan))
-        .route("/api/v1/buildings/{building}/prior/hexagons", get(buildings::prior_hexagons))
-        .route("/api/v1/buildings/{building}/pointcloud", put(buildings::upload_pointcloud))
-        .route("/api/v1/buildings/{building}/pointcloud/{file}", get(buildings::pointcloud_file))
+        .route(
+            "/api/v1/buildings/{building}/prior/hexagons",
+            get(buildings::prior_hexagons),
+        )
+        .route(
+            "/api/v1/buildings/{building}/pointcloud",
+            put(buildings::upload_pointcloud),
+        )
+        .route(
+            "/api/v1/buildings/{building}/pointcloud/{file}",
+            get(buildings::pointcloud_file),
+        )
         .route("/api/v1/jobs/{job}", get(jobs::get_job))
         .route("/api/v1/incidents", post(incidents::create).get(incidents::list))
         .route("/api/v1/incidents/{incident}", get(incidents::get))
-        .route("/api/v1/incidents/{incident}/responders", post(incidents::create_responder).get(incidents::list_responders))
-        .route("/api/v1/incidents/{incident}/responders/{responder}/messages", post(ingest::post_messages))
-        .route("/api/v1/incidents/{incident}/responders/{responder}/path", get(reads::path))
+        .route(
+            "/api/v1/incidents/{incident}/responders",
+            post(incidents::create_responder).get(incidents::list_responders),
+        )
+        .route(
+            "/api/v1/incidents/{incident}/responders/{responder}/messages",
+            post(ingest::post_messages),
+        )
+        .route(
+            "/api/v1/incidents/{incident}/responders/{responder}/path",
+            get(reads::path),
+        )
         .route("/api/v1/incidents/{incident}/positions", get(reads::positions))
         .route("/api/v1/incidents/{incident}/trails", get(reads::trails))
-        .route("/api/v1/incidents/{incident}/export.geojson", get(reads::export_geojson))
+        .route(
+            "/api/v1/incidents/{incident}/export.geojson",
+            get(reads::export_geojson),
+        )
         .route("/api/v1/incidents/{incident}/export.csv", get(reads::export_csv))
         .route("/api/v1/incidents/{incident}/cot", get(reads::export_cot))
         .route("/api/v1/incidents/{incident}/live", get(live::websocket));
@@ -89,12 +110,21 @@ pub fn router(app: Arc<AppState>) -> Router {
 }
 
 /// Runs the service on `listener` until `shutdown` resolves, then drains and returns.
-pub async fn serve(config: Config, listener: TcpListener, shutdown: impl Future<Output = ()> + Send + 'static) -> anyhow::Result<()> {
+pub async fn serve(
+    config: Config,
+    listener: TcpListener,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) -> anyhow::Result<()> {
     let pool = db::open(&config.database).await?;
     // The estimate writer, fed by every tracker; bounded, so a slow disk slows the trackers.
     let (writer_tx, writer_rx) = mpsc::channel(8192);
     let writer = tokio::spawn(tracker::write_estimates(pool.clone(), writer_rx));
-    let app = Arc::new(AppState::new(config.clone(), pool.clone(), observe::recorder(), writer_tx)?);
+    let app = Arc::new(AppState::new(
+        config.clone(),
+        pool.clone(),
+        observe::recorder(),
+        writer_tx,
+    )?);
     app.jobs.fail_interrupted().await?;
 
     // Trackers rebuilt from the stored messages before the first new one is taken.
@@ -103,7 +133,10 @@ pub async fn serve(config: Config, listener: TcpListener, shutdown: impl Future<
     tracing::info!(replayed, "stored messages handed to the trackers");
 
     let (stop_tx, stop_rx) = watch::channel(false);
-    let tak = config.tak.clone().map(|t| tokio::spawn(tak::push(app.clone(), t, stop_rx)));
+    let tak = config
+        .tak
+        .clone()
+        .map(|t| tokio::spawn(tak::push(app.clone(), t, stop_rx)));
 
     let service = router(app.clone()).into_make_service_with_connect_info::<SocketAddr>();
     axum::serve(listener, service).with_graceful_shutdown(shutdown).await?;
@@ -149,8 +182,14 @@ pub async fn stop_signal() {
 /// Logs to stderr, as text or JSON lines; `RUST_LOG` filters (default `info`).
 pub fn init_logging(json: bool) {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info,sqlx=warn".into());
-    let builder = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr);
-    let _ = if json { builder.json().try_init() } else { builder.try_init() };
+    let builder = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr);
+    let _ = if json {
+        builder.json().try_init()
+    } else {
+        builder.try_init()
+    };
 }
 
 /// `lantern serve`: binds, prints the address, serves until Ctrl-C or SIGTERM.

@@ -76,13 +76,20 @@ pub struct IncidentHub {
 impl IncidentHub {
     fn new(incident: i64, channel: usize, trail: usize) -> IncidentHub {
         let (updates, _) = broadcast::channel(channel);
-        IncidentHub { incident, updates, states: RwLock::new(BTreeMap::new()), trail }
+        IncidentHub {
+            incident,
+            updates,
+            states: RwLock::new(BTreeMap::new()),
+            trail,
+        }
     }
 
     /// Adds a responder at its start pose (no-op if it is there).
     pub fn register(&self, meta: &ResponderMeta) {
         let mut states = self.states.write().expect("live states lock");
-        states.entry(meta.id.clone()).or_insert_with(|| ResponderState::at_start(meta));
+        states
+            .entry(meta.id.clone())
+            .or_insert_with(|| ResponderState::at_start(meta));
     }
 
     /// Records a fused estimate and sends the update to every client (never waits).
@@ -104,7 +111,12 @@ impl IncidentHub {
 
     /// Every responder's current state, by id.
     pub fn states(&self) -> Vec<ResponderState> {
-        self.states.read().expect("live states lock").values().cloned().collect()
+        self.states
+            .read()
+            .expect("live states lock")
+            .values()
+            .cloned()
+            .collect()
     }
 
     pub fn snapshot_frame(&self) -> Utf8Bytes {
@@ -122,12 +134,18 @@ pub struct Hubs {
 
 impl Hubs {
     pub fn new(channel: usize, trail: usize) -> Hubs {
-        Hubs { hubs: Mutex::new(HashMap::new()), channel, trail }
+        Hubs {
+            hubs: Mutex::new(HashMap::new()),
+            channel,
+            trail,
+        }
     }
 
     pub fn get(&self, incident: i64) -> Arc<IncidentHub> {
         let mut hubs = self.hubs.lock().expect("hubs lock");
-        hubs.entry(incident).or_insert_with(|| Arc::new(IncidentHub::new(incident, self.channel, self.trail))).clone()
+        hubs.entry(incident)
+            .or_insert_with(|| Arc::new(IncidentHub::new(incident, self.channel, self.trail)))
+            .clone()
     }
 
     pub fn all(&self) -> Vec<Arc<IncidentHub>> {
@@ -165,7 +183,10 @@ async fn follow(mut socket: WebSocket, hub: Arc<IncidentHub>, timeout: Duration)
             Ok(Err(_)) => break,
             Err(_) => {
                 metrics::counter!("lantern_live_dropped_total").increment(1);
-                tracing::info!(incident = hub.incident, "live client did not read for {timeout:?}: disconnected");
+                tracing::info!(
+                    incident = hub.incident,
+                    "live client did not read for {timeout:?}: disconnected"
+                );
                 break;
             }
         }

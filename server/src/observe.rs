@@ -45,31 +45,59 @@ pub async fn ready(State(app): State<Arc<AppState>>) -> Response {
 }
 
 pub async fn metrics(State(app): State<Arc<AppState>>) -> Response {
-    ([(header::CONTENT_TYPE, "text/plain; version=0.0.4")], app.metrics.render()).into_response()
+    (
+        [(header::CONTENT_TYPE, "text/plain; version=0.0.4")],
+        app.metrics.render(),
+    )
+        .into_response()
 }
 
 #[derive(OpenApi)]
 #[openapi(
-    info(title = "Lantern operations-centre API", description = "See docs/api.md. Bearer tokens; roles field, commander, operator, admin."),
+    info(
+        title = "Lantern operations-centre API",
+        description = "See docs/api.md. Bearer tokens; roles field, commander, operator, admin."
+    ),
     paths(
         health,
-        crate::buildings::create, crate::buildings::list, crate::buildings::get, crate::buildings::plan,
-        crate::buildings::prior_hexagons, crate::buildings::upload_pointcloud, crate::buildings::pointcloud_file,
+        crate::buildings::create,
+        crate::buildings::list,
+        crate::buildings::get,
+        crate::buildings::plan,
+        crate::buildings::prior_hexagons,
+        crate::buildings::upload_pointcloud,
+        crate::buildings::pointcloud_file,
         crate::jobs::get_job,
-        crate::incidents::create, crate::incidents::list, crate::incidents::get,
-        crate::incidents::create_responder, crate::incidents::list_responders,
+        crate::incidents::create,
+        crate::incidents::list,
+        crate::incidents::get,
+        crate::incidents::create_responder,
+        crate::incidents::list_responders,
         crate::ingest::post_messages,
-        crate::reads::positions, crate::reads::trails, crate::reads::path,
-        crate::reads::export_geojson, crate::reads::export_csv, crate::reads::export_cot,
+        crate::reads::positions,
+        crate::reads::trails,
+        crate::reads::path,
+        crate::reads::export_geojson,
+        crate::reads::export_csv,
+        crate::reads::export_cot,
         crate::live::websocket,
     ),
-    components(schemas(crate::ingest::IngestReply, crate::jobs::JobView, crate::incidents::NewIncident,
-        crate::incidents::NewResponder, crate::incidents::WirePose))
+    components(schemas(
+        crate::ingest::IngestReply,
+        crate::jobs::JobView,
+        crate::incidents::NewIncident,
+        crate::incidents::NewResponder,
+        crate::incidents::WirePose
+    ))
 )]
 pub struct ApiDoc;
 
 pub async fn openapi() -> Response {
-    ([(header::CONTENT_TYPE, "application/json")], ApiDoc::openapi().to_json().unwrap_or_default()).into_response()
+    (
+        [(header::CONTENT_TYPE, "application/json")],
+        ApiDoc::openapi().to_json().unwrap_or_default(),
+    )
+        .into_response()
 }
 
 /// Wraps non-JSON error responses (axum's rejections, unknown routes) in our error body.
@@ -84,7 +112,9 @@ pub async fn json_errors(response: Response) -> Response {
         return response;
     }
     let (_, body) = response.into_parts();
-    let text = axum::body::to_bytes(Body::new(body), 64 << 10).await.unwrap_or_default();
+    let text = axum::body::to_bytes(Body::new(body), 64 << 10)
+        .await
+        .unwrap_or_default();
     let text = String::from_utf8_lossy(&text).trim().to_string();
     let code = match status {
         StatusCode::NOT_FOUND => "not_found",
@@ -94,6 +124,11 @@ pub async fn json_errors(response: Response) -> Response {
         s if s.is_server_error() => "internal",
         _ => "bad_request",
     };
-    let message = if text.is_empty() { status.canonical_reason().unwrap_or("error").to_string() } else { text };
+    let reason = status.canonical_reason().unwrap_or("error");
+    let message = match (status, text.is_empty()) {
+        (StatusCode::PAYLOAD_TOO_LARGE, _) => format!("request body too large: {text}"),
+        (_, true) => reason.to_string(),
+        (_, false) => text,
+    };
     ApiError::new(status, code, message).into_response()
 }

@@ -23,24 +23,37 @@ pub async fn process(
     let dir = out_dir.clone();
     let name = building.clone();
     let summary = tokio::task::spawn_blocking(move || {
-        let options = pointcloud::ReadOptions { format: pointcloud_format(&format), ..Default::default() };
+        let options = pointcloud::ReadOptions {
+            format: pointcloud_format(&format),
+            ..Default::default()
+        };
         let mut cloud = pointcloud::open(&upload, &options).map_err(|e| format!("reading the point cloud: {e}"))?;
-        let potree_options = potree::Options { name, ..Default::default() };
-        potree::convert_source(&mut cloud, &dir, &potree_options, |p| progress_app.jobs.set_progress(job, p.fraction()))
-            .map_err(|e| format!("Potree conversion: {e}"))
+        let potree_options = potree::Options {
+            name,
+            ..Default::default()
+        };
+        potree::convert_source(&mut cloud, &dir, &potree_options, |p| {
+            progress_app.jobs.set_progress(job, p.fraction())
+        })
+        .map_err(|e| format!("Potree conversion: {e}"))
     })
     .await
     .map_err(|e| format!("point-cloud job panicked: {e}"))??;
-    sqlx::query("INSERT OR REPLACE INTO assets (building, name, path, bytes, created_at) VALUES (?, 'potree', ?, ?, ?)")
-        .bind(&building)
-        .bind(out_dir.display().to_string())
-        .bind((summary.octree_bytes + summary.hierarchy_bytes) as i64)
-        .bind(now_ms())
-        .execute(&app.pool)
-        .await
-        .map_err(|e| format!("recording the octree: {e}"))?;
+    sqlx::query(
+        "INSERT OR REPLACE INTO assets (building, name, path, bytes, created_at) VALUES (?, 'potree', ?, ?, ?)",
+    )
+    .bind(&building)
+    .bind(out_dir.display().to_string())
+    .bind((summary.octree_bytes + summary.hierarchy_bytes) as i64)
+    .bind(now_ms())
+    .execute(&app.pool)
+    .await
+    .map_err(|e| format!("recording the octree: {e}"))?;
     Ok((
-        format!("{} points in a Potree octree of {} nodes", summary.points, summary.nodes),
+        format!(
+            "{} points in a Potree octree of {} nodes",
+            summary.points, summary.nodes
+        ),
         json!({"building": building, "points": summary.points, "nodes": summary.nodes, "depth": summary.depth,
                "octree_bytes": summary.octree_bytes}),
     ))

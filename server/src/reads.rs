@@ -40,13 +40,19 @@ pub struct TrackPoint {
 }
 
 /// Stored estimates of an incident with `from <= at <= to` (unix ms), by responder then seq.
-pub async fn tracks(pool: &SqlitePool, incident: i64, from: Option<i64>, to: Option<i64>) -> sqlx::Result<Vec<TrackPoint>> {
-    let rows = sqlx::query("SELECT * FROM estimates WHERE incident = ? AND at >= ? AND at <= ? ORDER BY responder, seq")
-        .bind(incident)
-        .bind(from.unwrap_or(i64::MIN))
-        .bind(to.unwrap_or(i64::MAX))
-        .fetch_all(pool)
-        .await?;
+pub async fn tracks(
+    pool: &SqlitePool,
+    incident: i64,
+    from: Option<i64>,
+    to: Option<i64>,
+) -> sqlx::Result<Vec<TrackPoint>> {
+    let rows =
+        sqlx::query("SELECT * FROM estimates WHERE incident = ? AND at >= ? AND at <= ? ORDER BY responder, seq")
+            .bind(incident)
+            .bind(from.unwrap_or(i64::MIN))
+            .bind(to.unwrap_or(i64::MAX))
+            .fetch_all(pool)
+            .await?;
     Ok(rows
         .iter()
         .map(|r| TrackPoint {
@@ -124,7 +130,19 @@ pub fn geojson(incident: i64, points: Vec<TrackPoint>, georef: Option<&GeoRefere
 /// CSV, one row per fused estimate, header first.
 pub fn csv(points: &[TrackPoint]) -> anyhow::Result<Vec<u8>> {
     let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record(["responder", "seq", "at_ms", "t", "x", "y", "z", "level", "heading", "radius95", "converged"])?;
+    w.write_record([
+        "responder",
+        "seq",
+        "at_ms",
+        "t",
+        "x",
+        "y",
+        "z",
+        "level",
+        "heading",
+        "radius95",
+        "converged",
+    ])?;
     for p in points {
         w.write_record([
             p.responder.clone(),
@@ -179,7 +197,11 @@ pub async fn cot_events(pool: &SqlitePool, incident: i64, stale_s: f64) -> anyho
 
 #[utoipa::path(get, path = "/api/v1/incidents/{incident}/positions", tag = "reads", params(("incident" = i64, Path)),
     responses((status = 200, description = "[ResponderState]")))]
-pub async fn positions(State(app): State<Arc<AppState>>, caller: Caller, Path(incident): Path<i64>) -> ApiResult<Json<Vec<ResponderState>>> {
+pub async fn positions(
+    State(app): State<Arc<AppState>>,
+    caller: Caller,
+    Path(incident): Path<i64>,
+) -> ApiResult<Json<Vec<ResponderState>>> {
     caller.require_reader()?;
     registry::incident_exists(&app, incident).await?;
     Ok(Json(app.hubs.get(incident).states()))
@@ -204,7 +226,10 @@ pub async fn trails(
     caller.require_reader()?;
     registry::incident_exists(&app, incident).await?;
     let points = tracks(&app.pool, incident, range.from, range.to).await?;
-    let responders: Vec<Value> = by_responder(points).into_iter().map(|(id, points)| json!({"id": id, "points": points})).collect();
+    let responders: Vec<Value> = by_responder(points)
+        .into_iter()
+        .map(|(id, points)| json!({"id": id, "points": points}))
+        .collect();
     Ok(Json(json!({"responders": responders})))
 }
 
@@ -228,7 +253,11 @@ pub async fn path(
 
 #[utoipa::path(get, path = "/api/v1/incidents/{incident}/export.geojson", tag = "exports", params(("incident" = i64, Path)),
     responses((status = 200, description = "GeoJSON FeatureCollection of trails")))]
-pub async fn export_geojson(State(app): State<Arc<AppState>>, caller: Caller, Path(incident): Path<i64>) -> ApiResult<Response> {
+pub async fn export_geojson(
+    State(app): State<Arc<AppState>>,
+    caller: Caller,
+    Path(incident): Path<i64>,
+) -> ApiResult<Response> {
     caller.require_reader()?;
     registry::incident_exists(&app, incident).await?;
     let points = tracks(&app.pool, incident, None, None).await?;
@@ -239,7 +268,11 @@ pub async fn export_geojson(State(app): State<Arc<AppState>>, caller: Caller, Pa
 
 #[utoipa::path(get, path = "/api/v1/incidents/{incident}/export.csv", tag = "exports", params(("incident" = i64, Path)),
     responses((status = 200, description = "CSV, one row per fused estimate")))]
-pub async fn export_csv(State(app): State<Arc<AppState>>, caller: Caller, Path(incident): Path<i64>) -> ApiResult<Response> {
+pub async fn export_csv(
+    State(app): State<Arc<AppState>>,
+    caller: Caller,
+    Path(incident): Path<i64>,
+) -> ApiResult<Response> {
     caller.require_reader()?;
     registry::incident_exists(&app, incident).await?;
     let points = tracks(&app.pool, incident, None, None).await?;
@@ -249,10 +282,16 @@ pub async fn export_csv(State(app): State<Arc<AppState>>, caller: Caller, Path(i
 
 #[utoipa::path(get, path = "/api/v1/incidents/{incident}/cot", tag = "exports", params(("incident" = i64, Path)),
     responses((status = 200, description = "CoT events, one per line"), (status = 422, description = "incident not geo-referenced")))]
-pub async fn export_cot(State(app): State<Arc<AppState>>, caller: Caller, Path(incident): Path<i64>) -> ApiResult<Response> {
+pub async fn export_cot(
+    State(app): State<Arc<AppState>>,
+    caller: Caller,
+    Path(incident): Path<i64>,
+) -> ApiResult<Response> {
     caller.require_reader()?;
     registry::incident_exists(&app, incident).await?;
     let stale = app.config.tak.as_ref().map_or(30.0, |t| t.stale_s);
-    let body = cot_events(&app.pool, incident, stale).await.map_err(|e| ApiError::unprocessable(e.to_string()))?;
+    let body = cot_events(&app.pool, incident, stale)
+        .await
+        .map_err(|e| ApiError::unprocessable(e.to_string()))?;
     Ok(([(header::CONTENT_TYPE, "application/xml")], body).into_response())
 }

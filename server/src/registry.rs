@@ -4,7 +4,7 @@
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
-use footslam::{FootSlam, NavShoeMessage, PriorMap, StartPose, Stairs};
+use footslam::{FootSlam, NavShoeMessage, PriorMap, Stairs, StartPose};
 use sqlx::Row;
 
 use crate::error::{ApiError, ApiResult};
@@ -23,13 +23,21 @@ pub struct ResponderMeta {
 }
 
 pub async fn incident_exists(app: &AppState, incident: i64) -> ApiResult<()> {
-    let found = sqlx::query("SELECT 1 FROM incidents WHERE id = ?").bind(incident).fetch_optional(&app.pool).await?;
-    found.map(|_| ()).ok_or_else(|| ApiError::not_found(format!("incident {incident} does not exist")))
+    let found = sqlx::query("SELECT 1 FROM incidents WHERE id = ?")
+        .bind(incident)
+        .fetch_optional(&app.pool)
+        .await?;
+    found
+        .map(|_| ())
+        .ok_or_else(|| ApiError::not_found(format!("incident {incident} does not exist")))
 }
 
 /// The building of an incident, if it has one.
 pub async fn incident_building(app: &AppState, incident: i64) -> ApiResult<Option<String>> {
-    let row = sqlx::query("SELECT building FROM incidents WHERE id = ?").bind(incident).fetch_optional(&app.pool).await?;
+    let row = sqlx::query("SELECT building FROM incidents WHERE id = ?")
+        .bind(incident)
+        .fetch_optional(&app.pool)
+        .await?;
     let row = row.ok_or_else(|| ApiError::not_found(format!("incident {incident} does not exist")))?;
     Ok(row.get("building"))
 }
@@ -59,8 +67,17 @@ pub async fn responder(app: &AppState, incident: i64, id: &str) -> ApiResult<Res
 
 pub async fn responders(app: &AppState, incident: Option<i64>) -> ApiResult<Vec<ResponderMeta>> {
     let rows = match incident {
-        Some(i) => sqlx::query("SELECT * FROM responders WHERE incident = ? ORDER BY id").bind(i).fetch_all(&app.pool).await?,
-        None => sqlx::query("SELECT * FROM responders ORDER BY incident, id").fetch_all(&app.pool).await?,
+        Some(i) => {
+            sqlx::query("SELECT * FROM responders WHERE incident = ? ORDER BY id")
+                .bind(i)
+                .fetch_all(&app.pool)
+                .await?
+        }
+        None => {
+            sqlx::query("SELECT * FROM responders ORDER BY incident, id")
+                .fetch_all(&app.pool)
+                .await?
+        }
     };
     rows.iter().map(meta_from_row).collect()
 }
@@ -93,7 +110,10 @@ impl PriorCache {
             }
             None => None,
         };
-        self.by_building.lock().expect("prior cache lock").insert(building.to_string(), prior.clone());
+        self.by_building
+            .lock()
+            .expect("prior cache lock")
+            .insert(building.to_string(), prior.clone());
         Ok(prior)
     }
 }
@@ -110,6 +130,10 @@ fn responder_seed(base: u64, incident: i64, responder: &str) -> u64 {
 
 /// The responder's running tracker, started (with the incident's prior) if it is not running.
 pub async fn tracker(app: &Arc<AppState>, meta: &ResponderMeta) -> ApiResult<Arc<Tracker>> {
+    // The common case, without the start lock.
+    if let Some(t) = app.trackers.get(meta.incident, &meta.id) {
+        return Ok(t);
+    }
     let _starting = app.tracker_start.lock().await;
     if let Some(t) = app.trackers.get(meta.incident, &meta.id) {
         return Ok(t);
@@ -128,7 +152,9 @@ pub async fn tracker(app: &Arc<AppState>, meta: &ResponderMeta) -> ApiResult<Arc
         writer: app.estimate_writer()?,
         queue: app.config.trackers.queue,
     };
-    app.trackers.spawn(spawn).map_err(|e| ApiError::internal(format!("starting tracker: {e}")))
+    app.trackers
+        .spawn(spawn)
+        .map_err(|e| ApiError::internal(format!("starting tracker: {e}")))
 }
 
 /// The building prior, combined with the other responders' learned maps when FeetSLAM map
@@ -189,8 +215,14 @@ pub async fn replay_messages(app: &AppState, incident: i64, responder: &str) -> 
     .bind(responder)
     .fetch_all(&app.pool)
     .await?;
-    let last_fused = rows.iter().filter(|r| r.get::<bool, _>("fused")).map(|r| r.get::<i64, _>("seq")).max();
-    let keep = |r: &&sqlx::sqlite::SqliteRow| r.get::<bool, _>("fused") || last_fused.is_none_or(|l| r.get::<i64, _>("seq") > l);
+    let last_fused = rows
+        .iter()
+        .filter(|r| r.get::<bool, _>("fused"))
+        .map(|r| r.get::<i64, _>("seq"))
+        .max();
+    let keep = |r: &&sqlx::sqlite::SqliteRow| {
+        r.get::<bool, _>("fused") || last_fused.is_none_or(|l| r.get::<i64, _>("seq") > l)
+    };
     Ok(rows.iter().filter(keep).map(stored_from_row).collect())
 }
 

@@ -15,6 +15,9 @@ use crate::live::Hubs;
 use crate::registry::PriorCache;
 use crate::tracker::{EstimateRow, Trackers};
 
+/// A per-responder async lock, by (incident, responder).
+type IngestLocks = Mutex<HashMap<(i64, String), Arc<tokio::sync::Mutex<()>>>>;
+
 pub struct AppState {
     pub config: Config,
     pub pool: sqlx::SqlitePool,
@@ -27,7 +30,7 @@ pub struct AppState {
     /// Serialises tracker creation (two first messages must not start two filters).
     pub tracker_start: tokio::sync::Mutex<()>,
     /// One lock per responder held from commit to enqueue, so trackers see commit order.
-    ingest_locks: Mutex<HashMap<(i64, String), Arc<tokio::sync::Mutex<()>>>>,
+    ingest_locks: IngestLocks,
     /// Taken away at shutdown so the writer ends once the trackers are gone.
     writer: Mutex<Option<mpsc::Sender<EstimateRow>>>,
     /// Set once stored messages have been handed to the trackers.
@@ -65,7 +68,9 @@ impl AppState {
 
     pub fn estimate_writer(&self) -> ApiResult<mpsc::Sender<EstimateRow>> {
         let writer = self.writer.lock().expect("writer lock");
-        writer.clone().ok_or_else(|| ApiError::unavailable("the server is shutting down".into()))
+        writer
+            .clone()
+            .ok_or_else(|| ApiError::unavailable("the server is shutting down".into()))
     }
 
     /// Drops the state's own writer handle (the trackers hold the others).

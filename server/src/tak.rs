@@ -63,7 +63,10 @@ pub async fn push(app: Arc<AppState>, tak: Tak, mut stop: watch::Receiver<bool>)
             _ = every.tick() => {}
             _ = stop.changed() => return,
         }
-        let incidents: Vec<i64> = match sqlx::query_scalar("SELECT id FROM incidents").fetch_all(&app.pool).await {
+        let incidents: Vec<i64> = match sqlx::query_scalar("SELECT id FROM incidents")
+            .fetch_all(&app.pool)
+            .await
+        {
             Ok(ids) => ids,
             Err(e) => {
                 tracing::warn!("TAK push: {e}");
@@ -72,7 +75,9 @@ pub async fn push(app: Arc<AppState>, tak: Tak, mut stop: watch::Receiver<bool>)
         };
         for incident in incidents {
             // Incidents without a geo-reference cannot be placed on a map: skipped.
-            let Ok(text) = crate::reads::cot_events(&app.pool, incident, tak.stale_s).await else { continue };
+            let Ok(text) = crate::reads::cot_events(&app.pool, incident, tak.stale_s).await else {
+                continue;
+            };
             let events: Vec<&str> = text.lines().collect();
             if events.is_empty() {
                 continue;

@@ -47,7 +47,10 @@ pub struct Tracker {
 impl Tracker {
     /// Enqueues a command, waiting while the queue is full.
     pub async fn send(&self, command: Command) -> anyhow::Result<()> {
-        self.queue.send(command).await.map_err(|_| anyhow::anyhow!("tracker has stopped"))?;
+        self.queue
+            .send(command)
+            .await
+            .map_err(|_| anyhow::anyhow!("tracker has stopped"))?;
         metrics::gauge!("lantern_tracker_queue_depth_max").set(self.depth() as f64);
         Ok(())
     }
@@ -91,19 +94,30 @@ pub struct Trackers {
 
 impl Trackers {
     pub fn get(&self, incident: i64, responder: &str) -> Option<Arc<Tracker>> {
-        self.running.lock().expect("trackers lock").get(&(incident, responder.to_string())).cloned()
+        self.running
+            .lock()
+            .expect("trackers lock")
+            .get(&(incident, responder.to_string()))
+            .cloned()
     }
 
     /// The trackers of one incident, by responder id.
     pub fn of_incident(&self, incident: i64) -> Vec<(String, Arc<Tracker>)> {
         let running = self.running.lock().expect("trackers lock");
-        running.iter().filter(|((i, _), _)| *i == incident).map(|((_, r), t)| (r.clone(), t.clone())).collect()
+        running
+            .iter()
+            .filter(|((i, _), _)| *i == incident)
+            .map(|((_, r), t)| (r.clone(), t.clone()))
+            .collect()
     }
 
     /// Starts the thread of one responder's filter.
     pub fn spawn(&self, s: Spawn) -> anyhow::Result<Arc<Tracker>> {
         let (queue, commands) = mpsc::channel(s.queue);
-        let tracker = Arc::new(Tracker { queue, capacity: s.queue });
+        let tracker = Arc::new(Tracker {
+            queue,
+            capacity: s.queue,
+        });
         let name = format!("tracker-{}-{}", s.incident, s.responder);
         let key = (s.incident, s.responder.clone());
         let thread = std::thread::Builder::new().name(name).spawn(move || run(s, commands))?;

@@ -87,6 +87,7 @@ export class Responders {
     this.replaying = false;
     // For the browser tests: when each responder's marker last moved on screen (ms, epoch).
     this.movedAt = new Map();
+    this.receivedAt = new Map();
     this.pendingMoves = new Set();
     view.beforeFrame.push(() => this.frame());
   }
@@ -99,6 +100,7 @@ export class Responders {
       this.items.set(state.id, r);
     }
     r.state = state;
+    this.receivedAt.set(state.id, receivedAt);
     // Staleness counts from the server's message time, never later than now on our clock.
     r.lastSeen = Math.min(state.last_message_at ?? receivedAt, receivedAt);
     if (!this.replaying) {

@@ -47,8 +47,9 @@ export class View {
   // Loads a Potree 2.0 octree through `requests` (a potree-core RequestManager).
   async loadPointCloud(requests) {
     const cloud = await this.potree.loadPointCloud('metadata.json', requests);
-    cloud.material.size = 1.2;
-    cloud.material.pointSizeType = PointSizeType.ADAPTIVE;
+    // Fixed 2-pixel points: crisp at every zoom and cheap to fill (software GL included).
+    cloud.material.size = 2;
+    cloud.material.pointSizeType = PointSizeType.FIXED;
     cloud.material.shape = PointShape.CIRCLE;
     this.scene.add(cloud);
     this.pointClouds.push(cloud);

@@ -59,12 +59,12 @@ export function scanPly(n, seed = 42) {
     let x; let y; let z; let rgb;
     if (rnd() < 0.4) {
       x = rnd() * 24; y = rnd() * 12; z = 3 * Math.floor(rnd() * 3);
-      rgb = [120 + Math.floor(rnd() * 30), 110, 100];
+      rgb = [110 + Math.floor(rnd() * 30), 80, 60];
     } else {
       const [[ax, ay], [bx, by]] = ws[Math.floor(rnd() * ws.length)];
       const s = rnd();
       x = ax + (bx - ax) * s; y = ay + (by - ay) * s; z = rnd() * 6;
-      rgb = [200, 200 - Math.floor(z * 20), 180];
+      rgb = [70, 90 + Math.floor(z * 15), 140];
     }
     lines.push(`${x.toFixed(3)} ${y.toFixed(3)} ${z.toFixed(3)} ${rgb.join(' ')}`);
   }

@@ -49,7 +49,9 @@ export async function startServer() {
     `web_dir = "${dist}"`,
     '[limits]', 'requests_per_second = 1000', 'burst = 5000', '', tokens,
   ].join('\n'));
-  const child = spawn(binary, ['serve', '--config', config], { cwd: dir, stdio: ['ignore', 'pipe', 'pipe'] });
+  // LANTERN_* variables override the server's config: pass none of ours (LANTERN_BIN...) through.
+  const env = Object.fromEntries(Object.entries(process.env).filter(([k]) => !k.startsWith('LANTERN_')));
+  const child = spawn(binary, ['serve', '--config', config], { cwd: dir, env, stdio: ['ignore', 'pipe', 'pipe'] });
   let log = '';
   child.stdout.on('data', (d) => { log += d; });
   child.stderr.on('data', (d) => { log += d; });

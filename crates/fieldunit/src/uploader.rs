@@ -32,16 +32,9 @@ impl Endpoint {
 #[derive(Debug, thiserror::Error)]
 pub enum UploadError {
     #[error("the server refused the messages with HTTP {status} at {url}: {body}")]
-    Rejected {
-        status: u16,
-        url: String,
-        body: String,
-    },
+    Rejected { status: u16, url: String, body: String },
     #[error("{pending} messages still undelivered when the deadline passed (last failure: {last_failure})")]
-    Deadline {
-        pending: usize,
-        last_failure: String,
-    },
+    Deadline { pending: usize, last_failure: String },
 }
 
 /// What the link did, for the operator's summary.

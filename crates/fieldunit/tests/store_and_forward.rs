@@ -66,12 +66,29 @@ fn server(script: Vec<u16>) -> (String, Seen) {
 }
 
 fn message(seq: u64) -> NavShoeMessage {
-    NavShoeMessage { seq, t: seq as f64, x: seq as f64 * 0.7, y: 0.0, z: 0.0, heading: 0.0, stairs: Stairs::None }
+    NavShoeMessage {
+        seq,
+        t: seq as f64,
+        x: seq as f64 * 0.7,
+        y: 0.0,
+        z: 0.0,
+        heading: 0.0,
+        stairs: Stairs::None,
+    }
 }
 
 fn uploader(url: &str) -> Uploader {
-    let endpoint = Endpoint { base_url: url.into(), incident: "inc-1".into(), responder: "r7".into(), token: "secret".into() };
-    Uploader::new(&endpoint, Duration::from_millis(500), Backoff::new(Duration::from_millis(20), Duration::from_millis(80)))
+    let endpoint = Endpoint {
+        base_url: url.into(),
+        incident: "inc-1".into(),
+        responder: "r7".into(),
+        token: "secret".into(),
+    };
+    Uploader::new(
+        &endpoint,
+        Duration::from_millis(500),
+        Backoff::new(Duration::from_millis(20), Duration::from_millis(80)),
+    )
 }
 
 #[test]
@@ -94,7 +111,12 @@ fn backlog_survives_failures_and_goes_as_one_batch_when_the_link_returns() {
     assert!(seen.iter().all(|(auth, _)| auth == "Bearer secret"));
     // The last, successful POST carried every message queued during the outage, as one array.
     let last: serde_json::Value = serde_json::from_str(&seen.last().unwrap().1).unwrap();
-    let seqs: Vec<u64> = last.as_array().unwrap().iter().map(|m| m["seq"].as_u64().unwrap()).collect();
+    let seqs: Vec<u64> = last
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["seq"].as_u64().unwrap())
+        .collect();
     assert_eq!(seqs, [1, 2, 3, 4, 5]);
     let stats = up.stats();
     assert_eq!((stats.posts, stats.failures, stats.delivered), (5, 3, 6));

@@ -19,7 +19,15 @@ use footslam::synthetic::{Drift, corridor_and_loops};
 use footslam::{FilterConfig, FootSlam, MapSharing, NavShoeMessage, StartPose};
 
 fn start() -> StartPose {
-    StartPose { x: 0.0, y: 0.0, z: 0.0, heading: 0.0, level: 0, sigma_xy: 0.0, sigma_heading: 0.0 }
+    StartPose {
+        x: 0.0,
+        y: 0.0,
+        z: 0.0,
+        heading: 0.0,
+        level: 0,
+        sigma_xy: 0.0,
+        sigma_heading: 0.0,
+    }
 }
 
 /// CPU time of this thread: one core's work, whatever else runs on the machine.
@@ -33,7 +41,11 @@ fn thread_cpu_time() -> Duration {
 
 /// A filter after `minutes` of the walk (with shared maps), switched to `sharing`.
 fn warm_up(messages: &[NavShoeMessage], particles: usize, minutes: usize, sharing: MapSharing) -> (FootSlam, usize) {
-    let config = FilterConfig { particles, seed: 1, ..FilterConfig::default() };
+    let config = FilterConfig {
+        particles,
+        seed: 1,
+        ..FilterConfig::default()
+    };
     let mut slam = FootSlam::new(config, start(), None);
     let warm = minutes * 60;
     for m in &messages[..warm] {
@@ -50,7 +62,10 @@ fn warm_up(messages: &[NavShoeMessage], particles: usize, minutes: usize, sharin
 
 fn bench_updates(c: &mut Criterion) {
     let mut group = c.benchmark_group("filter_update");
-    group.sample_size(10).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(8));
+    group
+        .sample_size(10)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(8));
     for minutes in [10usize, 60] {
         // Enough walk for the warm-up plus every measured update.
         let walk = corridor_and_loops(minutes * 60 + 6000, Drift::consumer(), 1);
@@ -60,7 +75,8 @@ fn bench_updates(c: &mut Criterion) {
                 let mut state: Option<(FootSlam, usize)> = None;
                 let name = format!("{particles}p_{minutes}min_{sharing:?}");
                 group.bench_function(name, |b| {
-                    let (slam, next) = state.get_or_insert_with(|| warm_up(&walk.messages, particles, minutes, sharing));
+                    let (slam, next) =
+                        state.get_or_insert_with(|| warm_up(&walk.messages, particles, minutes, sharing));
                     b.iter_custom(|iters| {
                         let begin = thread_cpu_time();
                         for _ in 0..iters {

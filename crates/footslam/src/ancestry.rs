@@ -35,7 +35,10 @@ impl History {
     pub fn freeze(&mut self) {
         if !self.tail.is_empty() {
             let poses = std::mem::take(&mut self.tail);
-            self.frozen = Some(Arc::new(Chunk { poses, parent: self.frozen.take() }));
+            self.frozen = Some(Arc::new(Chunk {
+                poses,
+                parent: self.frozen.take(),
+            }));
         }
     }
 
@@ -85,7 +88,12 @@ mod tests {
     use super::*;
 
     fn pose(i: usize) -> Pose {
-        Pose { x: i as f32, y: 0.0, z: 0.0, heading: 0.0 }
+        Pose {
+            x: i as f32,
+            y: 0.0,
+            z: 0.0,
+            heading: 0.0,
+        }
     }
 
     #[test]

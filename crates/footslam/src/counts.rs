@@ -95,7 +95,11 @@ impl TransitionCounts {
         if self.work.as_ref().is_none_or(|w| w.key != key) {
             self.flush();
             let counts = self.trie_tile(key).copied().unwrap_or([[0; Face::COUNT]; TILE_PRISMS]);
-            self.work = Some(WorkTile { key, counts, dirty: false });
+            self.work = Some(WorkTile {
+                key,
+                counts,
+                dirty: false,
+            });
         }
         let work = self.work.as_mut().expect("work tile loaded above");
         let c = &mut work.counts[slot][face.index()];
@@ -117,7 +121,9 @@ impl TransitionCounts {
         }
         let mut node = self.root.as_ref()?;
         for level in (0..self.height).rev() {
-            let Node::Branch(children) = node.as_ref() else { unreachable!("tiles sit at level 0") };
+            let Node::Branch(children) = node.as_ref() else {
+                unreachable!("tiles sit at level 0")
+            };
             node = children[((key >> (BITS * level)) & 0xf) as usize].as_ref()?;
         }
         match node.as_ref() {
@@ -131,17 +137,17 @@ impl TransitionCounts {
         self.grow_to_fit(key);
         let mut node = self.root.get_or_insert_with(|| Arc::new(empty_branch()));
         for level in (0..self.height).rev() {
-            let Node::Branch(children) = Arc::make_mut(node) else { unreachable!("branches above level 0") };
+            let Node::Branch(children) = Arc::make_mut(node) else {
+                unreachable!("branches above level 0")
+            };
             let child = &mut children[((key >> (BITS * level)) & 0xf) as usize];
             if level == 0 {
                 // The tile itself is replaced, never copied first.
                 match child {
-                    Some(node) => {
-                        match Arc::get_mut(node) {
-                            Some(Node::Tile(counts)) => *counts = tile,
-                            _ => *node = Arc::new(Node::Tile(tile)),
-                        }
-                    }
+                    Some(node) => match Arc::get_mut(node) {
+                        Some(Node::Tile(counts)) => *counts = tile,
+                        _ => *node = Arc::new(Node::Tile(tile)),
+                    },
                     None => *child = Some(Arc::new(Node::Tile(tile))),
                 }
                 return;
@@ -260,7 +266,11 @@ mod tests {
         let ids = [
             PrismId { q: 0, r: 0, layer: 0 },
             PrismId { q: -5, r: 7, layer: -2 },
-            PrismId { q: 300, r: -123, layer: 17 },
+            PrismId {
+                q: 300,
+                r: -123,
+                layer: 17,
+            },
         ];
         for (i, id) in ids.iter().enumerate() {
             for _ in 0..=i {

@@ -21,7 +21,11 @@ pub fn weighted_mean(particles: &[Particle], heading_of: impl Fn(&Particle) -> f
 /// time (a histogram finds the bin, only that bin is sorted).
 pub fn weighted_radius(particles: &[Particle], centre: [f64; 3], share: f64, scratch: &mut Vec<(f64, f64)>) -> f64 {
     scratch.clear();
-    scratch.extend(particles.iter().map(|p| ((p.pos[0] - centre[0]).hypot(p.pos[1] - centre[1]), p.weight)));
+    scratch.extend(
+        particles
+            .iter()
+            .map(|p| ((p.pos[0] - centre[0]).hypot(p.pos[1] - centre[1]), p.weight)),
+    );
     let max = scratch.iter().map(|d| d.0).fold(0.0, f64::max);
     if max == 0.0 {
         return 0.0;

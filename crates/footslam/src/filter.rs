@@ -109,7 +109,11 @@ fn normal(rng: &mut Xoshiro256PlusPlus) -> f64 {
 
 /// A positive finite value, or the default when the configured one is not.
 fn positive_or(value: f64, default: f64) -> f64 {
-    if value.is_finite() && value > 0.0 { value } else { default }
+    if value.is_finite() && value > 0.0 {
+        value
+    } else {
+        default
+    }
 }
 
 impl FootSlam {
@@ -234,7 +238,11 @@ impl FootSlam {
         let n = self.particles.len() as f64;
         for p in self.particles.iter_mut() {
             // A cloud whose weights all underflowed starts over with equal weights.
-            p.weight = if total > 0.0 && total.is_finite() { p.weight / total } else { 1.0 / n };
+            p.weight = if total > 0.0 && total.is_finite() {
+                p.weight / total
+            } else {
+                1.0 / n
+            };
         }
     }
 
@@ -315,7 +323,9 @@ impl FootSlam {
 
     /// The particle whose whole line has the highest likelihood.
     fn best(&self) -> Option<&Particle> {
-        self.particles.iter().max_by(|a, b| a.log_likelihood.total_cmp(&b.log_likelihood))
+        self.particles
+            .iter()
+            .max_by(|a, b| a.log_likelihood.total_cmp(&b.log_likelihood))
     }
 
     /// Non-real-time path: the best particle's full history, one point per fused message.
@@ -340,18 +350,26 @@ impl FootSlam {
     /// The learned map: counts of the best particle, as a prior for a later walk on this grid.
     /// Folded counts (alike floors) are written out on every floor the walk has been on.
     pub fn learned_map(&self) -> PriorMap {
-        let mut map = PriorMap { grid: Some(self.grid), counters: Default::default() };
+        let mut map = PriorMap {
+            grid: Some(self.grid),
+            counters: Default::default(),
+        };
         if let Some(best) = self.best() {
-            best.counts.for_each(|id, c| self.unfold(id, |id| add_counts(&mut map, id, c, 1.0)));
+            best.counts
+                .for_each(|id, c| self.unfold(id, |id| add_counts(&mut map, id, c, 1.0)));
         }
         map
     }
 
     /// The learned map as the weight-averaged counts of all particles.
     pub fn learned_map_merged(&self) -> PriorMap {
-        let mut map = PriorMap { grid: Some(self.grid), counters: Default::default() };
+        let mut map = PriorMap {
+            grid: Some(self.grid),
+            counters: Default::default(),
+        };
         for p in &self.particles {
-            p.counts.for_each(|id, c| self.unfold(id, |id| add_counts(&mut map, id, c, p.weight)));
+            p.counts
+                .for_each(|id, c| self.unfold(id, |id| add_counts(&mut map, id, c, p.weight)));
         }
         map
     }
@@ -364,7 +382,10 @@ impl FootSlam {
         let start_layer = self.grid.layer_of(self.start.z);
         let (lo, hi) = layers.fold((start_layer, start_layer), |(lo, hi), l| (lo.min(l), hi.max(l)));
         for floor in lo.div_euclid(per_floor) - 1..=hi.div_euclid(per_floor) + 1 {
-            f(PrismId { layer: floor * per_floor + id.layer, ..id });
+            f(PrismId {
+                layer: floor * per_floor + id.layer,
+                ..id
+            });
         }
     }
 

@@ -88,7 +88,11 @@ const TIE_METRES: f64 = 1e-9;
 
 impl HexGrid {
     pub fn new(radius: f64, layer_height: f64, z_origin: f64) -> HexGrid {
-        HexGrid { radius, layer_height, z_origin }
+        HexGrid {
+            radius,
+            layer_height,
+            z_origin,
+        }
     }
 
     /// Layer index holding height `z`.
@@ -115,7 +119,11 @@ impl HexGrid {
     /// The prism holding the point (x, y, z).
     pub fn prism_of(&self, p: [f64; 3]) -> PrismId {
         let (q, r) = self.hexagon_of(p[0], p[1]);
-        PrismId { q, r, layer: self.layer_of(p[2]) }
+        PrismId {
+            q,
+            r,
+            layer: self.layer_of(p[2]),
+        }
     }
 
     /// Horizontal centre of the hexagon of `id`.
@@ -133,11 +141,21 @@ impl HexGrid {
     /// The prism across `face` of `id`.
     pub fn neighbour(&self, id: PrismId, face: Face) -> PrismId {
         match face.0 {
-            6 => PrismId { layer: id.layer + 1, ..id },
-            7 => PrismId { layer: id.layer - 1, ..id },
+            6 => PrismId {
+                layer: id.layer + 1,
+                ..id
+            },
+            7 => PrismId {
+                layer: id.layer - 1,
+                ..id
+            },
             k => {
                 let (dq, dr) = SIDE_OFFSETS[k as usize];
-                PrismId { q: id.q + dq, r: id.r + dr, layer: id.layer }
+                PrismId {
+                    q: id.q + dq,
+                    r: id.r + dr,
+                    layer: id.layer,
+                }
             }
         }
     }
@@ -162,13 +180,7 @@ impl HexGrid {
 
     /// Like [`HexGrid::traverse`], starting in the given prism (which should hold `a`), appending
     /// to `out`; returns the prism the segment ends in. Allocation-free when `out` has capacity.
-    pub fn traverse_from(
-        &self,
-        start: PrismId,
-        a: [f64; 3],
-        b: [f64; 3],
-        out: &mut Vec<Crossing>,
-    ) -> PrismId {
+    pub fn traverse_from(&self, start: PrismId, a: [f64; 3], b: [f64; 3], out: &mut Vec<Crossing>) -> PrismId {
         let end = self.prism_of(b);
         // A prism is convex: both ends inside means no crossing.
         if end == start {
@@ -194,7 +206,12 @@ impl HexGrid {
             // Rounding may put an exit a hair before the last one; time never runs backwards.
             t = t_exit.max(t);
             let to = self.neighbour(current, face);
-            out.push(Crossing { from: current, face, to, t });
+            out.push(Crossing {
+                from: current,
+                face,
+                to,
+                t,
+            });
             current = to;
         }
         current
@@ -208,14 +225,7 @@ impl HexGrid {
     }
 
     /// The face through which the ray `a + t * d` leaves prism `id`, and its `t`, with the tie rule.
-    fn first_exit(
-        &self,
-        id: PrismId,
-        a: [f64; 3],
-        d: [f64; 3],
-        length: f64,
-        tie_t: f64,
-    ) -> Option<(f64, Face)> {
+    fn first_exit(&self, id: PrismId, a: [f64; 3], d: [f64; 3], length: f64, tie_t: f64) -> Option<(f64, Face)> {
         let [cx, cy] = self.centre_xy(id);
         let apothem = SQRT3 / 2.0 * self.radius;
         let (ax, ay) = (a[0] - cx, a[1] - cy);

@@ -96,7 +96,10 @@ impl Particle {
         self.prism = grid.traverse_from(self.prism, from, self.pos, scratch);
         // With alike floors, counts are kept per layer within a floor.
         let key = |id: PrismId| match fold {
-            Some(layers) => PrismId { layer: id.layer.rem_euclid(layers), ..id },
+            Some(layers) => PrismId {
+                layer: id.layer.rem_euclid(layers),
+                ..id
+            },
             None => id,
         };
         let mut log_factor = 0.0;
@@ -114,6 +117,11 @@ impl Particle {
     /// Appends the current pose (with building heading `heading`) to the history.
     pub fn record(&mut self, heading: f64) {
         let [x, y, z] = self.pos;
-        self.history.push(Pose { x: x as f32, y: y as f32, z: z as f32, heading: heading as f32 });
+        self.history.push(Pose {
+            x: x as f32,
+            y: y as f32,
+            z: z as f32,
+            heading: heading as f32,
+        });
     }
 }

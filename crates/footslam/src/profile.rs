@@ -32,10 +32,21 @@ pub struct FilterFile {
 impl FilterFile {
     /// The filter configuration for a sensor grade and a prior kind.
     pub fn config_for(&self, grade: &str, prior: &str) -> Result<FilterConfig, String> {
-        let p = self.profiles.iter().find(|p| p.grade == grade && p.prior == prior).ok_or_else(|| {
-            let known: Vec<String> = self.profiles.iter().map(|p| format!("{}/{}", p.grade, p.prior)).collect();
-            format!("no profile for grade `{grade}` with prior `{prior}` (known: {})", known.join(", "))
-        })?;
+        let p = self
+            .profiles
+            .iter()
+            .find(|p| p.grade == grade && p.prior == prior)
+            .ok_or_else(|| {
+                let known: Vec<String> = self
+                    .profiles
+                    .iter()
+                    .map(|p| format!("{}/{}", p.grade, p.prior))
+                    .collect();
+                format!(
+                    "no profile for grade `{grade}` with prior `{prior}` (known: {})",
+                    known.join(", ")
+                )
+            })?;
         let mut config = self.filter.clone();
         config.sigma_heading = p.sigma_heading;
         config.sigma_scale = p.sigma_scale;

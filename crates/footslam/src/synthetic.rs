@@ -41,7 +41,15 @@ pub struct SyntheticWalk {
 }
 
 /// The corners of one round: a 30 x 12 m loop, then a 20 m corridor out and back.
-const ROUND: [[f64; 2]; 7] = [[30.0, 0.0], [30.0, 12.0], [0.0, 12.0], [0.0, 0.0], [-20.0, 0.0], [-20.0, 0.5], [0.0, 0.5]];
+const ROUND: [[f64; 2]; 7] = [
+    [30.0, 0.0],
+    [30.0, 12.0],
+    [0.0, 12.0],
+    [0.0, 0.0],
+    [-20.0, 0.0],
+    [-20.0, 0.5],
+    [0.0, 0.5],
+];
 
 /// A walk of `seconds` seconds from (0, 0) heading +x, repeating [`ROUND`].
 pub fn corridor_and_loops(seconds: usize, drift: Drift, seed: u64) -> SyntheticWalk {
@@ -86,7 +94,15 @@ fn drifted(truth: &[[f64; 3]], drift: Drift, rng: &mut Xoshiro256PlusPlus) -> Ve
     let mut out = Vec::with_capacity(truth.len());
     for (i, w) in truth.windows(2).enumerate() {
         if i == 0 {
-            out.push(NavShoeMessage { seq: 0, t: 0.0, x, y, z: 0.0, heading: wrap(w[0][2]), stairs: Stairs::None });
+            out.push(NavShoeMessage {
+                seq: 0,
+                t: 0.0,
+                x,
+                y,
+                z: 0.0,
+                heading: wrap(w[0][2]),
+                stairs: Stairs::None,
+            });
         }
         let turn = wrap(w[1][2] - w[0][2]);
         let noise: f64 = StandardNormal.sample(rng);

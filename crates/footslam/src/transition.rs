@@ -37,21 +37,16 @@ impl PriorAlpha {
     pub fn alpha(&self, id: PrismId) -> [f64; Face::COUNT] {
         match self.counters.get(&id) {
             None => [self.alpha0; Face::COUNT],
-            Some(c) => std::array::from_fn(|e| {
-                (self.alpha0 + self.pmwf * c[e] as f64).max(self.alpha0 * MIN_ALPHA_SHARE)
-            }),
+            Some(c) => {
+                std::array::from_fn(|e| (self.alpha0 + self.pmwf * c[e] as f64).max(self.alpha0 * MIN_ALPHA_SHARE))
+            }
         }
     }
 }
 
 /// Multiplicative weight factor for leaving a prism with `counts` through `face`, having entered
 /// it through `entered_by` (whose count the particle itself added).
-pub fn transition_factor(
-    counts: &FaceCounts,
-    entered_by: Option<Face>,
-    alpha: &[f64; Face::COUNT],
-    face: Face,
-) -> f64 {
+pub fn transition_factor(counts: &FaceCounts, entered_by: Option<Face>, alpha: &[f64; Face::COUNT], face: Face) -> f64 {
     let mut n: [f64; Face::COUNT] = std::array::from_fn(|e| counts[e] as f64);
     if let Some(entry) = entered_by {
         n[entry.index()] = (n[entry.index()] - 1.0).max(0.0);

@@ -34,7 +34,10 @@ pub fn check_against(last: &NavShoeMessage, m: &NavShoeMessage) -> Result<(), In
         return Err(InputError::Duplicate { seq: m.seq });
     }
     if m.seq < last.seq {
-        return Err(InputError::OutOfOrder { seq: m.seq, last: last.seq });
+        return Err(InputError::OutOfOrder {
+            seq: m.seq,
+            last: last.seq,
+        });
     }
     if m.t < last.t {
         return Err(InputError::TimeBackwards { t: m.t, last: last.t });

@@ -7,8 +7,14 @@ use std::hint::black_box;
 use std::path::PathBuf;
 
 fn recording(format: Format, rel: &str) -> navshoe::Recording {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/imu").join(rel);
-    read(format, &std::fs::read_to_string(path).expect("shared/data beside the repository")).unwrap()
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/imu")
+        .join(rel);
+    read(
+        format,
+        &std::fs::read_to_string(path).expect("shared/data beside the repository"),
+    )
+    .unwrap()
 }
 
 fn bench(c: &mut Criterion) {
@@ -29,7 +35,9 @@ fn bench(c: &mut Criterion) {
     .unwrap();
     let mut group = c.benchmark_group("read");
     group.throughput(Throughput::Elements(51_055));
-    group.bench_function("openshoe_text", |b| b.iter(|| read(Format::OpenShoe, black_box(&text)).unwrap()));
+    group.bench_function("openshoe_text", |b| {
+        b.iter(|| read(Format::OpenShoe, black_box(&text)).unwrap())
+    });
     group.finish();
 }
 

@@ -9,7 +9,9 @@ use navshoe::{Config, Format, Navigation, PathPoint, navigate, read};
 use std::path::{Path, PathBuf};
 
 fn data(rel: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/imu").join(rel)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/imu")
+        .join(rel)
 }
 
 fn run(format: Format, rel: &str) -> (navshoe::Recording, Navigation) {
@@ -47,11 +49,19 @@ fn main() {
         horizontal_length(&xy(&nav.path)),
         nav.footfalls.len()
     );
-    save(dir, "navshoe-xio-path.png", path_png("x-io short_walk: closed loop", &nav.path, &footfalls(&nav), None).unwrap());
+    save(
+        dir,
+        "navshoe-xio-path.png",
+        path_png("x-io short_walk: closed loop", &nav.path, &footfalls(&nav), None).unwrap(),
+    );
 
     let (recording, nav) = run(Format::ZuptFgo, "constrained_zupt_fgo/imuMeasLeft.csv");
     let gt = std::fs::read_to_string(data("constrained_zupt_fgo/positionGt.csv")).unwrap();
-    let rows: Vec<Vec<f64>> = gt.lines().skip(1).map(|l| l.split(',').map(|c| c.parse().unwrap()).collect()).collect();
+    let rows: Vec<Vec<f64>> = gt
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|c| c.parse().unwrap()).collect())
+        .collect();
     let skipped = recording.samples.len() - nav.path.len();
     let est = xy(&nav.path);
     let mut series = Vec::new();
@@ -70,7 +80,10 @@ fn main() {
                 horizontal_length(&est)
             );
             if mirror {
-                series.push((name, nav.path.iter().zip(&e).map(|(p, e)| [p.t, *e]).collect::<Vec<_>>()));
+                series.push((
+                    name,
+                    nav.path.iter().zip(&e).map(|(p, e)| [p.t, *e]).collect::<Vec<_>>(),
+                ));
             }
             if mirror && column == 1 {
                 let aligned: Vec<PathPoint> = nav
@@ -78,20 +91,35 @@ fn main() {
                     .iter()
                     .map(|p| {
                         let q = al.apply([p.position[0], p.position[1]]);
-                        PathPoint { position: [q[0], q[1], p.position[2]], ..*p }
+                        PathPoint {
+                            position: [q[0], q[1], p.position[2]],
+                            ..*p
+                        }
                     })
                     .collect();
                 let title = "Constrained-ZUPT-FGO: NavShoe (blue) vs motion capture (grey)";
-                save(dir, "navshoe-zupt-fgo-path.png", path_png(title, &aligned, &[], Some(&truth)).unwrap());
+                save(
+                    dir,
+                    "navshoe-zupt-fgo-path.png",
+                    path_png(title, &aligned, &[], Some(&truth)).unwrap(),
+                );
             }
         }
     }
     let title = "Constrained-ZUPT-FGO imuMeasLeft: horizontal error after start alignment";
-    save(dir, "navshoe-zupt-fgo-error.png", error_plot_png(title, &series).unwrap());
+    save(
+        dir,
+        "navshoe-zupt-fgo-error.png",
+        error_plot_png(title, &series).unwrap(),
+    );
 
     let (_, nav) = run(Format::OpenShoe, "openshoe/OpenShoeDataSet.txt");
     let f = &nav.footfalls;
-    let strides: Vec<f64> = f.windows(2).map(|w| w[1].start - w[0].start).filter(|s| *s < 1.5).collect();
+    let strides: Vec<f64> = f
+        .windows(2)
+        .map(|w| w[1].start - w[0].start)
+        .filter(|s| *s < 1.5)
+        .collect();
     let (a, b) = (nav.path[0].position, nav.path.last().unwrap().position);
     println!(
         "openshoe: {} footfalls, cadence {:.1} strides/min over {} walking strides, closure {:.2} m over {:.1} m",
@@ -101,5 +129,9 @@ fn main() {
         ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt(),
         horizontal_length(&xy(&nav.path))
     );
-    save(dir, "navshoe-openshoe-path.png", path_png("OpenShoe data set (820 Hz)", &nav.path, &footfalls(&nav), None).unwrap());
+    save(
+        dir,
+        "navshoe-openshoe-path.png",
+        path_png("OpenShoe data set (820 Hz)", &nav.path, &footfalls(&nav), None).unwrap(),
+    );
 }

@@ -53,8 +53,8 @@ impl StanceDetector {
         self.next = (self.next + 1) % self.window;
         if self.filled == self.window {
             // Slide: drop the oldest sample from the sums.
-            for k in 0..3 {
-                self.sum_acc[k] -= old_acc[k];
+            for (sum, old) in self.sum_acc.iter_mut().zip(old_acc) {
+                *sum -= old;
             }
             self.sum_acc_sq -= old_acc_sq;
             self.sum_gyro_sq -= old_gyro_sq;
@@ -86,8 +86,8 @@ impl StanceDetector {
         self.sum_acc_sq = 0.0;
         self.sum_gyro_sq = 0.0;
         for (acc, acc_sq, gyro_sq) in &self.ring[..self.filled] {
-            for k in 0..3 {
-                self.sum_acc[k] += acc[k];
+            for (sum, a) in self.sum_acc.iter_mut().zip(acc) {
+                *sum += a;
             }
             self.sum_acc_sq += acc_sq;
             self.sum_gyro_sq += gyro_sq;

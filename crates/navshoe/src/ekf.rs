@@ -153,9 +153,7 @@ mod tests {
         big_f
             .fixed_view_mut::<3, 3>(POS, VEL)
             .copy_from(&(Matrix3::identity() * dt));
-        big_f
-            .fixed_view_mut::<3, 3>(VEL, ATT)
-            .copy_from(&(-skew(&f) * dt));
+        big_f.fixed_view_mut::<3, 3>(VEL, ATT).copy_from(&(-skew(&f) * dt));
         big_f.fixed_view_mut::<3, 3>(VEL, ACC_BIAS).copy_from(&(-c * dt));
         big_f.fixed_view_mut::<3, 3>(ATT, GYRO_BIAS).copy_from(&(-c * dt));
         let dense = big_f * p0 * big_f.transpose();

@@ -13,12 +13,7 @@ pub struct Alignment {
 impl Alignment {
     /// Aligns the start points, and the heading by least squares over the first `fit` points
     /// (the start of the walk only: the rest of the path is not used to hide drift).
-    pub fn start_pose(
-        estimate: &[[f64; 2]],
-        truth: &[[f64; 2]],
-        fit: usize,
-        mirror: bool,
-    ) -> Alignment {
+    pub fn start_pose(estimate: &[[f64; 2]], truth: &[[f64; 2]], fit: usize, mirror: bool) -> Alignment {
         let (e0, t0) = (estimate[0], truth[0]);
         let sign = if mirror { -1.0 } else { 1.0 };
         let (mut dot, mut cross) = (0.0, 0.0);
@@ -40,10 +35,7 @@ impl Alignment {
     pub fn apply(&self, p: [f64; 2]) -> [f64; 2] {
         let (s, c) = self.yaw.sin_cos();
         let sign = if self.mirror { -1.0 } else { 1.0 };
-        let d = [
-            p[0] - self.estimate_start[0],
-            sign * (p[1] - self.estimate_start[1]),
-        ];
+        let d = [p[0] - self.estimate_start[0], sign * (p[1] - self.estimate_start[1])];
         [
             self.truth_start[0] + c * d[0] - s * d[1],
             self.truth_start[1] + s * d[0] + c * d[1],

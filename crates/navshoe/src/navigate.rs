@@ -24,8 +24,8 @@ pub fn navigate(recording: &Recording, config: &Config) -> Result<Navigation, Na
     }
     let dt = recording.median_dt();
     let rest = first_quiet_window(samples, dt).ok_or(NavError::NeverRests {
-            seconds: recording.duration(),
-        })?;
+        seconds: recording.duration(),
+    })?;
     let mut navigator = Navigator::start(*config, &samples[rest.start..rest.end], dt);
     for s in &samples[rest.start..] {
         navigator.push(*s);

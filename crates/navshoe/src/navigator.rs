@@ -172,8 +172,7 @@ impl Navigator {
         }
         for k in (0..3).filter(|_| still) {
             let rate = gyro[k] - self.ins.gyro_bias[k];
-            self.filter
-                .observe(GYRO_BIAS + k, rate, n.zaru_sigma * n.zaru_sigma);
+            self.filter.observe(GYRO_BIAS + k, rate, n.zaru_sigma * n.zaru_sigma);
         }
         // A stance long enough is a footfall: a new one after a real swing, else the last resumed.
         let since = *self.stance_since.get_or_insert(t);
@@ -205,7 +204,8 @@ impl Navigator {
             && self.config.hupt
         {
             let sigma = self.config.noise.hupt_sigma;
-            self.filter.observe(POS + 2, height - self.ins.position.z, sigma * sigma);
+            self.filter
+                .observe(POS + 2, height - self.ins.position.z, sigma * sigma);
         }
         let here = self.ins.position + self.filter.dx.fixed_rows::<3>(POS);
         if let Some(start) = self.last_stride_start {

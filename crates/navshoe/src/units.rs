@@ -70,11 +70,7 @@ struct QuietWindows<'a> {
 impl<'a> QuietWindows<'a> {
     fn new(samples: &'a [ImuSample], dt: f64) -> Self {
         let len = ((QUIET_WINDOW_S / dt.max(1e-6)).round() as usize).max(3);
-        QuietWindows {
-            samples,
-            len,
-            start: 0,
-        }
+        QuietWindows { samples, len, start: 0 }
     }
 }
 
@@ -123,9 +119,7 @@ pub fn check(recording: &Recording) -> Result<(), UnitError> {
     if rate > REST_RATE_LIMIT {
         return Err(UnitError::GyroTooFastAtRest { rate, t });
     }
-    let moved = samples
-        .iter()
-        .any(|s| (norm(s.acc) - magnitude).abs() > MOTION_PEAK);
+    let moved = samples.iter().any(|s| (norm(s.acc) - magnitude).abs() > MOTION_PEAK);
     let peak = samples.iter().map(|s| norm(s.gyro)).fold(0.0, f64::max);
     if moved && peak < WALKING_RATE_FLOOR {
         return Err(UnitError::GyroTooSlowWalking { peak });

@@ -5,7 +5,9 @@ use navshoe::{Config, Format, Navigation, Recording, Warning, navigate, read};
 use std::path::PathBuf;
 
 fn data(rel: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/imu").join(rel)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/imu")
+        .join(rel)
 }
 
 fn load(format: Format, rel: &str) -> (Recording, Navigation) {
@@ -32,13 +34,24 @@ fn longest_swing(nav: &Navigation) -> f64 {
 #[test]
 fn xio_closed_loop_ends_within_15_cm_of_its_start() {
     let (recording, nav) = load(Format::Xio, "xio_gait_tracking/short_walk.csv");
-    assert!(recording.warnings.iter().any(|w| matches!(w, Warning::DuplicateTimestamps { count: 205, .. })));
+    assert!(
+        recording
+            .warnings
+            .iter()
+            .any(|w| matches!(w, Warning::DuplicateTimestamps { count: 205, .. }))
+    );
     let (a, b) = (nav.path[0].position, nav.path.last().unwrap().position);
     let closure = (0..3).map(|k| (b[k] - a[k]).powi(2)).sum::<f64>().sqrt();
     let length = horizontal_length(&xy(&nav));
-    println!("xio: closure {closure:.3} m over {length:.1} m, {} footfalls", nav.footfalls.len());
+    println!(
+        "xio: closure {closure:.3} m over {length:.1} m, {} footfalls",
+        nav.footfalls.len()
+    );
     assert!(closure <= 0.15, "closure {closure:.3} m");
-    assert!((22.0..28.0).contains(&length), "loop length {length:.1} m, expected about 25");
+    assert!(
+        (22.0..28.0).contains(&length),
+        "loop length {length:.1} m, expected about 25"
+    );
     assert!(nav.footfalls.len() >= 15, "{} footfalls", nav.footfalls.len());
     let swing = longest_swing(&nav);
     assert!(swing < 1.6, "a stance was missed: a swing {swing:.2} x the median");
@@ -73,8 +86,14 @@ fn zupt_fgo_left_foot_within_half_a_metre_rms_of_motion_capture() {
     let unmirrored = rms_against(1, false);
     println!("zupt_fgo: rms vs left {left:.3} m, vs right {right:.3} m, unmirrored {unmirrored:.3} m");
     assert!(left <= 0.5, "horizontal RMS {left:.3} m");
-    assert!(left < right, "the left IMU should match the left foot: {left:.3} vs {right:.3}");
-    assert!(unmirrored > 2.0 * left, "the mirror finding no longer holds: {unmirrored:.3}");
+    assert!(
+        left < right,
+        "the left IMU should match the left foot: {left:.3} vs {right:.3}"
+    );
+    assert!(
+        unmirrored > 2.0 * left,
+        "the mirror finding no longer holds: {unmirrored:.3}"
+    );
     let length = horizontal_length(&est);
     assert!((60.0..67.0).contains(&length), "path length {length:.1} m, truth 63.4");
     assert!(longest_swing(&nav) < 1.6);
@@ -90,21 +109,32 @@ fn openshoe_every_step_has_a_stance() {
     let strides: Vec<f64> = f.windows(2).map(|w| w[1].start - w[0].start).collect();
     let walking: Vec<f64> = strides.iter().copied().filter(|s| *s < 1.5).collect();
     let cadence = 60.0 * walking.len() as f64 / walking.iter().sum::<f64>();
-    println!("openshoe: {} footfalls, cadence {cadence:.1} strides/min, longest swing {swing:.2} x median", f.len());
+    println!(
+        "openshoe: {} footfalls, cadence {cadence:.1} strides/min, longest swing {swing:.2} x median",
+        f.len()
+    );
     assert!(swing < 1.6, "a step without stance: a swing {swing:.2} x the median");
     assert!((48..=56).contains(&f.len()), "{} footfalls", f.len());
     assert!((55.0..62.0).contains(&cadence), "cadence {cadence:.1}");
     // The walk is a figure of eight back to its start.
     let (a, b) = (nav.path[0].position, nav.path.last().unwrap().position);
     let closure = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
-    println!("openshoe: closure {closure:.2} m over {:.1} m", horizontal_length(&xy(&nav)));
+    println!(
+        "openshoe: closure {closure:.2} m over {:.1} m",
+        horizontal_length(&xy(&nav))
+    );
 }
 
 #[test]
 fn messages_come_once_per_second_with_increasing_seq() {
     let (recording, nav) = load(Format::Xio, "xio_gait_tracking/short_walk.csv");
     let expected = recording.duration().floor() as usize + 1;
-    assert!(nav.messages.len().abs_diff(expected) <= 1, "{} messages for {:.1} s", nav.messages.len(), recording.duration());
+    assert!(
+        nav.messages.len().abs_diff(expected) <= 1,
+        "{} messages for {:.1} s",
+        nav.messages.len(),
+        recording.duration()
+    );
     for (i, pair) in nav.messages.windows(2).enumerate() {
         assert_eq!(pair[1].seq, i as u64 + 1);
         let dt = pair[1].t - pair[0].t;

@@ -21,15 +21,30 @@ pub(crate) fn open(path: &Path) -> Result<(Box<dyn RawReader>, FileInfo)> {
     let count = clouds.iter().map(|c| c.records).sum();
     let has_color = clouds.iter().any(|c| c.has_color());
     // Scan bounds are in each scan's own frame; with poses they say little, so none are given.
-    let info = FileInfo { point_count: Some(count), bounds: None::<Bounds3>, has_color };
+    let info = FileInfo {
+        point_count: Some(count),
+        bounds: None::<Bounds3>,
+        has_color,
+    };
     let (tx, rx) = sync_channel(2);
     let path_buf = path.to_path_buf();
     std::thread::spawn(move || stream(path_buf, reader, clouds, tx));
-    Ok((Box::new(E57Reader { rx, pending: Vec::new() }), info))
+    Ok((
+        Box::new(E57Reader {
+            rx,
+            pending: Vec::new(),
+        }),
+        info,
+    ))
 }
 
 /// The thread: reads every scan and sends chunks until done, an error, or the receiver is gone.
-fn stream(path: PathBuf, mut reader: e57::E57Reader<std::io::BufReader<std::fs::File>>, clouds: Vec<e57::PointCloud>, tx: SyncSender<Result<Vec<Point>>>) {
+fn stream(
+    path: PathBuf,
+    mut reader: e57::E57Reader<std::io::BufReader<std::fs::File>>,
+    clouds: Vec<e57::PointCloud>,
+    tx: SyncSender<Result<Vec<Point>>>,
+) {
     for pc in &clouds {
         let iter = match reader.pointcloud_simple(pc) {
             Ok(it) => it,
@@ -48,10 +63,18 @@ fn stream(path: PathBuf, mut reader: e57::E57Reader<std::io::BufReader<std::fs::
                 }
             };
             // Points without valid Cartesian coordinates have no place in the cloud.
-            let e57::CartesianCoordinate::Valid { x, y, z } = p.cartesian else { continue };
-            let rgb = p.color.map(|c| [c.red, c.green, c.blue].map(|v| (v * 255.0).round().clamp(0.0, 255.0) as u8));
+            let e57::CartesianCoordinate::Valid { x, y, z } = p.cartesian else {
+                continue;
+            };
+            let rgb = p
+                .color
+                .map(|c| [c.red, c.green, c.blue].map(|v| (v * 255.0).round().clamp(0.0, 255.0) as u8));
             chunk.push(Point { x, y, z, rgb });
-            if chunk.len() == CHUNK && tx.send(Ok(std::mem::replace(&mut chunk, Vec::with_capacity(CHUNK)))).is_err() {
+            if chunk.len() == CHUNK
+                && tx
+                    .send(Ok(std::mem::replace(&mut chunk, Vec::with_capacity(CHUNK))))
+                    .is_err()
+            {
                 return;
             }
         }

@@ -8,7 +8,9 @@ pub type Result<T> = std::result::Result<T, Error>;
 pub enum Error {
     #[error("{path}: {source}")]
     Io { path: PathBuf, source: std::io::Error },
-    #[error("{path}: unknown point-cloud format (extension {ext:?}); expected .las, .laz, .ply, .e57, .xyz, .pts or .txt")]
+    #[error(
+        "{path}: unknown point-cloud format (extension {ext:?}); expected .las, .laz, .ply, .e57, .xyz, .pts or .txt"
+    )]
     UnknownFormat { path: PathBuf, ext: String },
     #[error("{path}: bad header: {problem}")]
     Header { path: PathBuf, problem: String },
@@ -22,15 +24,28 @@ pub enum Error {
 
 impl Error {
     pub(crate) fn io(path: &std::path::Path, source: std::io::Error) -> Self {
-        Error::Io { path: path.to_path_buf(), source }
+        Error::Io {
+            path: path.to_path_buf(),
+            source,
+        }
     }
     pub(crate) fn header(path: &std::path::Path, problem: impl Into<String>) -> Self {
-        Error::Header { path: path.to_path_buf(), problem: problem.into() }
+        Error::Header {
+            path: path.to_path_buf(),
+            problem: problem.into(),
+        }
     }
     pub(crate) fn format(path: &std::path::Path, problem: impl Into<String>) -> Self {
-        Error::Format { path: path.to_path_buf(), problem: problem.into() }
+        Error::Format {
+            path: path.to_path_buf(),
+            problem: problem.into(),
+        }
     }
     pub(crate) fn line(path: &std::path::Path, line: u64, problem: impl Into<String>) -> Self {
-        Error::Line { path: path.to_path_buf(), line, problem: problem.into() }
+        Error::Line {
+            path: path.to_path_buf(),
+            line,
+            problem: problem.into(),
+        }
     }
 }

@@ -21,12 +21,18 @@ impl std::fmt::Display for ExtentWarning {
                 f,
                 "extents of {largest_m:.0} m are too large for a building: the cloud looks like millimetres (use --units mm)"
             ),
-            ExtentWarning::UpAxisLooksWrong { vertical_m, horizontal_m } => write!(
+            ExtentWarning::UpAxisLooksWrong {
+                vertical_m,
+                horizontal_m,
+            } => write!(
                 f,
                 "vertical extent {vertical_m:.1} m is more than twice the horizontal {horizontal_m:.1} m: the up axis looks wrong (try --up y)"
             ),
             ExtentWarning::TooSmall { largest_m } => {
-                write!(f, "largest extent is {largest_m:.2} m, too small for a room: check the units")
+                write!(
+                    f,
+                    "largest extent is {largest_m:.2} m, too small for a room: check the units"
+                )
             }
         }
     }
@@ -47,7 +53,10 @@ pub fn check_extents(b: &Bounds3) -> Vec<ExtentWarning> {
         out.push(ExtentWarning::TooSmall { largest_m: largest });
     }
     if sz > 2.0 * horizontal && sz > 3.0 {
-        out.push(ExtentWarning::UpAxisLooksWrong { vertical_m: sz, horizontal_m: horizontal });
+        out.push(ExtentWarning::UpAxisLooksWrong {
+            vertical_m: sz,
+            horizontal_m: horizontal,
+        });
     }
     out
 }

@@ -3,13 +3,17 @@
 use crate::point::Point;
 use std::path::Path;
 
-/// Which axis of the file points up. The cloud is rotated (right-handed) so that it becomes z.
+/// Which axis of the file points up (`Neg*`: the file's axis points down). The cloud is
+/// rotated (right-handed) so that it becomes z.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum UpAxis {
     X,
     Y,
     #[default]
     Z,
+    NegX,
+    NegY,
+    NegZ,
 }
 
 impl std::str::FromStr for UpAxis {
@@ -19,7 +23,10 @@ impl std::str::FromStr for UpAxis {
             "x" => Ok(UpAxis::X),
             "y" => Ok(UpAxis::Y),
             "z" => Ok(UpAxis::Z),
-            other => Err(format!("up axis must be x, y or z, not {other:?}")),
+            "-x" => Ok(UpAxis::NegX),
+            "-y" => Ok(UpAxis::NegY),
+            "-z" => Ok(UpAxis::NegZ),
+            other => Err(format!("up axis must be x, y, z, -x, -y or -z, not {other:?}")),
         }
     }
 }
@@ -62,7 +69,12 @@ pub struct ReadOptions {
 
 impl Default for ReadOptions {
     fn default() -> Self {
-        ReadOptions { scale: 1.0, up: UpAxis::Z, chunk_size: 65_536, format: None }
+        ReadOptions {
+            scale: 1.0,
+            up: UpAxis::Z,
+            chunk_size: 65_536,
+            format: None,
+        }
     }
 }
 
@@ -88,6 +100,12 @@ impl ReadOptions {
             UpAxis::Y => (x, -z, y),
             // Rotation of -90 degrees about y: x becomes z.
             UpAxis::X => (-z, y, x),
+            // Rotation of 180 degrees about x: the cloud was upside down.
+            UpAxis::NegZ => (x, -y, -z),
+            // Rotation of -90 degrees about x: -y becomes z.
+            UpAxis::NegY => (x, z, -y),
+            // Rotation of +90 degrees about y: -x becomes z.
+            UpAxis::NegX => (z, y, -x),
         };
     }
 }

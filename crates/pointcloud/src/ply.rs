@@ -3,8 +3,8 @@
 //! Our own rather than `ply-rs-bw`, because that crate parses a whole element into memory.
 
 use crate::error::{Error, Result};
-use crate::point::Point;
 use crate::ply_header::{Element, Encoding, PlyHeader, Property, Scalar, read_header};
+use crate::point::Point;
 use crate::source::{FileInfo, RawReader};
 use std::fs::File;
 use std::io::{self, BufRead, BufReader, Read};
@@ -49,7 +49,11 @@ pub(crate) fn open(path: &Path) -> Result<(Box<dyn RawReader>, FileInfo)> {
     let vertex = &header.elements[vi];
     let roles = find_roles(path, &vertex.props)?;
     let fixed = fixed_layout(&vertex.props);
-    let info = FileInfo { point_count: Some(vertex.count), bounds: None, has_color: roles.rgb.is_some() };
+    let info = FileInfo {
+        point_count: Some(vertex.count),
+        bounds: None,
+        has_color: roles.rgb.is_some(),
+    };
     let reader = PlyReader {
         path: path.to_path_buf(),
         r,
@@ -72,11 +76,14 @@ pub(crate) fn open(path: &Path) -> Result<(Box<dyn RawReader>, FileInfo)> {
 /// x, y, z must be scalar properties; colour is red/green/blue (or r/g/b, diffuse_red...).
 fn find_roles(path: &Path, props: &[Property]) -> Result<Roles> {
     let find = |names: &[&str]| {
-        props.iter().position(|p| matches!(p, Property::Scalar { .. }) && names.contains(&p.name()))
+        props
+            .iter()
+            .position(|p| matches!(p, Property::Scalar { .. }) && names.contains(&p.name()))
     };
     let mut xyz = [0; 3];
     for (i, axis) in ["x", "y", "z"].iter().enumerate() {
-        xyz[i] = find(&[axis]).ok_or_else(|| Error::header(path, format!("vertex element has no scalar {axis} property")))?;
+        xyz[i] = find(&[axis])
+            .ok_or_else(|| Error::header(path, format!("vertex element has no scalar {axis} property")))?;
     }
     let rgb = match (
         find(&["red", "r", "diffuse_red"]),
@@ -103,7 +110,12 @@ fn fixed_layout(props: &[Property]) -> Option<(usize, Vec<usize>)> {
 
 /// Skips an element that comes before the vertices (rare, but legal).
 fn skip_element(path: &Path, r: &mut BufReader<File>, enc: Encoding, el: &Element, line: &mut u64) -> Result<()> {
-    let short = || Error::format(path, format!("element {} ends before its {} declared records", el.name, el.count));
+    let short = || {
+        Error::format(
+            path,
+            format!("element {} ends before its {} declared records", el.name, el.count),
+        )
+    };
     for _ in 0..el.count {
         if enc == Encoding::Ascii {
             let mut skipped = Vec::new();
@@ -153,7 +165,11 @@ impl PlyReader {
     }
 
     fn truncated(&self) -> Error {
-        Error::Truncated { path: self.path.clone(), declared: self.declared, read: self.read }
+        Error::Truncated {
+            path: self.path.clone(),
+            declared: self.declared,
+            read: self.read,
+        }
     }
 
     /// One ascii vertex line into `vals`.
@@ -171,8 +187,11 @@ impl PlyReader {
         let mut words = self.text.split_ascii_whitespace();
         let (path, line) = (&self.path, self.line);
         let mut next = |name: &str| -> Result<f64> {
-            let w = words.next().ok_or_else(|| Error::line(path, line, format!("too few values: property {name} is missing")))?;
-            w.parse::<f64>().map_err(|_| Error::line(path, line, format!("{w:?} is not a number (property {name})")))
+            let w = words
+                .next()
+                .ok_or_else(|| Error::line(path, line, format!("too few values: property {name} is missing")))?;
+            w.parse::<f64>()
+                .map_err(|_| Error::line(path, line, format!("{w:?} is not a number (property {name})")))
         };
         for (i, p) in self.props.iter().enumerate() {
             match p {
@@ -198,9 +217,12 @@ impl PlyReader {
                     self.vals[i] = ty.decode(&b, self.enc);
                 }
                 Property::List { count, item, .. } => {
-                    self.r.read_exact(&mut b[..count.size()]).map_err(|_| self.truncated())?;
+                    self.r
+                        .read_exact(&mut b[..count.size()])
+                        .map_err(|_| self.truncated())?;
                     let n = count.decode(&b, self.enc).max(0.0) as u64 * item.size() as u64;
-                    let got = io::copy(&mut self.r.by_ref().take(n), &mut io::sink()).map_err(|e| Error::io(&self.path, e))?;
+                    let got = io::copy(&mut self.r.by_ref().take(n), &mut io::sink())
+                        .map_err(|e| Error::io(&self.path, e))?;
                     if got < n {
                         return Err(self.truncated());
                     }
@@ -244,7 +266,15 @@ impl PlyReader {
         let more = if self.enc == Encoding::Ascii {
             let mut rest = String::new();
             let mut found = false;
-            while !found && self.r.by_ref().take(1 << 16).read_line(&mut rest).map_err(|e| Error::io(&self.path, e))? > 0 {
+            while !found
+                && self
+                    .r
+                    .by_ref()
+                    .take(1 << 16)
+                    .read_line(&mut rest)
+                    .map_err(|e| Error::io(&self.path, e))?
+                    > 0
+            {
                 found = !rest.trim().is_empty();
                 rest.clear();
             }

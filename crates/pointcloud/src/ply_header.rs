@@ -58,7 +58,11 @@ impl Scalar {
         macro_rules! num {
             ($t:ty, $n:expr) => {{
                 let a: [u8; $n] = b[..$n].try_into().expect("slice of the scalar's size");
-                (if enc == Encoding::BinaryBe { <$t>::from_be_bytes(a) } else { <$t>::from_le_bytes(a) }) as f64
+                (if enc == Encoding::BinaryBe {
+                    <$t>::from_be_bytes(a)
+                } else {
+                    <$t>::from_le_bytes(a)
+                }) as f64
             }};
         }
         match self {
@@ -110,7 +114,9 @@ pub fn read_header(path: &Path, r: &mut impl BufRead) -> Result<PlyHeader> {
     let mut buf = Vec::new();
     for n in 1..=MAX_LINES {
         buf.clear();
-        let got = Read::take(&mut *r, MAX_LINE).read_until(b'\n', &mut buf).map_err(|e| Error::io(path, e))?;
+        let got = Read::take(&mut *r, MAX_LINE)
+            .read_until(b'\n', &mut buf)
+            .map_err(|e| Error::io(path, e))?;
         if got == 0 {
             return Err(Error::header(path, format!("ends at line {n} before end_header")));
         }
@@ -134,27 +140,47 @@ pub fn read_header(path: &Path, r: &mut impl BufRead) -> Result<PlyHeader> {
             }
             ["comment", ..] | ["obj_info", ..] | [] => {}
             ["element", name, count] => {
-                let count = count.parse::<u64>().map_err(|_| bad("element count is not a whole number"))?;
-                elements.push(Element { name: name.to_string(), count, props: Vec::new() });
+                let count = count
+                    .parse::<u64>()
+                    .map_err(|_| bad("element count is not a whole number"))?;
+                elements.push(Element {
+                    name: name.to_string(),
+                    count,
+                    props: Vec::new(),
+                });
             }
             ["property", "list", count, item, name] => {
                 let el = elements.last_mut().ok_or_else(|| bad("property before any element"))?;
                 let (Some(count), Some(item)) = (Scalar::parse(count), Scalar::parse(item)) else {
                     return Err(bad("unknown list types"));
                 };
-                el.props.push(Property::List { name: name.to_string(), count, item });
+                el.props.push(Property::List {
+                    name: name.to_string(),
+                    count,
+                    item,
+                });
             }
             ["property", ty, name] => {
                 let el = elements.last_mut().ok_or_else(|| bad("property before any element"))?;
                 let ty = Scalar::parse(ty).ok_or_else(|| bad("unknown property type"))?;
-                el.props.push(Property::Scalar { name: name.to_string(), ty });
+                el.props.push(Property::Scalar {
+                    name: name.to_string(),
+                    ty,
+                });
             }
             ["end_header"] => {
                 let encoding = encoding.ok_or_else(|| Error::header(path, "no format line"))?;
-                return Ok(PlyHeader { encoding, elements, lines: n });
+                return Ok(PlyHeader {
+                    encoding,
+                    elements,
+                    lines: n,
+                });
             }
             _ => return Err(bad("unexpected header line")),
         }
     }
-    Err(Error::header(path, format!("no end_header in the first {MAX_LINES} lines")))
+    Err(Error::header(
+        path,
+        format!("no end_header in the first {MAX_LINES} lines"),
+    ))
 }

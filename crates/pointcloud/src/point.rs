@@ -30,7 +30,10 @@ pub struct Bounds3 {
 
 impl Bounds3 {
     pub fn empty() -> Self {
-        Bounds3 { min: [f64::INFINITY; 3], max: [f64::NEG_INFINITY; 3] }
+        Bounds3 {
+            min: [f64::INFINITY; 3],
+            max: [f64::NEG_INFINITY; 3],
+        }
     }
 
     pub fn is_empty(&self) -> bool {
@@ -49,6 +52,10 @@ impl Bounds3 {
         if self.is_empty() {
             return [0.0; 3];
         }
-        [self.max[0] - self.min[0], self.max[1] - self.min[1], self.max[2] - self.min[2]]
+        [
+            self.max[0] - self.min[0],
+            self.max[1] - self.min[1],
+            self.max[2] - self.min[2],
+        ]
     }
 }

@@ -66,13 +66,27 @@ pub fn open(path: impl AsRef<Path>, options: &ReadOptions) -> Result<Cloud> {
         Some(f) => f,
         None => {
             let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_string();
-            return Err(Error::UnknownFormat { path: path.to_path_buf(), ext });
+            return Err(Error::UnknownFormat {
+                path: path.to_path_buf(),
+                ext,
+            });
         }
     };
     let (raw, info) = open_raw(path, format)?;
     let bounds = info.bounds.map(|b| transform_bounds(&b, options));
-    let header = Header { path: path.to_path_buf(), format, point_count: info.point_count, bounds, has_color: info.has_color };
-    Ok(Cloud { header, options: options.clone(), raw, skipped: 0 })
+    let header = Header {
+        path: path.to_path_buf(),
+        format,
+        point_count: info.point_count,
+        bounds,
+        has_color: info.has_color,
+    };
+    Ok(Cloud {
+        header,
+        options: options.clone(),
+        raw,
+        skipped: 0,
+    })
 }
 
 fn open_raw(path: &Path, format: Format) -> Result<(Box<dyn RawReader>, FileInfo)> {
@@ -131,7 +145,11 @@ impl PointSource for Cloud {
     fn warnings(&self) -> Vec<String> {
         let mut w = self.raw.warnings();
         if self.skipped > 0 {
-            w.push(format!("{}: skipped {} points with NaN or infinite coordinates", self.header.path.display(), self.skipped));
+            w.push(format!(
+                "{}: skipped {} points with NaN or infinite coordinates",
+                self.header.path.display(),
+                self.skipped
+            ));
         }
         w
     }
@@ -159,7 +177,12 @@ impl VecSource {
             bounds: Some(bounds),
             has_color,
         };
-        VecSource { header, points, chunk_size: 65_536, next: 0 }
+        VecSource {
+            header,
+            points,
+            chunk_size: 65_536,
+            next: 0,
+        }
     }
 }
 

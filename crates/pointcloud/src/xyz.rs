@@ -20,8 +20,21 @@ pub(crate) struct XyzReader {
 
 pub(crate) fn open(path: &Path) -> Result<(Box<dyn RawReader>, FileInfo)> {
     let file = File::open(path).map_err(|e| Error::io(path, e))?;
-    let reader = XyzReader { path: path.to_path_buf(), r: BufReader::with_capacity(1 << 20, file), line: 0, text: String::new(), done: false };
-    Ok((Box::new(reader), FileInfo { point_count: None, bounds: None, has_color: false }))
+    let reader = XyzReader {
+        path: path.to_path_buf(),
+        r: BufReader::with_capacity(1 << 20, file),
+        line: 0,
+        text: String::new(),
+        done: false,
+    };
+    Ok((
+        Box::new(reader),
+        FileInfo {
+            point_count: None,
+            bounds: None,
+            has_color: false,
+        },
+    ))
 }
 
 fn is_separator(c: char) -> bool {
@@ -58,7 +71,11 @@ impl XyzReader {
             3 | 4 => Ok(Some(Point { x, y, z, rgb: None })),
             6 => Ok(Some(Point { x, y, z, rgb: rgb(3) })),
             7 => Ok(Some(Point { x, y, z, rgb: rgb(4) })),
-            _ => Err(Error::line(&self.path, self.line, format!("{n} values; expected 3, 4, 6 or 7"))),
+            _ => Err(Error::line(
+                &self.path,
+                self.line,
+                format!("{n} values; expected 3, 4, 6 or 7"),
+            )),
         }
     }
 }

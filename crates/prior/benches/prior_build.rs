@@ -9,10 +9,17 @@ fn office(c: &mut Criterion) {
     let cfg = PriorConfig::default();
     let map = build_from_plan(&plan, &cfg, &mut |_| {}).expect("office prior");
     let bytes = write_prior(&PriorFile::for_plan(&plan, map.clone()));
-    eprintln!("office prior: {} prisms, file {} bytes ({:.2} MB)", map.counters.len(), bytes.len(), bytes.len() as f64 / 1e6);
+    eprintln!(
+        "office prior: {} prisms, file {} bytes ({:.2} MB)",
+        map.counters.len(),
+        bytes.len(),
+        bytes.len() as f64 / 1e6
+    );
     let mut group = c.benchmark_group("prior");
     group.sample_size(10);
-    group.bench_function("build office (6 levels, 0.5 m hexagons)", |b| b.iter(|| build_from_plan(&plan, &cfg, &mut |_| {}).unwrap()));
+    group.bench_function("build office (6 levels, 0.5 m hexagons)", |b| {
+        b.iter(|| build_from_plan(&plan, &cfg, &mut |_| {}).unwrap())
+    });
     group.bench_function("write + read office prior file", |b| {
         b.iter(|| prior::read_prior(&write_prior(&PriorFile::for_plan(&plan, map.clone()))).unwrap())
     });

@@ -1,6 +1,6 @@
 //! The simulated 6-level office (`sim::building::office`): the prior the known-plan column uses.
 
-use footslam::{PriorMap, PrismId};
+use footslam::PriorMap;
 use prior::{PriorConfig, PriorFile, build_from_plan, read_prior, write_prior};
 
 /// Built once for all tests of this file.
@@ -25,7 +25,11 @@ fn the_office_prior_covers_every_level_corridor_rooms_and_stairs() {
         assert!((600..1800).contains(&n), "level {}: {n} floor prisms", level.level);
         // The corridor favours walking along it (2 m from the nearest door).
         let c = map.counters[&g.prism_of([21.5, 8.0, level.elevation])];
-        assert!(c[0] + c[3] > c[1] + c[2] + c[4] + c[5], "level {} corridor {c:?}", level.level);
+        assert!(
+            c[0] + c[3] > c[1] + c[2] + c[4] + c[5],
+            "level {} corridor {c:?}",
+            level.level
+        );
         // A closed technical room (north room 9) has no prior; an office does.
         assert!(!map.counters.contains_key(&g.prism_of([61.1, 12.5, level.elevation])));
         assert!(map.counters.contains_key(&g.prism_of([20.0, 12.5, level.elevation])));
@@ -33,27 +37,18 @@ fn the_office_prior_covers_every_level_corridor_rooms_and_stairs() {
         let lift = map.counters[&g.prism_of([30.4, 14.8, level.elevation])];
         assert!(lift[..6].iter().all(|&x| x < 0.0), "lift {lift:?}");
     }
-    // The west stairs from level 0 to 1 fill the layers in between, with vertical counters.
+    // The west stairs from level 0 to 1 (x 0.3..5.7, y 10.5..15.8) fill every layer from floor to
+    // floor with stairs prisms (top and bottom counters set).
     let layers: std::collections::BTreeSet<i32> = map
-        .iter_stairs(&g, [0.3, 5.7], [10.5, 15.8])
-        .filter(|id| (0..=6).contains(&id.layer))
-        .map(|id| id.layer)
+        .counters
+        .iter()
+        .filter(|(id, c)| {
+            let p = g.centre_xy(**id);
+            c[6] > 0.0 && (0.3..5.7).contains(&p[0]) && (10.5..15.8).contains(&p[1]) && (0..=6).contains(&id.layer)
+        })
+        .map(|(id, _)| id.layer)
         .collect();
     assert_eq!(layers, (0..=6).collect(), "{layers:?}");
-}
-
-trait StairsPrisms {
-    fn iter_stairs<'a>(&'a self, g: &'a footslam::HexGrid, x: [f64; 2], y: [f64; 2]) -> Box<dyn Iterator<Item = PrismId> + 'a>;
-}
-
-impl StairsPrisms for PriorMap {
-    /// Prisms in the box whose top and bottom counters are set (stairs prisms).
-    fn iter_stairs<'a>(&'a self, g: &'a footslam::HexGrid, x: [f64; 2], y: [f64; 2]) -> Box<dyn Iterator<Item = PrismId> + 'a> {
-        Box::new(self.counters.iter().filter(move |(id, c)| {
-            let p = g.centre_xy(**id);
-            c[6] > 0.0 && (x[0]..x[1]).contains(&p[0]) && (y[0]..y[1]).contains(&p[1])
-        }).map(|(id, _)| *id))
-    }
 }
 
 #[test]

@@ -10,7 +10,14 @@ fn decode(bytes: &[u8]) -> (u32, u32, Vec<[u8; 4]>) {
     let mut buf = vec![0; reader.output_buffer_size()];
     let info = reader.next_frame(&mut buf).unwrap();
     assert_eq!(info.color_type, png::ColorType::Rgba);
-    (info.width, info.height, buf[..info.buffer_size()].chunks(4).map(|c| [c[0], c[1], c[2], c[3]]).collect())
+    (
+        info.width,
+        info.height,
+        buf[..info.buffer_size()]
+            .chunks(4)
+            .map(|c| [c[0], c[1], c[2], c[3]])
+            .collect(),
+    )
 }
 
 fn count(px: &[[u8; 4]], f: impl Fn([u8; 4]) -> bool) -> usize {
@@ -28,7 +35,11 @@ fn counters_gas_and_pdf_pictures() {
     // Counters: a 12 m x 6 m level full of hexagons: dark and yellow side triangles everywhere.
     let yellowish = count(&px, |p| p[0] > 150 && p[1] > 110 && p[2] < 90);
     let dark = count(&px, |p| p[0] < 120 && p[1] < 110 && p[2] < 40);
-    assert!(yellowish + dark > px.len() / 4, "yellow {yellowish} dark {dark} of {}", px.len());
+    assert!(
+        yellowish + dark > px.len() / 4,
+        "yellow {yellowish} dark {dark} of {}",
+        px.len()
+    );
     // Stairs prisms carry a green dot.
     assert!(count(&px, |p| p == [40, 160, 60, 255]) > 200);
 

@@ -96,7 +96,10 @@ pub fn gaps(segs: &[Segment], tolerance: f64, wmin: f64, wmax: f64) -> Vec<Gap> 
     for i in 0..segs.len() {
         for j in 0..segs.len() {
             let (s, o) = (&segs[i], &segs[j]);
-            if i == j || angle_between(s.angle(), o.angle()) > 5f64.to_radians() || s.offset(o.a()).max(s.offset(o.b())) > tolerance {
+            if i == j
+                || angle_between(s.angle(), o.angle()) > 5f64.to_radians()
+                || s.offset(o.a()).max(s.offset(o.b())) > tolerance
+            {
                 continue;
             }
             // The gap beyond each end of s to o's nearer end.
@@ -121,10 +124,12 @@ pub fn bridge_occluded(mut segs: Vec<Segment>, grid: &LevelGrid, cfg: &Config, m
     let h = grid.span.ceiling - grid.span.floor;
     let top = ((h - 0.9).max(0.3), (h - 0.3).max(0.6));
     loop {
-        let found = gaps(&segs, cfg.collinear_tolerance, min_width, 3.0).into_iter().find(|g| {
-            let (p, q) = (segs[g.i].end(g.ei), segs[g.j].end(g.ej));
-            !segs[g.i].fixed[g.ei] && !segs[g.j].fixed[g.ej] && seen_above(grid, p, q, top)
-        });
+        let found = gaps(&segs, cfg.collinear_tolerance, min_width, 3.0)
+            .into_iter()
+            .find(|g| {
+                let (p, q) = (segs[g.i].end(g.ei), segs[g.j].end(g.ej));
+                !segs[g.i].fixed[g.ei] && !segs[g.j].fixed[g.ej] && seen_above(grid, p, q, top)
+            });
         let Some(g) = found else { return segs };
         let m = segs[g.i].merged(&segs[g.j]);
         let (i, j) = (g.i.min(g.j), g.i.max(g.j));
@@ -141,7 +146,8 @@ fn seen_above(grid: &LevelGrid, p: [f64; 2], q: [f64; 2], top: (f64, f64)) -> bo
     (0..=steps).all(|k| {
         let t = k as f64 / steps.max(1) as f64;
         let (x, y) = (p[0] + t * d[0] + grid.origin[0], p[1] + t * d[1] + grid.origin[1]);
-        grid.index(x, y).is_some_and(|(i, j)| grid.at(i, j).height_share(top.0, top.1) >= 0.3)
+        grid.index(x, y)
+            .is_some_and(|(i, j)| grid.at(i, j).height_share(top.0, top.1) >= 0.3)
     })
 }
 
@@ -161,12 +167,21 @@ mod tests {
 
     #[test]
     fn an_l_corner_closes_and_a_t_stem_reaches_the_wall() {
-        let mut s = vec![seg([0.0, 0.0], [3.7, 0.0]), seg([4.0, 0.3], [4.0, 5.0]), seg([2.0, 0.4], [2.0, 3.0])];
+        let mut s = vec![
+            seg([0.0, 0.0], [3.7, 0.0]),
+            seg([4.0, 0.3], [4.0, 5.0]),
+            seg([2.0, 0.4], [2.0, 3.0]),
+        ];
         intersect_ends(&mut s, 0.6);
         let close = |p: [f64; 2], q: [f64; 2]| (p[0] - q[0]).abs() < 1e-6 && (p[1] - q[1]).abs() < 1e-6;
         assert!(close(s[0].b(), [4.0, 0.0]) || close(s[0].a(), [4.0, 0.0]));
         assert!(close(s[1].a(), [4.0, 0.0]) || close(s[1].b(), [4.0, 0.0]));
-        assert!(close(s[2].a(), [2.0, 0.0]) || close(s[2].b(), [2.0, 0.0]), "T stem extended: {:?} {:?}", s[2].a(), s[2].b());
+        assert!(
+            close(s[2].a(), [2.0, 0.0]) || close(s[2].b(), [2.0, 0.0]),
+            "T stem extended: {:?} {:?}",
+            s[2].a(),
+            s[2].b()
+        );
         assert!((s[0].length() - 4.0).abs() < 1e-6, "the through wall keeps its start");
     }
 

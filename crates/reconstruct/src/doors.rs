@@ -1,10 +1,10 @@
-//! Doors: gaps of door width (0.7-1.4 m) between two segments of one wall, where the cloud is
-//! empty from the floor to door height; and doors given by the operator as points, which cut
+//! Doors: openings of door width (0.7-1.4 m) in the gaps between two segments of one wall,
+//! where the cloud is empty from the floor to door height; and doors given by the operator as points, which cut
 //! the nearest wall. Door ends become fixed segment ends, so corners do not close them.
 
 use crate::Config;
-use crate::grid::LevelGrid;
 use crate::contour::gaps;
+use crate::grid::LevelGrid;
 use crate::segment::{Segment, sub};
 
 /// A door line from jamb to jamb, grid-relative metres.
@@ -21,43 +21,93 @@ impl Door {
     }
 }
 
-/// True when the opening between `p` and `q` holds (almost) no points from the floor up to
-/// door height, on the wall line and up to `CLEARANCE` on either side of it: a door is walked
-/// through, while a wall hidden behind a cupboard has the cupboard in front of it.
-fn open_to_door_height(grid: &LevelGrid, p: [f64; 2], q: [f64; 2], cfg: &Config) -> bool {
-    let d = sub(q, p);
-    let len = (d[0] * d[0] + d[1] * d[1]).sqrt();
-    let normal = [-d[1] / len, d[0] / len];
-    // Stay a cell clear of the jambs (and of a wall meeting the door's end).
-    let margin = 0.1 + grid.cell;
-    let steps = ((len - 2.0 * margin) / (0.5 * grid.cell)).floor().max(0.0) as usize;
-    (0..=steps).all(|k| {
-        let t = (margin + k as f64 * 0.5 * grid.cell) / len;
-        CLEARANCE.iter().all(|off| {
-            let x = p[0] + t * d[0] + off * normal[0] + grid.origin[0];
-            let y = p[1] + t * d[1] + off * normal[1] + grid.origin[1];
-            grid.index(x, y).is_none_or(|(i, j)| grid.at(i, j).height_share(0.2, cfg.door_height - 0.1) <= 0.25)
-        })
+/// How far either side of the wall line a door opening must be clear, metres (a cupboard is
+/// about half a metre deep).
+const CLEARANCE: f64 = 0.8;
+
+/// Is the spot `t` metres along `p`-`q` clear from 0.2 m to door height, on the wall line and
+/// up to `CLEARANCE` either side (checked every grid cell)? A door is walked through; a wall hidden behind a cupboard has the
+/// cupboard in front of it.
+fn clear(grid: &LevelGrid, p: [f64; 2], dir: [f64; 2], t: f64, cfg: &Config) -> bool {
+    let normal = [-dir[1], dir[0]];
+    let n = (CLEARANCE / grid.cell).round() as i32;
+    (-n..=n).all(|k| {
+        let off = k as f64 * grid.cell;
+        let x = p[0] + t * dir[0] + off * normal[0] + grid.origin[0];
+        let y = p[1] + t * dir[1] + off * normal[1] + grid.origin[1];
+        grid.index(x, y)
+            .is_none_or(|(i, j)| grid.at(i, j).height_share(0.2, cfg.door_height - 0.1) <= 0.25)
     })
 }
 
-/// Offsets from the wall line, metres, at which a door opening must be clear.
-const CLEARANCE: [f64; 7] = [0.0, -0.2, 0.2, -0.4, 0.4, -0.6, 0.6];
+/// The widest clear run of door width along the gap `p`-`q`, as distances from `p`. A run
+/// within 0.25 m of a gap end reaches that end (the jamb is the wall's end).
+fn opening(grid: &LevelGrid, p: [f64; 2], q: [f64; 2], cfg: &Config) -> Option<(f64, f64)> {
+    let d = sub(q, p);
+    let len = (d[0] * d[0] + d[1] * d[1]).sqrt();
+    let dir = [d[0] / len, d[1] / len];
+    let step = 0.5 * grid.cell;
+    let n = (len / step).floor() as usize;
+    let mut best: Option<(f64, f64)> = None;
+    let mut run_start = None;
+    for k in 0..=n + 1 {
+        let t = k as f64 * step;
+        let open = k <= n && clear(grid, p, dir, t, cfg);
+        match (open, run_start) {
+            (true, None) => run_start = Some(t),
+            (false, Some(t0)) => {
+                run_start = None;
+                let (mut a, mut b) = (t0 - 0.5 * step, t - 0.5 * step);
+                if a < 0.25 {
+                    a = 0.0;
+                }
+                if len - b < 0.25 {
+                    b = len;
+                }
+                let w = b - a;
+                if w >= cfg.door_width.0 - 0.1 && w <= cfg.door_width.1 + 0.1 && best.is_none_or(|(x, y)| w > y - x) {
+                    best = Some((a, b));
+                }
+            }
+            _ => {}
+        }
+    }
+    best
+}
 
-/// Finds the doors in the gaps of the level's walls and fixes their jamb ends.
+/// Finds the doors in the gaps (up to 3 m) of the level's walls. The walls on either side
+/// are brought up to the jambs (a stub between a door and a junction is wall too), and the
+/// jamb ends are fixed.
 pub fn detect(segs: &mut [Segment], grid: &LevelGrid, cfg: &Config) -> Vec<Door> {
     let mut doors = Vec::new();
-    for g in gaps(segs, cfg.collinear_tolerance, cfg.door_width.0 - 0.05, cfg.door_width.1 + 0.05) {
+    for g in gaps(segs, cfg.collinear_tolerance, cfg.door_width.0 - 0.1, 3.0) {
         if segs[g.i].fixed[g.ei] || segs[g.j].fixed[g.ej] {
             continue;
         }
-        let p = if g.ei == 0 { segs[g.i].a() } else { segs[g.i].b() };
-        let q = if g.ej == 0 { segs[g.j].a() } else { segs[g.j].b() };
-        if open_to_door_height(grid, p, q, cfg) {
-            segs[g.i].fixed[g.ei] = true;
-            segs[g.j].fixed[g.ej] = true;
-            doors.push(Door { a: p, b: q, from_operator: false });
+        let (p, q) = (segs[g.i].end(g.ei), segs[g.j].end(g.ej));
+        let Some((a, b)) = opening(grid, p, q, cfg) else {
+            continue;
+        };
+        let d = sub(q, p);
+        let len = (d[0] * d[0] + d[1] * d[1]).sqrt();
+        let (ja, jb) = (
+            [p[0] + a / len * d[0], p[1] + a / len * d[1]],
+            [p[0] + b / len * d[0], p[1] + b / len * d[1]],
+        );
+        for (k, e, jamb) in [(g.i, g.ei, ja), (g.j, g.ej, jb)] {
+            let t = segs[k].project(jamb);
+            if e == 0 {
+                segs[k].t0 = t
+            } else {
+                segs[k].t1 = t
+            }
+            segs[k].fixed[e] = true;
         }
+        doors.push(Door {
+            a: ja,
+            b: jb,
+            from_operator: false,
+        });
     }
     doors
 }
@@ -71,7 +121,12 @@ pub fn add_operator_door(segs: &mut Vec<Segment>, doors: &mut Vec<Door>, p: [f64
     let nearest = segs
         .iter()
         .enumerate()
-        .map(|(k, s)| (k, s.offset(p).hypot((s.project(p) - s.project(p).clamp(s.t0, s.t1)).abs())))
+        .map(|(k, s)| {
+            (
+                k,
+                s.offset(p).hypot((s.project(p) - s.project(p).clamp(s.t0, s.t1)).abs()),
+            )
+        })
         .min_by(|a, b| a.1.total_cmp(&b.1));
     let Some((k, d)) = nearest else { return false };
     if d > 0.6 {
@@ -80,13 +135,25 @@ pub fn add_operator_door(segs: &mut Vec<Segment>, doors: &mut Vec<Door>, p: [f64
     let s = segs[k];
     let t = s.project(p).clamp(s.t0, s.t1);
     let (ta, tb) = (t - 0.5 * width, t + 0.5 * width);
-    doors.push(Door { a: s.at(ta), b: s.at(tb), from_operator: true });
+    doors.push(Door {
+        a: s.at(ta),
+        b: s.at(tb),
+        from_operator: true,
+    });
     segs.swap_remove(k);
     if ta - s.t0 >= 0.1 {
-        segs.push(Segment { t1: ta, fixed: [s.fixed[0], true], ..s });
+        segs.push(Segment {
+            t1: ta,
+            fixed: [s.fixed[0], true],
+            ..s
+        });
     }
     if s.t1 - tb >= 0.1 {
-        segs.push(Segment { t0: tb, fixed: [true, s.fixed[1]], ..s });
+        segs.push(Segment {
+            t0: tb,
+            fixed: [true, s.fixed[1]],
+            ..s
+        });
     }
     true
 }

@@ -2,8 +2,8 @@
 //! point moments (for the PCA line), the point bounds (for wall ends) and a height profile,
 //! one bit per 10 cm above the floor (for "spans floor to ceiling" and "empty to door height").
 
-use crate::pca::Moments;
 use crate::levels::LevelSpan;
+use crate::pca::Moments;
 use pointcloud::Point;
 
 /// Height of one bit of the height profile, metres.
@@ -20,20 +20,36 @@ pub struct Cell {
 
 impl Default for Cell {
     fn default() -> Self {
-        Cell { m: Moments::default(), heights: 0, bbox: [f32::MAX, f32::MAX, f32::MIN, f32::MIN] }
+        Cell {
+            m: Moments::default(),
+            heights: 0,
+            bbox: [f32::MAX, f32::MAX, f32::MIN, f32::MIN],
+        }
     }
 }
 
 impl Cell {
     /// Share of the height bits in `from..to` (metres above the floor) that hold points.
     pub fn height_share(&self, from: f64, to: f64) -> f64 {
-        let (a, b) = ((from / HEIGHT_BIN).round() as u32, ((to / HEIGHT_BIN).round() as u32).min(64));
-        if b <= a {
-            return 0.0;
-        }
-        let mask = if b - a == 64 { u64::MAX } else { ((1u64 << (b - a)) - 1) << a };
-        (self.heights & mask).count_ones() as f64 / (b - a) as f64
+        height_share(self.heights, from, to)
     }
+}
+
+/// Share of the bits of a height profile in `from..to` (metres above the floor) that are set.
+pub fn height_share(bits: u64, from: f64, to: f64) -> f64 {
+    let (a, b) = (
+        (from / HEIGHT_BIN).round() as u32,
+        ((to / HEIGHT_BIN).round() as u32).min(64),
+    );
+    if b <= a {
+        return 0.0;
+    }
+    let mask = if b - a == 64 {
+        u64::MAX
+    } else {
+        ((1u64 << (b - a)) - 1) << a
+    };
+    (bits & mask).count_ones() as f64 / (b - a) as f64
 }
 
 pub struct LevelGrid {
@@ -49,7 +65,14 @@ impl LevelGrid {
     pub fn new(span: LevelSpan, min: [f64; 2], max: [f64; 2], cell: f64) -> Self {
         let nx = ((max[0] - min[0]) / cell).floor() as usize + 1;
         let ny = ((max[1] - min[1]) / cell).floor() as usize + 1;
-        LevelGrid { span, origin: min, cell, nx, ny, cells: vec![Cell::default(); nx * ny] }
+        LevelGrid {
+            span,
+            origin: min,
+            cell,
+            nx,
+            ny,
+            cells: vec![Cell::default(); nx * ny],
+        }
     }
 
     /// Cell indices of a plan position, if inside the grid.
@@ -72,7 +95,12 @@ impl LevelGrid {
         c.m.add(x, y);
         c.heights |= 1 << k;
         let (xf, yf) = (x as f32, y as f32);
-        c.bbox = [c.bbox[0].min(xf), c.bbox[1].min(yf), c.bbox[2].max(xf), c.bbox[3].max(yf)];
+        c.bbox = [
+            c.bbox[0].min(xf),
+            c.bbox[1].min(yf),
+            c.bbox[2].max(xf),
+            c.bbox[3].max(yf),
+        ];
     }
 
     /// Grid-relative to plan coordinates.

@@ -1,7 +1,7 @@
 //! Levels from the height histogram of near-horizontal surfaces. A floor or a ceiling covers a
 //! whole storey's area at one height, a wall only its own thin line at every height; so for each
 //! 5 cm height bin we count the plan cells (0.5 m) that hold points there, and the bins whose
-//! coverage stands far above the walls' background are the horizontal surfaces. Walking them
+//! coverage is at least twice the walls' background just below and above them are the horizontal surfaces. Walking them
 //! upwards, a floor is followed (at least a storey's clear height above it) by its ceiling, and
 //! the next surface above a ceiling is the next floor.
 
@@ -80,34 +80,56 @@ impl HeightHistogram {
     }
 
     fn coverage(&self, k: usize) -> usize {
-        self.occupied[k * self.words..(k + 1) * self.words].iter().map(|w| w.count_ones() as usize).sum()
+        self.occupied[k * self.words..(k + 1) * self.words]
+            .iter()
+            .map(|w| w.count_ones() as usize)
+            .sum()
     }
 
-    /// Horizontal surfaces: runs of bins whose coverage is at least `min_share` of the largest
-    /// and three times the median (the walls' background).
+    /// Horizontal surfaces: runs of bins whose coverage is at least twice the local background
+    /// (the larger of the median coverages 0.3-0.5 m below and above: walls, at any height) and
+    /// at least `min_share` of the largest coverage.
     pub fn surfaces(&self, min_share: f64) -> Vec<Surface> {
         let cover: Vec<usize> = (0..self.nbins).map(|k| self.coverage(k)).collect();
-        let mut sorted: Vec<usize> = cover.iter().copied().filter(|&c| c > 0).collect();
-        sorted.sort_unstable();
-        let Some(&max) = sorted.last() else { return Vec::new() };
-        let median = sorted[sorted.len() / 2];
-        let threshold = (min_share * max as f64).max(3.0 * median as f64).max(4.0);
+        let Some(&max) = cover.iter().max() else {
+            return Vec::new();
+        };
+        let (near, far) = ((0.3 / self.bin).round() as usize, (0.5 / self.bin).round() as usize);
+        let median = |lo: usize, hi: usize| {
+            let mut v: Vec<usize> = cover[lo.min(self.nbins)..hi.min(self.nbins)].to_vec();
+            v.sort_unstable();
+            v.get(v.len() / 2).copied().unwrap_or(0)
+        };
+        let is_peak = |k: usize| {
+            let below = if k >= near {
+                median(k.saturating_sub(far), k + 1 - near)
+            } else {
+                0
+            };
+            let above = median(k + near, k + far + 1);
+            let c = cover[k] as f64;
+            c >= 2.0 * below.max(above) as f64 && c >= min_share * max as f64 && c >= 4.0
+        };
+        let peaks: Vec<bool> = (0..self.nbins).map(is_peak).collect();
         let mut out = Vec::new();
         let mut k = 0;
         while k < self.nbins {
-            if (cover[k] as f64) < threshold {
+            if !peaks[k] {
                 k += 1;
                 continue;
             }
             // One surface spans a run of bins (noise spreads it over a few centimetres).
             let (mut n, mut zs, mut best) = (0u64, 0.0, 0usize);
-            while k < self.nbins && cover[k] as f64 >= threshold {
+            while k < self.nbins && peaks[k] {
                 n += self.count[k];
                 zs += self.zsum[k];
                 best = best.max(cover[k]);
                 k += 1;
             }
-            out.push(Surface { z: zs / n.max(1) as f64, coverage: best });
+            out.push(Surface {
+                z: zs / n.max(1) as f64,
+                coverage: best,
+            });
         }
         out
     }
@@ -131,13 +153,21 @@ pub fn find_levels(surfaces: &[Surface], top: f64, min_height: f64, max_height: 
         });
         match ceiling {
             Some(j) => {
-                levels.push(LevelSpan { floor, ceiling: surfaces[j].z, ceiling_found: true });
+                levels.push(LevelSpan {
+                    floor,
+                    ceiling: surfaces[j].z,
+                    ceiling_found: true,
+                });
                 i = j + 1;
             }
             None => {
                 // A floor without a ceiling: an open top, or the last storey scanned only low.
                 if top - floor >= 0.5 * min_height {
-                    levels.push(LevelSpan { floor, ceiling: top.min(floor + max_height), ceiling_found: false });
+                    levels.push(LevelSpan {
+                        floor,
+                        ceiling: top.min(floor + max_height),
+                        ceiling_found: false,
+                    });
                 }
                 break;
             }
@@ -159,13 +189,24 @@ mod tests {
         let surf = [s(0.0), s(0.75), s(2.7), s(3.0), s(5.7), s(6.0)];
         let levels = find_levels(&surf, 6.5, 2.0, 6.0);
         let spans: Vec<(f64, f64, bool)> = levels.iter().map(|l| (l.floor, l.ceiling, l.ceiling_found)).collect();
-        assert_eq!(spans, vec![(0.0, 2.7, true), (3.0, 5.7, true)], "6.0 is a floor with 0.5 m above it: no storey");
+        assert_eq!(
+            spans,
+            vec![(0.0, 2.7, true), (3.0, 5.7, true)],
+            "6.0 is a floor with 0.5 m above it: no storey"
+        );
     }
 
     #[test]
     fn a_floor_without_ceiling_takes_the_top_of_the_cloud() {
         let levels = find_levels(&[s(1.0)], 3.6, 2.0, 6.0);
-        assert_eq!(levels, vec![LevelSpan { floor: 1.0, ceiling: 3.6, ceiling_found: false }]);
+        assert_eq!(
+            levels,
+            vec![LevelSpan {
+                floor: 1.0,
+                ceiling: 3.6,
+                ceiling_found: false
+            }]
+        );
         assert!(find_levels(&[], 3.0, 2.0, 6.0).is_empty());
     }
 }

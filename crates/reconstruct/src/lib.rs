@@ -48,7 +48,7 @@ pub struct Config {
     pub surface_share: f64,
     /// Bounds of a storey's clear height (floor to ceiling), metres.
     pub storey_height: (f64, f64),
-    /// Points a cell needs to be a wall cell.
+    /// Points a cell and its 8 neighbours need together to be a wall cell.
     pub min_cell_points: usize,
     /// Share of the storey's height profile a wall cell must cover.
     pub wall_height_share: f64,
@@ -79,9 +79,9 @@ impl Default for Config {
         Config {
             cell: 0.1,
             z_bin: 0.05,
-            surface_share: 0.25,
+            surface_share: 0.1,
             storey_height: (2.0, 6.0),
-            min_cell_points: 4,
+            min_cell_points: 8,
             wall_height_share: 0.6,
             pca_block: 2,
             rho_max: 0.35,
@@ -104,7 +104,9 @@ pub enum Error {
     Read(#[from] pointcloud::Error),
     #[error("{path}: the cloud holds no points")]
     Empty { path: String },
-    #[error("{path}: no floor found: the height histogram has no near-horizontal surface (is the up axis right? try --up y)")]
+    #[error(
+        "{path}: no floor found: the height histogram has no near-horizontal surface (is the up axis right? try --up y)"
+    )]
     NoLevels { path: String },
 }
 
@@ -118,7 +120,12 @@ pub enum Stage {
 }
 
 /// Streams every chunk of the cloud through `f`, reporting progress.
-fn pass(source: &mut dyn PointSource, stage: Stage, progress: &mut dyn FnMut(Stage, u64), mut f: impl FnMut(&Point)) -> Result<u64, Error> {
+fn pass(
+    source: &mut dyn PointSource,
+    stage: Stage,
+    progress: &mut dyn FnMut(Stage, u64),
+    mut f: impl FnMut(&Point),
+) -> Result<u64, Error> {
     let mut chunk = Vec::new();
     let mut n = 0u64;
     while source.next_chunk(&mut chunk)? {
@@ -131,7 +138,12 @@ fn pass(source: &mut dyn PointSource, stage: Stage, progress: &mut dyn FnMut(Sta
 }
 
 /// The whole pipeline: a cloud (and the operator's doors and stairs) to a floor plan.
-pub fn reconstruct(source: &mut dyn PointSource, cfg: &Config, operator: &OperatorInput, progress: &mut dyn FnMut(Stage, u64)) -> Result<Reconstruction, Error> {
+pub fn reconstruct(
+    source: &mut dyn PointSource,
+    cfg: &Config,
+    operator: &OperatorInput,
+    progress: &mut dyn FnMut(Stage, u64),
+) -> Result<Reconstruction, Error> {
     let path = source.header().path.display().to_string();
     let mut warnings = Vec::new();
     // Pass 1: bounds, and whether they look like a building in metres with z up.
@@ -140,16 +152,37 @@ pub fn reconstruct(source: &mut dyn PointSource, cfg: &Config, operator: &Operat
     if count == 0 {
         return Err(Error::Empty { path });
     }
-    warnings.extend(pointcloud::check_extents(&bounds).iter().map(|w| format!("{path}: {w}")));
+    warnings.extend(
+        pointcloud::check_extents(&bounds)
+            .iter()
+            .map(|w| format!("{path}: {w}")),
+    );
     // Pass 2: floors and ceilings from the height histogram.
     let mut hist = HeightHistogram::new(&bounds, cfg.z_bin);
     pass(source, Stage::Levels, progress, |p| hist.add(p))?;
-    let spans = levels::find_levels(&hist.surfaces(cfg.surface_share), hist.top(), cfg.storey_height.0, cfg.storey_height.1);
+    let surfaces = hist.surfaces(cfg.surface_share);
+    let spans = levels::find_levels(&surfaces, hist.top(), cfg.storey_height.0, cfg.storey_height.1);
     if spans.is_empty() {
         return Err(Error::NoLevels { path });
     }
+    // The floor is the most scanned surface; at the top of a cloud in which no floor found
+    // its ceiling, it says "upside down".
+    if let Some(biggest) = surfaces.iter().max_by_key(|s| s.coverage)
+        && spans.iter().all(|s| !s.ceiling_found)
+        && bounds.max[2] - biggest.z < 0.5
+        && biggest.z - bounds.min[2] > 1.0
+    {
+        warnings.push(format!(
+            "{path}: the largest horizontal surface is at the top of the cloud (z = {:.2} m) with points {:.1} m below it: the cloud looks upside down (try --up -z)",
+            biggest.z,
+            biggest.z - bounds.min[2]
+        ));
+    }
     for s in spans.iter().filter(|s| !s.ceiling_found) {
-        warnings.push(format!("{path}: no ceiling found above the floor at z = {:.2} m; the level is taken up to {:.2} m", s.floor, s.ceiling));
+        warnings.push(format!(
+            "{path}: no ceiling found above the floor at z = {:.2} m; the level is taken up to {:.2} m",
+            s.floor, s.ceiling
+        ));
     }
     // Pass 3: one plan grid per level, fed with the points between its floor and ceiling.
     let cell = grid_cell(&bounds, spans.len(), cfg.cell, &path, &mut warnings);
@@ -171,14 +204,19 @@ fn in_band(span: &LevelSpan, z: f64) -> bool {
     z > span.floor + 0.15 && z < span.ceiling - 0.15
 }
 
-/// The configured cell, coarsened when the grids of all levels would pass ~40 million cells.
+/// The configured cell, coarsened when the grids of all levels would pass 15 million cells
+/// (about 1.2 GB).
 fn grid_cell(b: &pointcloud::Bounds3, levels: usize, cell: f64, path: &str, warnings: &mut Vec<String>) -> f64 {
     let mut c = cell;
-    while (b.size()[0] / c + 1.0) * (b.size()[1] / c + 1.0) * levels as f64 > 4e7 {
+    while (b.size()[0] / c + 1.0) * (b.size()[1] / c + 1.0) * levels as f64 > 1.5e7 {
         c *= 1.5;
     }
     if c > cell {
-        warnings.push(format!("{path}: the cloud is {:.0} m x {:.0} m; the grid cell is coarsened to {c:.2} m", b.size()[0], b.size()[1]));
+        warnings.push(format!(
+            "{path}: the cloud is {:.0} m x {:.0} m; the grid cell is coarsened to {c:.2} m",
+            b.size()[0],
+            b.size()[1]
+        ));
     }
     c
 }

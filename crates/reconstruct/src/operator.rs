@@ -46,12 +46,18 @@ impl OperatorInput {
         let input: OperatorInput = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
         for (k, d) in input.doors.iter().enumerate() {
             if !(d.point.iter().all(|v| v.is_finite()) && d.width > 0.3 && d.width < 3.0) {
-                return Err(format!("{}: doors[{k}]: point must be finite and width between 0.3 and 3 m", path.display()));
+                return Err(format!(
+                    "{}: doors[{k}]: point must be finite and width between 0.3 and 3 m",
+                    path.display()
+                ));
             }
         }
         for (k, s) in input.stairs.iter().enumerate() {
             if s.polygon.len() < 3 || s.polygon.iter().flatten().any(|v| !v.is_finite()) {
-                return Err(format!("{}: stairs[{k}]: polygon needs at least 3 finite points", path.display()));
+                return Err(format!(
+                    "{}: stairs[{k}]: polygon needs at least 3 finite points",
+                    path.display()
+                ));
             }
         }
         Ok(input)

@@ -26,7 +26,11 @@ pub struct Line {
 impl Line {
     /// sigma_min / sigma_max: 0 for points on a line, 1 for an isotropic blob.
     pub fn rho(&self) -> f64 {
-        if self.sigma_max > 0.0 { self.sigma_min / self.sigma_max } else { 1.0 }
+        if self.sigma_max > 0.0 {
+            self.sigma_min / self.sigma_max
+        } else {
+            1.0
+        }
     }
 
     /// Direction as an angle in [0, pi): a line has no sense of travel.
@@ -68,7 +72,12 @@ impl Moments {
         let disc = (0.25 * (cxx - cyy).powi(2) + cxy * cxy).sqrt();
         let (l_max, l_min) = (half_trace + disc, (half_trace - disc).max(0.0));
         let theta = 0.5 * (2.0 * cxy).atan2(cxx - cyy);
-        Some(Line { centroid: [mx, my], dir: [theta.cos(), theta.sin()], sigma_min: l_min.sqrt(), sigma_max: l_max.sqrt() })
+        Some(Line {
+            centroid: [mx, my],
+            dir: [theta.cos(), theta.sin()],
+            sigma_min: l_min.sqrt(),
+            sigma_max: l_max.sqrt(),
+        })
     }
 }
 

@@ -29,7 +29,13 @@ pub struct Reconstruction {
 }
 
 /// Walls and doors of one level, grid-relative.
-fn level_walls(grid: &LevelGrid, cfg: &Config, operator_doors: &[(Point2, f64)], warnings: &mut Vec<String>, level: i32) -> (Vec<bool>, Vec<Segment>, Vec<Door>) {
+fn level_walls(
+    grid: &LevelGrid,
+    cfg: &Config,
+    operator_doors: &[(Point2, f64)],
+    warnings: &mut Vec<String>,
+    level: i32,
+) -> (Vec<bool>, Vec<Segment>, Vec<Door>) {
     let wall = walls::wall_cells(grid, cfg);
     let lines = walls::cell_lines(grid, &wall, cfg);
     let groups = walls::grow_regions(grid, &lines, cfg);
@@ -42,7 +48,10 @@ fn level_walls(grid: &LevelGrid, cfg: &Config, operator_doors: &[(Point2, f64)],
     for &(p, width) in operator_doors {
         let rel = [p[0] - grid.origin[0], p[1] - grid.origin[1]];
         if !doors::add_operator_door(&mut segs, &mut found, rel, width) {
-            warnings.push(format!("operator door at ({:.2}, {:.2}) on level {level}: no wall within 0.6 m", p[0], p[1]));
+            warnings.push(format!(
+                "operator door at ({:.2}, {:.2}) on level {level}: no wall within 0.6 m",
+                p[0], p[1]
+            ));
         }
     }
     contour::intersect_ends(&mut segs, cfg.corner_snap);
@@ -52,34 +61,89 @@ fn level_walls(grid: &LevelGrid, cfg: &Config, operator_doors: &[(Point2, f64)],
     (wall, segs, found)
 }
 
-pub fn build(grids: Vec<LevelGrid>, cfg: &Config, operator: &OperatorInput, mut warnings: Vec<String>, points: u64) -> Reconstruction {
-    let mut plan = FloorPlan { name: "Reconstructed from a point cloud".into(), ..FloorPlan::default() };
+pub fn build(
+    grids: Vec<LevelGrid>,
+    cfg: &Config,
+    operator: &OperatorInput,
+    mut warnings: Vec<String>,
+    points: u64,
+) -> Reconstruction {
+    let mut plan = FloorPlan {
+        name: "Reconstructed from a point cloud".into(),
+        ..FloorPlan::default()
+    };
     let mut results = Vec::new();
     let floors: Vec<f64> = grids.iter().map(|g| g.span.floor).collect();
     for (k, grid) in grids.into_iter().enumerate() {
         let level = cfg.first_level + k as i32;
-        let op_doors: Vec<(Point2, f64)> = operator.doors.iter().filter(|d| d.level == level).map(|d| (d.point, d.width)).collect();
+        let op_doors: Vec<(Point2, f64)> = operator
+            .doors
+            .iter()
+            .filter(|d| d.level == level)
+            .map(|d| (d.point, d.width))
+            .collect();
         let (wall_cells, segs, found) = level_walls(&grid, cfg, &op_doors, &mut warnings, level);
         let to_plan = |p: [f64; 2]| grid.to_plan(p);
-        let walls: Vec<[Point2; 2]> = segs.iter().filter(|s| s.length() > 0.05).map(|s| [to_plan(s.a()), to_plan(s.b())]).collect();
-        let doors: Vec<([Point2; 2], bool)> = found.iter().map(|d| ([to_plan(d.a), to_plan(d.b)], d.from_operator)).collect();
+        let walls: Vec<[Point2; 2]> = segs
+            .iter()
+            .filter(|s| s.length() > 0.05)
+            .map(|s| [to_plan(s.a()), to_plan(s.b())])
+            .collect();
+        let doors: Vec<([Point2; 2], bool)> = found
+            .iter()
+            .map(|d| ([to_plan(d.a), to_plan(d.b)], d.from_operator))
+            .collect();
         // A storey's height is floor to next floor where there is one, floor to ceiling otherwise.
-        let height = floors.get(k + 1).map_or(grid.span.ceiling - grid.span.floor, |next| next - grid.span.floor);
-        plan.levels.push(Level { level, name: format!("Level {level}"), elevation: grid.span.floor, height });
+        let height = floors
+            .get(k + 1)
+            .map_or(grid.span.ceiling - grid.span.floor, |next| next - grid.span.floor);
+        plan.levels.push(Level {
+            level,
+            name: format!("Level {level}"),
+            elevation: grid.span.floor,
+            height,
+        });
         for (n, w) in walls.iter().enumerate() {
             let id = Some(format!("L{level}-wall-{n}"));
-            plan.features.push(Feature { id, level, kind: FeatureKind::Wall { line: w.to_vec(), material: None } });
+            plan.features.push(Feature {
+                id,
+                level,
+                kind: FeatureKind::Wall {
+                    line: w.to_vec(),
+                    material: None,
+                },
+            });
         }
         for (n, (d, _)) in doors.iter().enumerate() {
             let id = Some(format!("L{level}-door-{n}"));
-            plan.features.push(Feature { id, level, kind: FeatureKind::Door { line: d.to_vec() } });
+            plan.features.push(Feature {
+                id,
+                level,
+                kind: FeatureKind::Door { line: d.to_vec() },
+            });
         }
-        results.push(LevelResult { level, span: grid.span, grid, wall_cells, walls, doors });
+        results.push(LevelResult {
+            level,
+            span: grid.span,
+            grid,
+            wall_cells,
+            walls,
+            doors,
+        });
     }
     let levels: Vec<i32> = plan.levels.iter().map(|l| l.level).collect();
-    plan.features.extend(stairs::operator_stairs(operator, &levels, &mut warnings));
+    plan.features
+        .extend(stairs::operator_stairs(operator, &levels, &mut warnings));
     for d in operator.doors.iter().filter(|d| !levels.contains(&d.level)) {
-        warnings.push(format!("operator door at ({:.2}, {:.2}): level {} was not found in the cloud", d.point[0], d.point[1], d.level));
+        warnings.push(format!(
+            "operator door at ({:.2}, {:.2}): level {} was not found in the cloud",
+            d.point[0], d.point[1], d.level
+        ));
     }
-    Reconstruction { plan, levels: results, warnings, points }
+    Reconstruction {
+        plan,
+        levels: results,
+        warnings,
+        points,
+    }
 }

@@ -19,9 +19,19 @@ pub fn level_png(level: &LevelResult, width_px: u32) -> Result<Vec<u8>, PictureE
             if cell.m.n == 0.0 {
                 continue;
             }
-            let shade = if level.wall_cells[j * g.nx + i] { 90 } else { (230.0 - 100.0 * cell.m.n.ln_1p() / peak) as u8 };
+            let shade = if level.wall_cells[j * g.nx + i] {
+                90
+            } else {
+                (230.0 - 100.0 * cell.m.n.ln_1p() / peak) as u8
+            };
             let [x0, y0] = g.to_plan([i as f64 * g.cell, j as f64 * g.cell]);
-            let ring = [[x0, y0], [x0 + g.cell, y0], [x0 + g.cell, y0 + g.cell], [x0, y0 + g.cell], [x0, y0]];
+            let ring = [
+                [x0, y0],
+                [x0 + g.cell, y0],
+                [x0 + g.cell, y0 + g.cell],
+                [x0, y0 + g.cell],
+                [x0, y0],
+            ];
             c.polygon(&ring, Color::rgb(shade, shade, shade));
         }
     }
@@ -29,7 +39,11 @@ pub fn level_png(level: &LevelResult, width_px: u32) -> Result<Vec<u8>, PictureE
         c.polyline(w, Color::rgb(220, 30, 30), 3.0);
     }
     for (d, operator) in &level.doors {
-        let color = if *operator { Color::rgb(30, 80, 230) } else { Color::rgb(20, 170, 40) };
+        let color = if *operator {
+            Color::rgb(30, 80, 230)
+        } else {
+            Color::rgb(20, 170, 40)
+        };
         c.polyline(d, color, 5.0);
     }
     let title = format!(

@@ -38,7 +38,14 @@ impl Segment {
         if t0 > t1 {
             (t0, t1) = (0.0, 0.0);
         }
-        Segment { m, c: line.centroid, dir: line.dir, t0, t1, fixed: [false; 2] }
+        Segment {
+            m,
+            c: line.centroid,
+            dir: line.dir,
+            t0,
+            t1,
+            fixed: [false; 2],
+        }
     }
 
     pub fn at(&self, t: f64) -> [f64; 2] {
@@ -94,7 +101,12 @@ impl Segment {
         let mut m = self.m;
         m.merge(&o.m);
         let Some(line) = m.line() else { return *self };
-        let ends = [(self.a(), self.fixed[0]), (self.b(), self.fixed[1]), (o.a(), o.fixed[0]), (o.b(), o.fixed[1])];
+        let ends = [
+            (self.a(), self.fixed[0]),
+            (self.b(), self.fixed[1]),
+            (o.a(), o.fixed[0]),
+            (o.b(), o.fixed[1]),
+        ];
         let mut s = Segment::fit(m, line, ends.map(|e| e.0));
         for (k, t) in [s.t0, s.t1].into_iter().enumerate() {
             let p = s.at(t);

@@ -9,7 +9,10 @@ pub fn operator_stairs(operator: &OperatorInput, levels: &[i32], warnings: &mut 
     let mut out = Vec::new();
     for (k, s) in operator.stairs.iter().enumerate() {
         if !levels.contains(&s.from_level) || !levels.contains(&s.to_level) {
-            warnings.push(format!("operator stairs {k}: levels {} -> {} are not both in the cloud (found {levels:?})", s.from_level, s.to_level));
+            warnings.push(format!(
+                "operator stairs {k}: levels {} -> {} are not both in the cloud (found {levels:?})",
+                s.from_level, s.to_level
+            ));
             continue;
         }
         let mut polygon = s.polygon.clone();
@@ -17,8 +20,18 @@ pub fn operator_stairs(operator: &OperatorInput, levels: &[i32], warnings: &mut 
         if polygon.first() != polygon.last() {
             polygon.push(polygon[0]);
         }
-        let kind = FeatureKind::Stairs { polygon, from_level: s.from_level, to_level: s.to_level, bottom_edge: s.bottom_edge, top_edge: s.top_edge };
-        out.push(Feature { id: Some(format!("stairs-{k}")), level: s.from_level, kind });
+        let kind = FeatureKind::Stairs {
+            polygon,
+            from_level: s.from_level,
+            to_level: s.to_level,
+            bottom_edge: s.bottom_edge,
+            top_edge: s.top_edge,
+        };
+        out.push(Feature {
+            id: Some(format!("stairs-{k}")),
+            level: s.from_level,
+            kind,
+        });
     }
     out
 }

@@ -4,20 +4,34 @@
 //! per grown group, cut to the extent of the group's points.
 
 use crate::Config;
-use crate::grid::LevelGrid;
+use crate::grid::{LevelGrid, height_share};
 use crate::pca::{Line, Moments, angle_between};
 use crate::segment::Segment;
 
 /// Cells that look like a piece of wall: enough points, spread over the storey's height and
-/// reaching up under the ceiling (furniture and cupboards do not).
+/// reaching up under the ceiling (furniture and cupboards do not). The height profile is that
+/// of the cell and its 8 neighbours together, so that a sparse scan still fills it.
 pub fn wall_cells(grid: &LevelGrid, cfg: &Config) -> Vec<bool> {
     let h = grid.span.ceiling - grid.span.floor;
     let (lo, hi) = (0.3, (h - 0.3).max(0.6));
     let top = (hi - 0.9).max(lo);
-    grid.cells
-        .iter()
-        .map(|c| c.m.n >= cfg.min_cell_points as f64 && c.height_share(lo, hi) >= cfg.wall_height_share && c.height_share(top, hi) >= 0.5)
-        .collect()
+    let mut out = vec![false; grid.cells.len()];
+    for j in 0..grid.ny {
+        for i in 0..grid.nx {
+            if grid.at(i, j).m.n < 2.0 {
+                continue;
+            }
+            let (mut bits, mut n) = (0u64, 0.0);
+            for (ni, nj) in block(grid, i, j, 1) {
+                bits |= grid.at(ni, nj).heights;
+                n += grid.at(ni, nj).m.n;
+            }
+            out[j * grid.nx + i] = n >= cfg.min_cell_points as f64
+                && height_share(bits, lo, hi) >= cfg.wall_height_share
+                && height_share(bits, top, hi) >= 0.5;
+        }
+    }
+    out
 }
 
 /// The PCA line of each wall cell, from the moments of the wall cells in its block; `None`
@@ -44,9 +58,11 @@ pub fn cell_lines(grid: &LevelGrid, wall: &[bool], cfg: &Config) -> Vec<Option<L
 
 /// Cells of the (2r+1) x (2r+1) block around (i, j) that lie in the grid.
 fn block(grid: &LevelGrid, i: usize, j: usize, r: isize) -> impl Iterator<Item = (usize, usize)> + '_ {
-    (-r..=r).flat_map(move |dj| (-r..=r).map(move |di| (i as isize + di, j as isize + dj))).filter_map(move |(a, b)| {
-        (a >= 0 && b >= 0 && (a as usize) < grid.nx && (b as usize) < grid.ny).then_some((a as usize, b as usize))
-    })
+    (-r..=r)
+        .flat_map(move |dj| (-r..=r).map(move |di| (i as isize + di, j as isize + dj)))
+        .filter_map(move |(a, b)| {
+            (a >= 0 && b >= 0 && (a as usize) < grid.nx && (b as usize) < grid.ny).then_some((a as usize, b as usize))
+        })
 }
 
 /// Region growing: from the most line-like unassigned cell, take in every 8-neighbour whose
@@ -55,7 +71,12 @@ fn block(grid: &LevelGrid, i: usize, j: usize, r: isize) -> impl Iterator<Item =
 pub fn grow_regions(grid: &LevelGrid, lines: &[Option<Line>], cfg: &Config) -> Vec<Vec<usize>> {
     let threshold = cfg.angle_threshold_deg.to_radians();
     let mut seeds: Vec<usize> = (0..lines.len()).filter(|&k| lines[k].is_some()).collect();
-    seeds.sort_by(|&a, &b| lines[a].map(|l| l.rho()).partial_cmp(&lines[b].map(|l| l.rho())).unwrap_or(std::cmp::Ordering::Equal));
+    seeds.sort_by(|&a, &b| {
+        lines[a]
+            .map(|l| l.rho())
+            .partial_cmp(&lines[b].map(|l| l.rho()))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
     let mut group = vec![usize::MAX; lines.len()];
     let mut groups = Vec::new();
     for seed in seeds {
@@ -74,7 +95,10 @@ pub fn grow_regions(grid: &LevelGrid, lines: &[Option<Line>], cfg: &Config) -> V
             for (ni, nj) in block(grid, c % grid.nx, c / grid.nx, 1) {
                 let n = nj * grid.nx + ni;
                 let Some(l) = lines[n] else { continue };
-                if group[n] == usize::MAX && angle_between(l.angle(), angle) <= threshold && angle_between(l.angle(), seed_angle) <= 2.0 * threshold {
+                if group[n] == usize::MAX
+                    && angle_between(l.angle(), angle) <= threshold
+                    && angle_between(l.angle(), seed_angle) <= 2.0 * threshold
+                {
                     group[n] = id;
                     members.push(n);
                 }

@@ -16,11 +16,18 @@ fn two_storeys_meet_the_targets() {
     let levels: Vec<(f64, f64)> = rec.levels.iter().map(|l| (l.span.floor, l.span.ceiling)).collect();
     assert_eq!(levels.len(), 2, "{levels:?}");
     for (k, (f, c)) in levels.iter().enumerate() {
-        assert!((f - 3.0 * k as f64).abs() < 0.03 && (c - (3.0 * k as f64 + 2.7)).abs() < 0.03, "{levels:?}");
+        assert!(
+            (f - 3.0 * k as f64).abs() < 0.03 && (c - (3.0 * k as f64 + 2.7)).abs() < 0.03,
+            "{levels:?}"
+        );
     }
     for l in &rec.levels {
         eprintln!("doors {:?}", l.doors);
-        std::fs::write(format!("/tmp/recon-syn-{}.png", l.level), reconstruct::render::level_png(l, 900).unwrap()).unwrap();
+        std::fs::write(
+            format!("/tmp/recon-syn-{}.png", l.level),
+            reconstruct::render::level_png(l, 900).unwrap(),
+        )
+        .unwrap();
     }
     let q = quality::evaluate(&rec.plan, &common::reference(2));
     for l in &q.levels {

@@ -58,7 +58,11 @@ pub fn errors_at_gtps(visits: &[GtpVisit], fixes: &[Fix]) -> Vec<GtpError> {
         .filter_map(|v| {
             let p = position_at(fixes, v.t)?;
             let error = ((p[0] - v.x).powi(2) + (p[1] - v.y).powi(2) + (p[2] - v.z).powi(2)).sqrt();
-            Some(GtpError { name: v.name.clone(), t: v.t, error })
+            Some(GtpError {
+                name: v.name.clone(),
+                t: v.t,
+                error,
+            })
         })
         .collect()
 }
@@ -143,7 +147,8 @@ impl Table {
         s += "\n|---|";
         s += &"---:|---:|".repeat(self.columns.len());
         s += "\n";
-        let cell = |a: &Option<Accuracy>| a.map_or(" - | - |".to_string(), |a| format!(" {:.2} | {:.2} |", a.mean, a.max));
+        let cell =
+            |a: &Option<Accuracy>| a.map_or(" - | - |".to_string(), |a| format!(" {:.2} | {:.2} |", a.mean, a.max));
         for r in &self.rows {
             s += &format!("| {} |", r.sensor);
             r.cells.iter().for_each(|c| s += &cell(c));
@@ -185,7 +190,10 @@ pub fn fused_png(
         .iter()
         .map(|m| {
             let z = walk.start.z + m.z;
-            (to_building(&walk.start, m), z >= floor - 0.3 && z < floor + height - 0.3)
+            (
+                to_building(&walk.start, m),
+                z >= floor - 0.3 && z < floor + height - 0.3,
+            )
         })
         .collect();
     let fused: Vec<(Point2, bool)> = fused.iter().map(|&(x, y, l)| ([x, y], l == level)).collect();
@@ -222,7 +230,9 @@ pub fn fused_png(
             c.label(*point, name, Color::RED);
         }
     }
-    c.title(&format!("{title} - level {level}: truth black, NavShoe grey, fused blue"));
+    c.title(&format!(
+        "{title} - level {level}: truth black, NavShoe grey, fused blue"
+    ));
     c.scale_bar();
     c.png()
 }
@@ -249,12 +259,25 @@ mod tests {
     use super::*;
 
     fn visit(t: f64, x: f64) -> GtpVisit {
-        GtpVisit { t, name: format!("G{t}"), x, y: 0.0, z: 0.0 }
+        GtpVisit {
+            t,
+            name: format!("G{t}"),
+            x,
+            y: 0.0,
+            z: 0.0,
+        }
     }
 
     #[test]
     fn errors_interpolate_between_fixes_and_summarise() {
-        let fixes: Vec<Fix> = (0..10).map(|i| Fix { t: i as f64, x: i as f64, y: 1.0, z: 0.0 }).collect();
+        let fixes: Vec<Fix> = (0..10)
+            .map(|i| Fix {
+                t: i as f64,
+                x: i as f64,
+                y: 1.0,
+                z: 0.0,
+            })
+            .collect();
         let errors = errors_at_gtps(&[visit(2.5, 2.5), visit(4.0, 1.0), visit(20.0, 9.0)], &fixes);
         let e: Vec<f64> = errors.iter().map(|e| e.error).collect();
         assert!((e[0] - 1.0).abs() < 1e-12);
@@ -279,7 +302,15 @@ mod accuracy_tests {
 
     fn start_of(walk: &TrueWalk) -> StartPose {
         let s = &walk.start;
-        StartPose { x: s.x, y: s.y, z: s.z, heading: s.heading, level: s.level, sigma_xy: 0.0, sigma_heading: 0.0 }
+        StartPose {
+            x: s.x,
+            y: s.y,
+            z: s.z,
+            heading: s.heading,
+            level: s.level,
+            sigma_xy: 0.0,
+            sigma_heading: 0.0,
+        }
     }
 
     /// (real-time, non-real-time) accuracy of one run.
@@ -288,16 +319,36 @@ mod accuracy_tests {
         let realtime: Vec<Fix> = messages
             .iter()
             .filter_map(|m| slam.update(m).ok())
-            .map(|e| Fix { t: e.t, x: e.x, y: e.y, z: e.z })
+            .map(|e| Fix {
+                t: e.t,
+                x: e.x,
+                y: e.y,
+                z: e.z,
+            })
             .collect();
-        let path: Vec<Fix> = slam.path().iter().map(|p| Fix { t: p.t, x: p.x, y: p.y, z: p.z }).collect();
+        let path: Vec<Fix> = slam
+            .path()
+            .iter()
+            .map(|p| Fix {
+                t: p.t,
+                x: p.x,
+                y: p.y,
+                z: p.z,
+            })
+            .collect();
         let rt = accuracy(&errors_at_gtps(&walk.gtp_visits, &realtime)).expect("the walk has GTPs");
         let nrt = accuracy(&errors_at_gtps(&walk.gtp_visits, &path)).expect("the walk has GTPs");
         (rt, nrt)
     }
 
     fn no_prior_mtw(particles: usize, seed: u64) -> FilterConfig {
-        FilterConfig { particles, seed, sigma_heading: 0.6, sigma_scale: 0.0, ..FilterConfig::default() }
+        FilterConfig {
+            particles,
+            seed,
+            sigma_heading: 0.6,
+            sigma_scale: 0.0,
+            ..FilterConfig::default()
+        }
     }
 
     #[test]
@@ -306,33 +357,56 @@ mod accuracy_tests {
         let walk = short_walk(&plan).unwrap();
         let messages = SensorModel::mtw(1).messages(&walk);
         let (_, fused) = run(&walk, &messages, no_prior_mtw(1000, 1));
-        let blind = FilterConfig { alpha0: 1e9, ..no_prior_mtw(1000, 1) };
+        let blind = FilterConfig {
+            alpha0: 1e9,
+            ..no_prior_mtw(1000, 1)
+        };
         let (_, unweighted) = run(&walk, &messages, blind);
         eprintln!("short walk, mtw 1, 1000 particles: fused {fused:?}, without map weighting {unweighted:?}");
         assert!(fused.mean < 2.0, "fused mean error {:.2} m", fused.mean);
-        assert!(unweighted.mean > 1.5 * fused.mean, "{:.2} vs {:.2}", unweighted.mean, fused.mean);
+        assert!(
+            unweighted.mean > 1.5 * fused.mean,
+            "{:.2} vs {:.2}",
+            unweighted.mean,
+            fused.mean
+        );
     }
 
     /// Tuning aid, not run in CI: `PARTICLES=2000 cargo test -p sim --release tuning -- --ignored --nocapture`.
     #[test]
     #[ignore]
     fn tuning_table() {
-        let particles: usize = std::env::var("PARTICLES").ok().and_then(|p| p.parse().ok()).unwrap_or(2000);
+        let particles: usize = std::env::var("PARTICLES")
+            .ok()
+            .and_then(|p| p.parse().ok())
+            .unwrap_or(2000);
         let plan = office();
         for walk in [short_walk(&plan).unwrap(), long_walk(&plan).unwrap()] {
             let mut sums = [0.0; 4];
             for seed in 1..=6u64 {
-                let (sensor, heading) = if seed < 6 { (SensorModel::mtw(seed), 0.6) } else { (SensorModel::mti600(seed), 0.3) };
+                let (sensor, heading) = if seed < 6 {
+                    (SensorModel::mtw(seed), 0.6)
+                } else {
+                    (SensorModel::mti600(seed), 0.3)
+                };
                 let messages = sensor.messages(&walk);
-                let config = FilterConfig { sigma_heading: heading, ..no_prior_mtw(particles, 1) };
+                let config = FilterConfig {
+                    sigma_heading: heading,
+                    ..no_prior_mtw(particles, 1)
+                };
                 let (rt, nrt) = run(&walk, &messages, config);
-                eprintln!("{} sensor {seed}: RT {:.2}/{:.2} non-RT {:.2}/{:.2}", walk.name, rt.mean, rt.max, nrt.mean, nrt.max);
+                eprintln!(
+                    "{} sensor {seed}: RT {:.2}/{:.2} non-RT {:.2}/{:.2}",
+                    walk.name, rt.mean, rt.max, nrt.mean, nrt.max
+                );
                 for (s, v) in sums.iter_mut().zip([rt.mean, rt.max, nrt.mean, nrt.max]) {
                     *s += v / 6.0;
                 }
             }
-            eprintln!("{} MEAN: RT {:.2}/{:.2} non-RT {:.2}/{:.2}", walk.name, sums[0], sums[1], sums[2], sums[3]);
+            eprintln!(
+                "{} MEAN: RT {:.2}/{:.2} non-RT {:.2}/{:.2}",
+                walk.name, sums[0], sums[1], sums[2], sums[3]
+            );
         }
     }
 }
-

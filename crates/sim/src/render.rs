@@ -106,8 +106,7 @@ fn runs_on_level(w: &TrueWalk, level: i32) -> Vec<Vec<Point2>> {
 
 /// A message's position in the building frame, through the known start pose.
 pub fn to_building(start: &StartPose, m: &NavShoeMessage) -> Point2 {
-    let (c, s) = (start.heading.cos(), start.heading.sin());
-    [start.x + c * m.x - s * m.y, start.y + s * m.x + c * m.y]
+    start.to_building(m.x, m.y)
 }
 
 /// The true path of a walk (all levels, black) and each sensor's drifted path in colour.
@@ -156,7 +155,10 @@ mod tests {
         let runs = runs_on_level(&walk, 2);
         assert!(!runs.is_empty() && runs.iter().map(Vec::len).sum::<usize>() > 1000);
         let msgs = SensorModel::mtw(1).messages(&walk);
-        assert_eq!(to_building(&walk.start, &msgs[0]), [walk.start.x, walk.start.y]);
+        assert_eq!(
+            walk.start.to_building(msgs[0].x, msgs[0].y),
+            [walk.start.x, walk.start.y]
+        );
         let png = drift_png(&plan, &walk, &[("mtw 1".into(), msgs)]).unwrap();
         assert_eq!(&png[1..4], b"PNG");
     }

@@ -47,6 +47,14 @@ pub struct StartPose {
     pub level: i32,
 }
 
+impl StartPose {
+    /// A point of the unit's own frame (aligned at this start pose) in the building frame.
+    pub fn to_building(&self, x: f64, y: f64) -> [f64; 2] {
+        let (c, s) = (self.heading.cos(), self.heading.sin());
+        [self.x + c * x - s * y, self.y + s * x + c * y]
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TrueWalk {
     pub name: String,

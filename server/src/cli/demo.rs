@@ -40,7 +40,10 @@ fn token() -> String {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    anyhow::ensure!(args.speed > 0.0 && args.speed.is_finite(), "--speed must be a positive number");
+    anyhow::ensure!(
+        args.speed > 0.0 && args.speed.is_finite(),
+        "--speed must be a positive number"
+    );
     let (admin, commander) = (token(), token());
     let mut config = Config {
         listen: args.listen,
@@ -53,17 +56,37 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     config.limits.requests_per_second = 1000;
     config.limits.burst = 1000;
     config.tokens = vec![
-        TokenConfig { name: "demo-admin".into(), role: Role::Admin, token: Some(admin.clone()), sha256: None, responder: None, incident: None },
-        TokenConfig { name: "demo-commander".into(), role: Role::Commander, token: Some(commander.clone()), sha256: None, responder: None, incident: None },
+        TokenConfig {
+            name: "demo-admin".into(),
+            role: Role::Admin,
+            token: Some(admin.clone()),
+            sha256: None,
+            responder: None,
+            incident: None,
+        },
+        TokenConfig {
+            name: "demo-commander".into(),
+            role: Role::Commander,
+            token: Some(commander.clone()),
+            sha256: None,
+            responder: None,
+            incident: None,
+        },
     ];
     lantern::init_logging(false);
     let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
     runtime.block_on(async move {
-        let listener = tokio::net::TcpListener::bind(config.listen).await.with_context(|| format!("binding {}", config.listen))?;
+        let listener = tokio::net::TcpListener::bind(config.listen)
+            .await
+            .with_context(|| format!("binding {}", config.listen))?;
         let addr = listener.local_addr()?;
         let server = tokio::spawn(lantern::serve(config, listener, lantern::stop_signal()));
         let base = format!("http://{addr}");
-        let client = Client { http: reqwest::Client::new(), base: base.clone(), token: admin };
+        let client = Client {
+            http: reqwest::Client::new(),
+            base: base.clone(),
+            token: admin,
+        };
         let incident = setup(&client, &args).await?;
         println!("viewer: {base}/?incident={incident}&token={commander}");
         println!("commander token: {commander}");
@@ -85,7 +108,10 @@ struct Client {
 
 impl Client {
     async fn send(&self, method: reqwest::Method, path: &str, body: Option<String>) -> anyhow::Result<(u16, Value)> {
-        let mut request = self.http.request(method, format!("{}{path}", self.base)).bearer_auth(&self.token);
+        let mut request = self
+            .http
+            .request(method, format!("{}{path}", self.base))
+            .bearer_auth(&self.token);
         if let Some(body) = body {
             request = request.header("content-type", "application/json").body(body);
         }
@@ -98,18 +124,27 @@ impl Client {
 
 /// The office building (once per data dir) and a fresh incident in it.
 async fn setup(client: &Client, args: &Args) -> anyhow::Result<i64> {
-    let (status, _) = client.send(reqwest::Method::GET, "/api/v1/buildings/office", None).await?;
+    let (status, _) = client
+        .send(reqwest::Method::GET, "/api/v1/buildings/office", None)
+        .await?;
     if status == 404 {
         let plan = sim::building::office().to_geojson_string();
-        let (status, created) = client.send(reqwest::Method::POST, "/api/v1/buildings?id=office", Some(plan)).await?;
+        let (status, created) = client
+            .send(reqwest::Method::POST, "/api/v1/buildings?id=office", Some(plan))
+            .await?;
         anyhow::ensure!(status == 201, "uploading the office building: {status} {created}");
         let job = created["job"].as_i64().context("job id")?;
         loop {
-            let (_, j) = client.send(reqwest::Method::GET, &format!("/api/v1/jobs/{job}"), None).await?;
+            let (_, j) = client
+                .send(reqwest::Method::GET, &format!("/api/v1/jobs/{job}"), None)
+                .await?;
             match j["state"].as_str() {
                 Some("done") => break,
                 Some("failed") => anyhow::bail!("prior build failed: {}", j["message"]),
-                _ => eprintln!("building the prior of the office: {:.0} %", 100.0 * j["progress"].as_f64().unwrap_or(0.0)),
+                _ => eprintln!(
+                    "building the prior of the office: {:.0} %",
+                    100.0 * j["progress"].as_f64().unwrap_or(0.0)
+                ),
             }
             tokio::time::sleep(Duration::from_secs(1)).await;
         }
@@ -118,19 +153,29 @@ async fn setup(client: &Client, args: &Args) -> anyhow::Result<i64> {
     let start = sim::walks::short_walk(&plan).map_err(|e| anyhow::anyhow!("{e}"))?.start;
     let body = json!({"name": format!("Demo ({} responders)", args.responders), "building": "office",
         "start": {"x": start.x, "y": start.y, "z": start.z, "heading": start.heading, "level": start.level}});
-    let (status, created) = client.send(reqwest::Method::POST, "/api/v1/incidents", Some(body.to_string())).await?;
+    let (status, created) = client
+        .send(reqwest::Method::POST, "/api/v1/incidents", Some(body.to_string()))
+        .await?;
     anyhow::ensure!(status == 201, "creating the incident: {status} {created}");
     created["id"].as_i64().context("incident id")
 }
 
 /// One task per responder posting its messages at `speed` per second.
-async fn start_walkers(client: &Client, incident: i64, args: &Args) -> anyhow::Result<Vec<tokio::task::JoinHandle<()>>> {
+async fn start_walkers(
+    client: &Client,
+    incident: i64,
+    args: &Args,
+) -> anyhow::Result<Vec<tokio::task::JoinHandle<()>>> {
     let plan = sim::building::office();
     let walks = [
         sim::walks::short_walk(&plan).map_err(|e| anyhow::anyhow!("{e}"))?,
         sim::walks::long_walk(&plan).map_err(|e| anyhow::anyhow!("{e}"))?,
     ];
-    let client = Arc::new(Client { http: client.http.clone(), base: client.base.clone(), token: client.token.clone() });
+    let client = Arc::new(Client {
+        http: client.http.clone(),
+        base: client.base.clone(),
+        token: client.token.clone(),
+    });
     let mut tasks = Vec::new();
     for i in 0..args.responders {
         let walk = &walks[i % 2];
@@ -138,7 +183,13 @@ async fn start_walkers(client: &Client, incident: i64, args: &Args) -> anyhow::R
         let s = &walk.start;
         let body = json!({"id": id, "callsign": format!("Demo {} ({})", i + 1, walk.name), "team": if i % 2 == 0 { "Cyan" } else { "Red" },
             "grade": "mtw", "start": {"x": s.x, "y": s.y, "z": s.z, "heading": s.heading, "level": s.level}});
-        let (status, reply) = client.send(reqwest::Method::POST, &format!("/api/v1/incidents/{incident}/responders"), Some(body.to_string())).await?;
+        let (status, reply) = client
+            .send(
+                reqwest::Method::POST,
+                &format!("/api/v1/incidents/{incident}/responders"),
+                Some(body.to_string()),
+            )
+            .await?;
         anyhow::ensure!(status == 201, "creating responder {id}: {status} {reply}");
         let messages = sim::sensor::SensorModel::of_grade(sim::sensor::Grade::Mtw, 100 + i as u64).messages(walk);
         let path = format!("/api/v1/incidents/{incident}/responders/{id}/messages");

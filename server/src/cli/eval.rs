@@ -85,13 +85,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let mut tables = Vec::new();
     for name in walks {
-        let walk = if *name == "short" { sim::walks::short_walk(&plan)? } else { sim::walks::long_walk(&plan)? };
+        let walk = if *name == "short" {
+            sim::walks::short_walk(&plan)?
+        } else {
+            sim::walks::long_walk(&plan)?
+        };
         let table = evaluate_walk(&args, &file, &plan, &walk, plan_prior.clone())?;
         println!("{}", table.to_markdown());
         tables.push(table);
     }
     let json = args.out.join("eval.json");
-    std::fs::write(&json, serde_json::to_string_pretty(&tables)?).with_context(|| format!("writing {}", json.display()))?;
+    std::fs::write(&json, serde_json::to_string_pretty(&tables)?)
+        .with_context(|| format!("writing {}", json.display()))?;
     eprintln!("wrote {} and the pictures in {}", json.display(), args.out.display());
     Ok(())
 }
@@ -104,31 +109,74 @@ fn evaluate_walk(
     plan_prior: Option<Arc<PriorMap>>,
 ) -> anyhow::Result<Table> {
     let mut sensors: Vec<Sensor> = (1..=5)
-        .map(|seed| Sensor { name: format!("{seed} (mtw)"), grade: "mtw", messages: SensorModel::mtw(seed).messages(walk) })
+        .map(|seed| Sensor {
+            name: format!("{seed} (mtw)"),
+            grade: "mtw",
+            messages: SensorModel::mtw(seed).messages(walk),
+        })
         .collect();
-    sensors.push(Sensor { name: "6 (mti600)".into(), grade: "mti600", messages: SensorModel::mti600(6).messages(walk) });
+    sensors.push(Sensor {
+        name: "6 (mti600)".into(),
+        grade: "mti600",
+        messages: SensorModel::mti600(6).messages(walk),
+    });
     let s = &walk.start;
-    let start = StartPose { x: s.x, y: s.y, z: s.z, heading: s.heading, level: s.level, sigma_xy: 0.0, sigma_heading: 0.0 };
+    let start = StartPose {
+        x: s.x,
+        y: s.y,
+        z: s.z,
+        heading: s.heading,
+        level: s.level,
+        sigma_xy: 0.0,
+        sigma_heading: 0.0,
+    };
     let bars = MultiProgress::new();
-    let runner = Runner { args, file, sensors: &sensors, start: &start, walk, bars: &bars };
+    let runner = Runner {
+        args,
+        file,
+        sensors: &sensors,
+        start: &start,
+        walk,
+        bars: &bars,
+    };
 
     // Stage 1: no prior and the known plan, every sensor.
-    let mut jobs: Vec<Job> = (0..sensors.len()).map(|sensor| Job { sensor, prior: "none", seed: 1 }).collect();
+    let mut jobs: Vec<Job> = (0..sensors.len())
+        .map(|sensor| Job {
+            sensor,
+            prior: "none",
+            seed: 1,
+        })
+        .collect();
     if plan_prior.is_some() {
-        jobs.extend((0..sensors.len()).map(|sensor| Job { sensor, prior: "plan", seed: 1 }));
+        jobs.extend((0..sensors.len()).map(|sensor| Job {
+            sensor,
+            prior: "plan",
+            seed: 1,
+        }));
     }
     let outcomes = runner.run_all(&jobs, |job| if job.prior == "plan" { plan_prior.clone() } else { None })?;
     // Stage 2: the map learned by the mti600 without prior, as a prior for every sensor.
     let mti600 = sensors.len() - 1;
     let learned = outcomes[mti600].learned.clone().map(Arc::new);
     let learned_jobs: Vec<Job> = match (&plan_prior, &learned) {
-        (Some(_), Some(_)) => (0..sensors.len()).map(|sensor| Job { sensor, prior: "learned", seed: 1 }).collect(),
+        (Some(_), Some(_)) => (0..sensors.len())
+            .map(|sensor| Job {
+                sensor,
+                prior: "learned",
+                seed: 1,
+            })
+            .collect(),
         _ => Vec::new(),
     };
     let learned_outcomes = runner.run_all(&learned_jobs, |_| learned.clone())?;
 
     let cell = |o: &Outcome, realtime: bool| {
-        let fixes = if realtime { o.realtime.clone() } else { path_fixes(&o.path) };
+        let fixes = if realtime {
+            o.realtime.clone()
+        } else {
+            path_fixes(&o.path)
+        };
         accuracy(&errors_at_gtps(&walk.gtp_visits, &fixes))
     };
     let mut columns = vec!["no prior RT".to_string(), "no prior non-RT".to_string()];
@@ -147,7 +195,10 @@ fn evaluate_walk(
             if !learned_jobs.is_empty() {
                 cells.push(cell(&learned_outcomes[i], true));
             }
-            Row { sensor: sensors[i].name.clone(), cells }
+            Row {
+                sensor: sensors[i].name.clone(),
+                cells,
+            }
         })
         .collect();
     let particles = filter_config(file, "mtw", "none", args.particles, 1)?.particles;
@@ -157,7 +208,13 @@ fn evaluate_walk(
     if args.seeds > 0 {
         let seed_jobs: Vec<Job> = [0, mti600]
             .iter()
-            .flat_map(|&sensor| (1..=args.seeds).map(move |seed| Job { sensor, prior: "none", seed }))
+            .flat_map(|&sensor| {
+                (1..=args.seeds).map(move |seed| Job {
+                    sensor,
+                    prior: "none",
+                    seed,
+                })
+            })
             .collect();
         let seed_outcomes = runner.run_all(&seed_jobs, |_| None)?;
         for (k, &sensor) in [0, mti600].iter().enumerate() {
@@ -167,7 +224,10 @@ fn evaluate_walk(
                 sensor: sensors[sensor].name.clone(),
                 column: "no prior".into(),
                 seeds: args.seeds as usize,
-                converged: results.iter().filter(|a| a.mean <= CONVERGED_MEAN && a.max <= CONVERGED_MAX).count(),
+                converged: results
+                    .iter()
+                    .filter(|a| a.mean <= CONVERGED_MEAN && a.max <= CONVERGED_MAX)
+                    .count(),
                 mean_errors: results.iter().map(|a| a.mean).collect(),
             });
         }
@@ -177,7 +237,10 @@ fn evaluate_walk(
     let fused: Vec<(f64, f64, i32)> = outcomes[0].path.iter().map(|p| (p.x, p.y, p.level)).collect();
     let levels: std::collections::BTreeSet<i32> = walk.samples.iter().map(|s| s.level).collect();
     for level in levels {
-        let title = format!("{} walk, sensor {}, no prior, non-real-time", walk.name, sensors[0].name);
+        let title = format!(
+            "{} walk, sensor {}, no prior, non-real-time",
+            walk.name, sensors[0].name
+        );
         let png = fused_png(plan, walk, level, &sensors[0].messages, &fused, &title)?;
         let path = args.out.join(format!("{}_level{level}.png", walk.name));
         std::fs::write(&path, png).with_context(|| format!("writing {}", path.display()))?;
@@ -186,7 +249,14 @@ fn evaluate_walk(
 }
 
 fn path_fixes(path: &[PathPoint]) -> Vec<Fix> {
-    path.iter().map(|p| Fix { t: p.t, x: p.x, y: p.y, z: p.z }).collect()
+    path.iter()
+        .map(|p| Fix {
+            t: p.t,
+            x: p.x,
+            y: p.y,
+            z: p.z,
+        })
+        .collect()
 }
 
 struct Runner<'a> {
@@ -232,12 +302,20 @@ impl Runner<'_> {
         let config = filter_config(self.file, sensor.grade, job.prior, self.args.particles, job.seed)?;
         let bar = self.bars.add(ProgressBar::new(sensor.messages.len() as u64));
         bar.set_style(ProgressStyle::with_template("{prefix:40} {bar:30} {pos}/{len}").expect("static template"));
-        bar.set_prefix(format!("{} sensor {} {} seed {}", self.walk.name, sensor.name, job.prior, job.seed));
+        bar.set_prefix(format!(
+            "{} sensor {} {} seed {}",
+            self.walk.name, sensor.name, job.prior, job.seed
+        ));
         let mut slam = FootSlam::new(config, self.start.clone(), prior);
         let mut realtime = Vec::with_capacity(sensor.messages.len());
         for (i, m) in sensor.messages.iter().enumerate() {
             if let Ok(e) = slam.update(m) {
-                realtime.push(Fix { t: e.t, x: e.x, y: e.y, z: e.z });
+                realtime.push(Fix {
+                    t: e.t,
+                    x: e.x,
+                    y: e.y,
+                    z: e.z,
+                });
             }
             if i % 50 == 0 {
                 bar.set_position(i as u64);
@@ -245,6 +323,10 @@ impl Runner<'_> {
         }
         bar.finish_and_clear();
         let learned = (job.prior == "none").then(|| slam.learned_map());
-        Ok(Outcome { realtime, path: slam.path(), learned })
+        Ok(Outcome {
+            realtime,
+            path: slam.path(),
+            learned,
+        })
     }
 }

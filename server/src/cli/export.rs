@@ -29,16 +29,28 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let runtime = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
     let bytes = runtime.block_on(async {
         let pool = lantern::db::open(&args.db).await?;
-        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM incidents WHERE id = ?").bind(args.incident).fetch_optional(&pool).await?;
-        anyhow::ensure!(exists.is_some(), "incident {} is not in {}", args.incident, args.db.display());
+        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM incidents WHERE id = ?")
+            .bind(args.incident)
+            .fetch_optional(&pool)
+            .await?;
+        anyhow::ensure!(
+            exists.is_some(),
+            "incident {} is not in {}",
+            args.incident,
+            args.db.display()
+        );
         let bytes = match args.format {
             Format::Geojson => {
                 let points = lantern::reads::tracks(&pool, args.incident, None, None).await?;
                 let georef = lantern::reads::georef(&pool, args.incident).await?;
-                lantern::reads::geojson(args.incident, points, georef.as_ref()).to_string().into_bytes()
+                lantern::reads::geojson(args.incident, points, georef.as_ref())
+                    .to_string()
+                    .into_bytes()
             }
             Format::Csv => lantern::reads::csv(&lantern::reads::tracks(&pool, args.incident, None, None).await?)?,
-            Format::Cot => lantern::reads::cot_events(&pool, args.incident, 30.0).await?.into_bytes(),
+            Format::Cot => lantern::reads::cot_events(&pool, args.incident, 30.0)
+                .await?
+                .into_bytes(),
         };
         pool.close().await;
         Ok::<_, anyhow::Error>(bytes)

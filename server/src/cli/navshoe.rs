@@ -61,12 +61,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.out.is_none() && args.url.is_none() && args.png.is_none() {
         bail!("nothing to do: give --out FILE, --url URL (with --token, --incident, --responder) or --png FILE");
     }
-    let text = std::fs::read_to_string(&args.imu)
-        .with_context(|| format!("reading {}", args.imu.display()))?;
-    let recording = read(args.format, &text)
-        .with_context(|| format!("{} (format {})", args.imu.display(), args.format))?;
-    let navigation = navigate(&recording, &config(&args))
-        .with_context(|| format!("navigating {}", args.imu.display()))?;
+    let text = std::fs::read_to_string(&args.imu).with_context(|| format!("reading {}", args.imu.display()))?;
+    let recording =
+        read(args.format, &text).with_context(|| format!("{} (format {})", args.imu.display(), args.format))?;
+    let navigation =
+        navigate(&recording, &config(&args)).with_context(|| format!("navigating {}", args.imu.display()))?;
     for warning in &navigation.warnings {
         eprintln!("warning: {}: {warning}", args.imu.display());
     }
@@ -117,7 +116,11 @@ fn write_walk(path: &PathBuf, navigation: &Navigation) -> anyhow::Result<()> {
 }
 
 fn draw(path: &PathBuf, args: &Args, navigation: &Navigation) -> anyhow::Result<()> {
-    let footfalls: Vec<[f64; 2]> = navigation.footfalls.iter().map(|f| [f.position[0], f.position[1]]).collect();
+    let footfalls: Vec<[f64; 2]> = navigation
+        .footfalls
+        .iter()
+        .map(|f| [f.position[0], f.position[1]])
+        .collect();
     let title = format!("{} ({})", args.imu.display(), args.format);
     let png = navshoe::render::path_png(&title, &navigation.path, &footfalls, None)?;
     std::fs::write(path, png).with_context(|| format!("writing {}", path.display()))?;
@@ -143,7 +146,10 @@ fn upload(url: &str, args: &Args, navigation: &Navigation) -> anyhow::Result<()>
             let due = start + Duration::from_secs_f64(message.t - t0);
             while Instant::now() < due {
                 uploader.try_send(Instant::now())?;
-                std::thread::sleep(due.saturating_duration_since(Instant::now()).min(Duration::from_millis(200)));
+                std::thread::sleep(
+                    due.saturating_duration_since(Instant::now())
+                        .min(Duration::from_millis(200)),
+                );
             }
         }
         uploader.offer(message.clone(), Instant::now())?;

@@ -40,13 +40,21 @@ pub struct Args {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let scale = ReadOptions::scale_of_unit(&args.units).map_err(anyhow::Error::msg)?;
-    let options = ReadOptions { scale, up: args.up, ..ReadOptions::default() };
+    let options = ReadOptions {
+        scale,
+        up: args.up,
+        ..ReadOptions::default()
+    };
     let mut cloud = pointcloud::open(&args.cloud, &options)?;
     let operator = match &args.doors {
         Some(p) => OperatorInput::read(p).map_err(anyhow::Error::msg)?,
         None => OperatorInput::default(),
     };
-    let cfg = Config { cell: args.cell, first_level: args.first_level, ..Config::default() };
+    let cfg = Config {
+        cell: args.cell,
+        first_level: args.first_level,
+        ..Config::default()
+    };
     let total = cloud.header().point_count.unwrap_or(0);
     let bar = progress_bar(total);
     let rec = reconstruct::reconstruct(&mut cloud, &cfg, &operator, &mut |stage, n| {
@@ -57,11 +65,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     for w in &rec.warnings {
         eprintln!("warning: {w}");
     }
-    std::fs::write(&args.out, rec.plan.to_geojson_string()).with_context(|| format!("writing {}", args.out.display()))?;
-    println!("{} points -> {} levels, written to {}", rec.points, rec.levels.len(), args.out.display());
+    std::fs::write(&args.out, rec.plan.to_geojson_string())
+        .with_context(|| format!("writing {}", args.out.display()))?;
+    println!(
+        "{} points -> {} levels, written to {}",
+        rec.points,
+        rec.levels.len(),
+        args.out.display()
+    );
     for level in &rec.levels {
         let png = args.out.with_extension(format!("level-{}.png", level.level));
-        std::fs::write(&png, reconstruct::render::level_png(level, 1200)?).with_context(|| format!("writing {}", png.display()))?;
+        std::fs::write(&png, reconstruct::render::level_png(level, 1200)?)
+            .with_context(|| format!("writing {}", png.display()))?;
         println!(
             "level {}: floor {:.2} m, ceiling {:.2} m, {} walls, {} doors -> {}",
             level.level,
@@ -87,11 +102,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     if let Some(reference) = &args.reference {
         let text = std::fs::read_to_string(reference).with_context(|| format!("reading {}", reference.display()))?;
-        let reference_plan = floorplan::FloorPlan::from_geojson_str(&text).with_context(|| format!("reading {}", reference.display()))?;
+        let reference_plan = floorplan::FloorPlan::from_geojson_str(&text)
+            .with_context(|| format!("reading {}", reference.display()))?;
         let q = quality::evaluate(&rec.plan, &reference_plan);
         print_quality(&q);
         if let Some(path) = &args.quality_out {
-            std::fs::write(path, serde_json::to_string_pretty(&q)?).with_context(|| format!("writing {}", path.display()))?;
+            std::fs::write(path, serde_json::to_string_pretty(&q)?)
+                .with_context(|| format!("writing {}", path.display()))?;
         }
     }
     Ok(())
@@ -107,10 +124,20 @@ fn progress_bar(total: u64) -> ProgressBar {
 }
 
 fn print_quality(q: &quality::Quality) {
-    println!("quality (10 cm buffer): level  completeness  (no glass)  correctness  accuracy  corners A B C D  doors found/missed/false");
-    let rows = q.levels.iter().map(|l| (l.reference_level.to_string(), l)).collect::<Vec<_>>();
+    println!(
+        "quality (10 cm buffer): level  completeness  (no glass)  correctness  accuracy  corners A B C D  doors found/missed/false"
+    );
+    let rows = q
+        .levels
+        .iter()
+        .map(|l| (l.reference_level.to_string(), l))
+        .collect::<Vec<_>>();
     let s = q.summary();
-    for (name, l) in rows.iter().map(|(n, l)| (n.clone(), *l)).chain([("all".to_string(), &s)]) {
+    for (name, l) in rows
+        .iter()
+        .map(|(n, l)| (n.clone(), *l))
+        .chain([("all".to_string(), &s)])
+    {
         println!(
             "  {:>5}  {:6.1} %  {:6.1} %  {:6.1} %  {:5.3} m  {:.2} {:.2} {:.2} {:.2} m  {}/{}/{} of {}",
             name,

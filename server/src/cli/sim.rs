@@ -166,29 +166,7 @@ pub fn run(cmd: Command) -> anyhow::Result<()> {
                 .map(SensorModel::mtw)
                 .chain([SensorModel::mti600(mtw_units + 1)])
                 .collect();
-            println!(
-                "| walk | sensor | seed | bias deg/min | gyro scale % | step scale % | end error m | % of distance | max error m | heading deg | deg/min |"
-            );
-            println!("|---|---|---|---|---|---|---|---|---|---|---|");
-            for walk in [&short, &long] {
-                for m in &units {
-                    let d = drift::measure(walk, &m.messages(walk));
-                    println!(
-                        "| {} | {:?} | {} | {:+.2} | {:+.2} | {:+.2} | {:.1} | {:.2} | {:.1} | {:+.1} | {:.2} |",
-                        walk.name,
-                        m.grade,
-                        m.seed,
-                        m.bias_deg_per_min,
-                        100.0 * m.gyro_scale,
-                        100.0 * m.step_scale,
-                        d.final_error_m,
-                        d.final_error_pct,
-                        d.max_error_m,
-                        d.final_heading_deg,
-                        d.heading_deg_per_min
-                    );
-                }
-            }
+            print!("{}", drift::markdown_table(&[&short, &long], &units));
         }
         Command::Scan {
             points,

@@ -106,7 +106,11 @@ pub fn read_walk(path: &Path, skip: bool) -> anyhow::Result<Vec<NavShoeMessage>>
         match serde_json::from_str::<NavShoeMessage>(line) {
             Ok(m) => messages.push(m),
             Err(e) if skip => eprintln!("{}:{}: skipped: {e}", path.display(), i + 1),
-            Err(e) => bail!("{}:{}: {e} (use --skip-bad-lines to skip such lines)", path.display(), i + 1),
+            Err(e) => bail!(
+                "{}:{}: {e} (use --skip-bad-lines to skip such lines)",
+                path.display(),
+                i + 1
+            ),
         }
     }
     Ok(messages)
@@ -114,7 +118,11 @@ pub fn read_walk(path: &Path, skip: bool) -> anyhow::Result<Vec<NavShoeMessage>>
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let file = load_filter_file(args.config.as_deref())?;
-    let prior_kind = if args.prior.is_some() { args.prior_kind.as_str() } else { "none" };
+    let prior_kind = if args.prior.is_some() {
+        args.prior_kind.as_str()
+    } else {
+        "none"
+    };
     let config = filter_config(&file, &args.grade, prior_kind, args.particles, args.seed)?;
     let prior = match &args.prior {
         Some(p) => {
@@ -126,7 +134,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let messages = read_walk(&args.walk, args.skip_bad_lines)?;
     let [x, y, z, heading] = args.start;
-    let start = StartPose { x, y, z, heading, level: args.level, sigma_xy: 0.0, sigma_heading: 0.0 };
+    let start = StartPose {
+        x,
+        y,
+        z,
+        heading,
+        level: args.level,
+        sigma_xy: 0.0,
+        sigma_heading: 0.0,
+    };
     let mut slam = FootSlam::new(config, start, prior);
 
     let bar = ProgressBar::new(messages.len() as u64);
@@ -147,7 +163,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     bar.finish_and_clear();
     for p in slam.path() {
         let mut v = serde_json::to_value(&p)?;
-        v.as_object_mut().expect("a struct").insert("type".into(), "path".into());
+        v.as_object_mut()
+            .expect("a struct")
+            .insert("type".into(), "path".into());
         out += &(serde_json::to_string(&v)? + "\n");
     }
     std::fs::write(&args.out, out).with_context(|| format!("writing {}", args.out.display()))?;
@@ -178,6 +196,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
 fn estimate_line(e: &footslam::Estimate) -> anyhow::Result<String> {
     let mut v = serde_json::to_value(e)?;
-    v.as_object_mut().expect("a struct").insert("type".into(), "estimate".into());
+    v.as_object_mut()
+        .expect("a struct")
+        .insert("type".into(), "estimate".into());
     Ok(serde_json::to_string(&v)? + "\n")
 }

@@ -5,24 +5,50 @@ use super::*;
 use crate::synthetic::{Drift, corridor_and_loops};
 
 fn start() -> StartPose {
-    StartPose { x: 0.0, y: 0.0, z: 0.0, heading: 0.0, level: 0, sigma_xy: 0.0, sigma_heading: 0.0 }
+    StartPose {
+        x: 0.0,
+        y: 0.0,
+        z: 0.0,
+        heading: 0.0,
+        level: 0,
+        sigma_xy: 0.0,
+        sigma_heading: 0.0,
+    }
 }
 
 fn config(particles: usize, seed: u64) -> FilterConfig {
-    FilterConfig { particles, seed, ..FilterConfig::default() }
+    FilterConfig {
+        particles,
+        seed,
+        ..FilterConfig::default()
+    }
 }
 
 fn message(seq: u64, t: f64, x: f64, y: f64, heading: f64) -> NavShoeMessage {
-    NavShoeMessage { seq, t, x, y, z: 0.0, heading, stairs: Default::default() }
+    NavShoeMessage {
+        seq,
+        t,
+        x,
+        y,
+        z: 0.0,
+        heading,
+        stairs: Default::default(),
+    }
 }
 
 fn run(slam: &mut FootSlam, messages: &[NavShoeMessage]) -> Vec<Estimate> {
-    messages.iter().map(|m| slam.update(m).expect("valid message")).collect()
+    messages
+        .iter()
+        .map(|m| slam.update(m).expect("valid message"))
+        .collect()
 }
 
 /// Mean horizontal distance between points and the truth, index by index.
 fn mean_error(points: impl Iterator<Item = (f64, f64)>, truth: &[[f64; 3]]) -> f64 {
-    let errors: Vec<f64> = points.zip(truth).map(|((x, y), t)| (x - t[0]).hypot(y - t[1])).collect();
+    let errors: Vec<f64> = points
+        .zip(truth)
+        .map(|((x, y), t)| (x - t[0]).hypot(y - t[1]))
+        .collect();
     errors.iter().sum::<f64>() / errors.len() as f64
 }
 
@@ -31,9 +57,16 @@ fn same_seed_same_estimates_and_shared_maps_equal_deep_copies() {
     let walk = corridor_and_loops(240, Drift::consumer(), 7);
     let mut a = FootSlam::new(config(300, 5), start(), None);
     let mut b = FootSlam::new(config(300, 5), start(), None);
-    let deep = FilterConfig { map_sharing: MapSharing::DeepCopy, ..config(300, 5) };
+    let deep = FilterConfig {
+        map_sharing: MapSharing::DeepCopy,
+        ..config(300, 5)
+    };
     let mut c = FootSlam::new(deep, start(), None);
-    let (ea, eb, ec) = (run(&mut a, &walk.messages), run(&mut b, &walk.messages), run(&mut c, &walk.messages));
+    let (ea, eb, ec) = (
+        run(&mut a, &walk.messages),
+        run(&mut b, &walk.messages),
+        run(&mut c, &walk.messages),
+    );
     assert_eq!(ea, eb);
     assert_eq!(ea, ec, "structure sharing must not change a single number");
     assert_eq!(a.path(), c.path());
@@ -55,12 +88,18 @@ fn the_map_removes_most_of_the_drift_on_repeated_loops() {
     assert!(raw > 4.0, "the synthetic drift is too gentle: {raw:.2} m");
     assert!(fused < 0.4 * raw, "fused path {fused:.2} m vs raw {raw:.2} m");
     // Without map weighting (a huge alpha0 makes every factor 1) the cloud only spreads.
-    let unweighted = FilterConfig { alpha0: 1e9, ..config(2000, 3) };
+    let unweighted = FilterConfig {
+        alpha0: 1e9,
+        ..config(2000, 3)
+    };
     let mut blind = FootSlam::new(unweighted, start(), None);
     run(&mut blind, &walk.messages);
     let blind_error = mean_error(blind.path().iter().map(|p| (p.x, p.y)), &walk.truth);
     eprintln!("raw {raw:.2} fused {fused:.2} unweighted {blind_error:.2}");
-    assert!(blind_error > 2.0 * fused, "unweighted {blind_error:.2} m vs fused {fused:.2} m");
+    assert!(
+        blind_error > 2.0 * fused,
+        "unweighted {blind_error:.2} m vs fused {fused:.2} m"
+    );
 }
 
 #[test]
@@ -70,7 +109,11 @@ fn learned_map_is_a_usable_prior() {
     run(&mut slam, &walk.messages);
     let learned = slam.learned_map();
     assert_eq!(learned.grid, Some(slam.grid()));
-    assert!(learned.counters.len() > 50, "only {} prisms learned", learned.counters.len());
+    assert!(
+        learned.counters.len() > 50,
+        "only {} prisms learned",
+        learned.counters.len()
+    );
     let merged = slam.learned_map_merged();
     let total = |m: &PriorMap| m.counters.values().flatten().map(|&c| c as f64).sum::<f64>();
     // Every crossing counts on both sides of its face, in both maps (merged: weighted mean).
@@ -100,7 +143,10 @@ fn non_finite_fields_are_rejected_by_name() {
 #[test]
 fn heading_outside_pi_is_rejected() {
     let mut slam = FootSlam::new(config(50, 1), start(), None);
-    assert_eq!(slam.update(&message(0, 0.0, 0.0, 0.0, 3.5)), Err(InputError::HeadingOutOfRange { value: 3.5 }));
+    assert_eq!(
+        slam.update(&message(0, 0.0, 0.0, 0.0, 3.5)),
+        Err(InputError::HeadingOutOfRange { value: 3.5 })
+    );
     assert!(slam.update(&message(0, 0.0, 0.0, 0.0, std::f64::consts::PI)).is_ok());
 }
 
@@ -120,9 +166,18 @@ fn duplicates_are_ignored_and_out_of_order_rejected() {
     let mut slam = FootSlam::new(config(50, 1), start(), None);
     slam.update(&message(0, 0.0, 0.0, 0.0, 0.0)).unwrap();
     slam.update(&message(5, 1.0, 1.0, 0.0, 0.0)).unwrap();
-    assert_eq!(slam.update(&message(5, 1.0, 1.0, 0.0, 0.0)), Err(InputError::Duplicate { seq: 5 }));
-    assert_eq!(slam.update(&message(3, 2.0, 1.0, 0.0, 0.0)), Err(InputError::OutOfOrder { seq: 3, last: 5 }));
-    assert_eq!(slam.update(&message(6, 0.5, 1.0, 0.0, 0.0)), Err(InputError::TimeBackwards { t: 0.5, last: 1.0 }));
+    assert_eq!(
+        slam.update(&message(5, 1.0, 1.0, 0.0, 0.0)),
+        Err(InputError::Duplicate { seq: 5 })
+    );
+    assert_eq!(
+        slam.update(&message(3, 2.0, 1.0, 0.0, 0.0)),
+        Err(InputError::OutOfOrder { seq: 3, last: 5 })
+    );
+    assert_eq!(
+        slam.update(&message(6, 0.5, 1.0, 0.0, 0.0)),
+        Err(InputError::TimeBackwards { t: 0.5, last: 1.0 })
+    );
     assert_eq!(slam.stats().duplicates, 1);
     assert_eq!(slam.stats().rejected, 2);
     assert_eq!(slam.path().len(), 2);
@@ -140,18 +195,31 @@ fn a_gap_of_minutes_inflates_the_uncertainty() {
     let (short, short_gaps) = run_with_gap(10.0);
     let (long, long_gaps) = run_with_gap(180.0);
     assert_eq!((short_gaps, long_gaps), (0, 1));
-    assert!(long.radius95 > 2.0 * short.radius95, "{} vs {}", long.radius95, short.radius95);
+    assert!(
+        long.radius95 > 2.0 * short.radius95,
+        "{} vs {}",
+        long.radius95,
+        short.radius95
+    );
     assert!((long.x - 60.0).abs() < 2.0);
 }
 
 #[test]
 fn start_uncertainty_spreads_the_cloud_and_bad_config_does_not_panic() {
-    let uncertain = StartPose { sigma_xy: 1.0, sigma_heading: 0.2, ..start() };
+    let uncertain = StartPose {
+        sigma_xy: 1.0,
+        sigma_heading: 0.2,
+        ..start()
+    };
     let mut slam = FootSlam::new(config(2000, 1), uncertain, None);
     let e = slam.update(&message(0, 0.0, 0.0, 0.0, 0.0)).unwrap();
     // 95 % of a 2-D normal with sigma 1 m lies within 2.45 m.
     assert!((e.radius95 - 2.45).abs() < 0.2, "{}", e.radius95);
-    let bad = FilterConfig { particles: 0, hexagon_radius: -1.0, ..FilterConfig::default() };
+    let bad = FilterConfig {
+        particles: 0,
+        hexagon_radius: -1.0,
+        ..FilterConfig::default()
+    };
     assert_eq!(bad.problems().len(), 2);
     let mut slam = FootSlam::new(bad, start(), None);
     assert!(slam.update(&message(0, 0.0, 0.0, 0.0, 0.0)).is_ok());
@@ -159,7 +227,15 @@ fn start_uncertainty_spreads_the_cloud_and_bad_config_does_not_panic() {
 
 #[test]
 fn estimate_follows_a_straight_walk_and_reports_level() {
-    let mut slam = FootSlam::new(config(200, 1), StartPose { z: 3.0, level: 1, ..start() }, None);
+    let mut slam = FootSlam::new(
+        config(200, 1),
+        StartPose {
+            z: 3.0,
+            level: 1,
+            ..start()
+        },
+        None,
+    );
     let mut last = None;
     for i in 0..20u64 {
         let mut m = message(i, i as f64, 1.2 * i as f64, 0.0, 0.0);

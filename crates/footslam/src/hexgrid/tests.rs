@@ -8,7 +8,11 @@ fn grid() -> HexGrid {
 }
 
 fn at(a: [f64; 3], b: [f64; 3], s: f64) -> [f64; 3] {
-    [a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1]), a[2] + s * (b[2] - a[2])]
+    [
+        a[0] + s * (b[0] - a[0]),
+        a[1] + s * (b[1] - a[1]),
+        a[2] + s * (b[2] - a[2]),
+    ]
 }
 
 /// The crossings of a..b are a chain of face neighbours from prism_of(a) to the prism holding b,
@@ -27,15 +31,26 @@ fn check_traversal(g: &HexGrid, a: [f64; 3], b: [f64; 3]) -> Result<(), TestCase
         current = c.to;
         last_t = c.t;
     }
-    prop_assert!(g.contains_closed(current, b, 1e-9), "segment does not end in the last prism");
+    prop_assert!(
+        g.contains_closed(current, b, 1e-9),
+        "segment does not end in the last prism"
+    );
     // Dense samples, plus both sides of every crossing.
     let mut samples: Vec<f64> = (0..=4000).map(|i| i as f64 / 4000.0).collect();
-    samples.extend(crossings.iter().flat_map(|c| [c.t, (c.t - 1e-7).max(0.0), (c.t + 1e-7).min(1.0)]));
+    samples.extend(
+        crossings
+            .iter()
+            .flat_map(|c| [c.t, (c.t - 1e-7).max(0.0), (c.t + 1e-7).min(1.0)]),
+    );
     for s in samples {
         let p = at(a, b, s);
         // The prism claimed at s: after every crossing at or before s (a crossing at exactly s
         // is on the shared face, so both its sides hold the point).
-        let claimed = crossings.iter().take_while(|c| c.t <= s).last().map_or(g.prism_of(a), |c| c.to);
+        let claimed = crossings
+            .iter()
+            .take_while(|c| c.t <= s)
+            .last()
+            .map_or(g.prism_of(a), |c| c.to);
         prop_assert!(
             g.contains_closed(claimed, p, 1e-6),
             "point at s = {} ({:?}) is not in claimed prism {:?}",

@@ -11,11 +11,7 @@ pub fn data_lines(text: &str) -> impl Iterator<Item = (usize, &str)> {
 }
 
 /// Parses exactly `N` comma-separated numbers (more columns are an error: the layout is fixed).
-pub fn numbers<const N: usize>(
-    line: usize,
-    row: &str,
-    names: &[&str; N],
-) -> Result<[f64; N], ReadError> {
+pub fn numbers<const N: usize>(line: usize, row: &str, names: &[&str; N]) -> Result<[f64; N], ReadError> {
     let mut out = [0.0; N];
     let mut found = 0;
     for (i, cell) in row.split(',').enumerate() {

@@ -4,9 +4,9 @@
 //! Columns may come in any order; unknown columns are ignored. Units: time `s`, `ms` or `us`;
 //! acceleration `m/s^2` or `g`; angular rate `rad/s` or `deg/s`. See docs/formats.md.
 
+use super::ReadError;
 use super::fields::{data_lines, number};
 use super::timeline::{Row, assemble};
-use super::ReadError;
 use crate::sample::Recording;
 use crate::units::{DEG, STANDARD_GRAVITY};
 
@@ -88,10 +88,7 @@ fn parse_header(line: usize, header: &str) -> Result<Layout, ReadError> {
 fn split_name_unit(cell: &str) -> (String, String) {
     let cell = cell.trim();
     match (cell.find('['), cell.rfind(']')) {
-        (Some(a), Some(b)) if b > a => (
-            cell[..a].trim().to_lowercase(),
-            cell[a + 1..b].trim().to_lowercase(),
-        ),
+        (Some(a), Some(b)) if b > a => (cell[..a].trim().to_lowercase(), cell[a + 1..b].trim().to_lowercase()),
         _ => (cell.to_lowercase(), String::new()),
     }
 }

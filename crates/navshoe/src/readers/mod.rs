@@ -68,17 +68,9 @@ pub enum ReadError {
     #[error("line {line}: header: {message}")]
     Header { line: usize, message: String },
     #[error("line {line}: expected {expected} columns, found {found}")]
-    Columns {
-        line: usize,
-        expected: usize,
-        found: usize,
-    },
+    Columns { line: usize, expected: usize, found: usize },
     #[error("line {line}: column `{column}`: `{text}` is not a number")]
-    Number {
-        line: usize,
-        column: String,
-        text: String,
-    },
+    Number { line: usize, column: String, text: String },
     #[error("line {line}: time goes backwards ({t} s after {previous} s)")]
     TimeBackwards { line: usize, t: f64, previous: f64 },
     #[error("{count} of {total} rows hold NaN or infinite values (first at line {first_line}): not a usable recording")]

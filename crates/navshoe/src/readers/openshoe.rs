@@ -1,8 +1,8 @@
 //! OpenShoe data set: no header, six columns acc x/y/z [m/s^2] then gyro x/y/z [rad/s], 820 Hz.
 
+use super::ReadError;
 use super::fields::{data_lines, numbers};
 use super::timeline::{Row, assemble};
-use super::ReadError;
 use crate::sample::Recording;
 
 /// The OpenShoe unit's sample rate; the file has no time column.
@@ -19,8 +19,7 @@ pub fn parse(text: &str) -> Result<Recording, ReadError> {
         if index == 0 && first.parse::<f64>().is_err() {
             return Err(ReadError::Header {
                 line,
-                message: "the OpenShoe layout has no header: use `--format generic` for a file with one"
-                    .into(),
+                message: "the OpenShoe layout has no header: use `--format generic` for a file with one".into(),
             });
         }
         let [ax, ay, az, gx, gy, gz] = numbers(line, row, &COLUMNS)?;

@@ -51,10 +51,7 @@ fn is_finite(row: &Row) -> bool {
 }
 
 /// Keeps the first of rows sharing a timestamp; time running backwards is an error.
-fn drop_repeats(
-    rows: &[Row],
-    warnings: &mut Vec<Warning>,
-) -> Result<Vec<(usize, ImuSample)>, ReadError> {
+fn drop_repeats(rows: &[Row], warnings: &mut Vec<Warning>) -> Result<Vec<(usize, ImuSample)>, ReadError> {
     let t0 = rows.first().map_or(0.0, |r| r.t);
     let mut samples = Vec::with_capacity(rows.len());
     let mut repeats = 0;

@@ -1,8 +1,8 @@
 //! x-io Gait-Tracking CSV: `Time (s)`, gyroscope X/Y/Z in deg/s, accelerometer X/Y/Z in g.
 
+use super::ReadError;
 use super::fields::{data_lines, header_cells, numbers};
 use super::timeline::{Row, assemble};
-use super::ReadError;
 use crate::sample::Recording;
 use crate::units::{DEG, STANDARD_GRAVITY};
 
@@ -40,10 +40,7 @@ fn check_header(line: usize, header: &str) -> Result<(), ReadError> {
     if cells != expected {
         return Err(ReadError::Header {
             line,
-            message: format!(
-                "expected the x-io columns `{}`, found `{header}`",
-                COLUMNS.join(",")
-            ),
+            message: format!("expected the x-io columns `{}`, found `{header}`", COLUMNS.join(",")),
         });
     }
     Ok(())

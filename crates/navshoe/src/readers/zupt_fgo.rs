@@ -1,23 +1,15 @@
 //! Constrained-ZUPT-FGO `imuMeasLeft.csv`: `time_index` at 60 Hz, acc in m/s^2, gyro in rad/s,
 //! and the authors' own zero-velocity flag (ignored: we detect stance ourselves).
 
+use super::ReadError;
 use super::fields::{data_lines, header_cells, number};
 use super::timeline::{Row, assemble};
-use super::ReadError;
 use crate::sample::Recording;
 
 /// The data set's sample rate: `time_index` counts samples.
 pub const RATE_HZ: f64 = 60.0;
 
-const COLUMNS: [&str; 7] = [
-    "time_index",
-    "acc_x",
-    "acc_y",
-    "acc_z",
-    "gyro_x",
-    "gyro_y",
-    "gyro_z",
-];
+const COLUMNS: [&str; 7] = ["time_index", "acc_x", "acc_y", "acc_z", "gyro_x", "gyro_y", "gyro_z"];
 
 /// Parses the whole file; an eighth column (`is_zero_vel`) is allowed and ignored.
 pub fn parse(text: &str) -> Result<Recording, ReadError> {
@@ -58,10 +50,7 @@ fn check_header(line: usize, header: &str) -> Result<usize, ReadError> {
     if !ok {
         return Err(ReadError::Header {
             line,
-            message: format!(
-                "expected `{},is_zero_vel`, found `{header}`",
-                COLUMNS.join(",")
-            ),
+            message: format!("expected `{},is_zero_vel`, found `{header}`", COLUMNS.join(",")),
         });
     }
     Ok(cells.len())

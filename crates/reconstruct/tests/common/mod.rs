@@ -12,8 +12,11 @@ use rand_distr::{Distribution, Normal};
 pub const FLOOR_TO_FLOOR: f64 = 3.0;
 pub const CLEAR: f64 = 2.7;
 
-/// Wall centre lines of one level, each with its door openings (along-wall intervals).
-pub fn layout() -> Vec<([f64; 2], [f64; 2], Vec<(f64, f64)>)> {
+/// A wall centre line from `a` to `b` with its door openings (along-wall intervals, metres).
+pub type WallSpec = ([f64; 2], [f64; 2], Vec<(f64, f64)>);
+
+/// The walls of one level.
+pub fn layout() -> Vec<WallSpec> {
     vec![
         ([0.0, 0.0], [12.0, 0.0], vec![(2.0, 2.9)]),
         ([12.0, 0.0], [12.0, 8.0], vec![]),
@@ -28,7 +31,12 @@ pub fn layout() -> Vec<([f64; 2], [f64; 2], Vec<(f64, f64)>)> {
 pub fn scan_level(rng: &mut StdRng, z0: f64, density: f64, thickness: f64, out: &mut Vec<Point>) {
     let noise = Normal::new(0.0, 0.02).unwrap();
     let mut push = |rng: &mut StdRng, x: f64, y: f64, z: f64| {
-        out.push(Point { x: x + noise.sample(rng), y: y + noise.sample(rng), z: z + noise.sample(rng), rgb: Some([200, 200, 200]) });
+        out.push(Point {
+            x: x + noise.sample(rng),
+            y: y + noise.sample(rng),
+            z: z + noise.sample(rng),
+            rgb: Some([200, 200, 200]),
+        });
     };
     for (a, b, doors) in layout() {
         let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
@@ -42,7 +50,11 @@ pub fn scan_level(rng: &mut StdRng, z0: f64, density: f64, thickness: f64, out: 
             if z < 2.0 && doors.iter().any(|d| t > d.0 && t < d.1) {
                 continue;
             }
-            let side = if thickness > 0.0 && rng.random_range(0.0..1.0) < 0.5 { 0.5 * thickness } else { -0.5 * thickness };
+            let side = if thickness > 0.0 && rng.random_range(0.0..1.0) < 0.5 {
+                0.5 * thickness
+            } else {
+                -0.5 * thickness
+            };
             push(rng, a[0] + t * ux - side * uy, a[1] + t * uy + side * ux, z0 + z);
         }
     }
@@ -77,18 +89,36 @@ pub fn scan(levels: usize, density: f64, thickness: f64, seed: u64) -> Vec<Point
 pub fn reference(levels: usize) -> FloorPlan {
     let mut plan = FloorPlan::default();
     for k in 0..levels as i32 {
-        plan.levels.push(Level { level: k, name: format!("L{k}"), elevation: k as f64 * FLOOR_TO_FLOOR, height: FLOOR_TO_FLOOR });
+        plan.levels.push(Level {
+            level: k,
+            name: format!("L{k}"),
+            elevation: k as f64 * FLOOR_TO_FLOOR,
+            height: FLOOR_TO_FLOOR,
+        });
         for (a, b, doors) in layout() {
             let len = (b[0] - a[0]).hypot(b[1] - a[1]);
             let at = |t: f64| [a[0] + t / len * (b[0] - a[0]), a[1] + t / len * (b[1] - a[1])];
             let mut cuts = vec![0.0];
             for d in &doors {
                 cuts.extend([d.0, d.1]);
-                plan.features.push(Feature { id: None, level: k, kind: FeatureKind::Door { line: vec![at(d.0), at(d.1)] } });
+                plan.features.push(Feature {
+                    id: None,
+                    level: k,
+                    kind: FeatureKind::Door {
+                        line: vec![at(d.0), at(d.1)],
+                    },
+                });
             }
             cuts.push(len);
             for w in cuts.chunks(2) {
-                plan.features.push(Feature { id: None, level: k, kind: FeatureKind::Wall { line: vec![at(w[0]), at(w[1])], material: None } });
+                plan.features.push(Feature {
+                    id: None,
+                    level: k,
+                    kind: FeatureKind::Wall {
+                        line: vec![at(w[0]), at(w[1])],
+                        material: None,
+                    },
+                });
             }
         }
     }

@@ -37,6 +37,14 @@ fn gtp_sequences_are_the_papers() {
 fn durations_and_distances_near_the_papers() {
     let (_, w) = walks();
     let (short, long) = (&w[0], &w[1]);
+    for walk in [short, long] {
+        eprintln!(
+            "{}: {:.1} min, {:.0} m",
+            walk.name,
+            walk.duration() / 60.0,
+            walk.distance()
+        );
+    }
     assert!(
         (24.0..28.0).contains(&(short.duration() / 60.0)),
         "{}",
