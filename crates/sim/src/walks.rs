@@ -278,7 +278,11 @@ fn pose_in(piece: &Piece, tau: f64) -> (P3, f64) {
 fn timeline(route: &Route, rng: &mut StdRng) -> Vec<Piece> {
     let mut out = Vec::new();
     let mut pos = route.start;
-    let mut heading: Option<f64> = None;
+    // The walker starts facing the way of the first move.
+    let mut heading: Option<f64> = route.legs.iter().find_map(|leg| match leg {
+        Leg::Move { to, .. } => Some((to[1] - pos[1]).atan2(to[0] - pos[0])),
+        Leg::Stop { .. } => None,
+    });
     for leg in &route.legs {
         match leg {
             Leg::Stop { secs, gtp } => {

@@ -24,8 +24,8 @@ pub struct Args {
     /// Units of the cloud: m, cm, mm, ft or in.
     #[arg(long, default_value = "m")]
     units: String,
-    /// The cloud's up axis: x, y or z.
-    #[arg(long, default_value = "z")]
+    /// The cloud's up axis: x, y, z, -x, -y or -z (write `--up=-z`).
+    #[arg(long, default_value = "z", allow_hyphen_values = true)]
     up: UpAxis,
     /// Plan grid cell, metres.
     #[arg(long, default_value_t = 0.1)]

@@ -55,7 +55,7 @@ fn parse_start(s: &str) -> Result<[f64; 4], String> {
     if parts.len() != 4 {
         return Err(format!("expected x,y,z,heading (4 numbers), got {} parts", parts.len()));
     }
-    let mut out = [0.0; 4];
+    let mut out = [0.0f64; 4];
     for (i, (p, name)) in parts.iter().zip(["x", "y", "z", "heading"]).enumerate() {
         out[i] = p.trim().parse().map_err(|e| format!("start {name} `{p}`: {e}"))?;
         if !out[i].is_finite() {
