@@ -167,26 +167,25 @@ impl Default for Live {
 
 /// The top-level keys that `LANTERN_*` variables may set. Other `LANTERN_*` names (a shell's
 /// `LANTERN_BIN`, say) belong to other tools and are left alone rather than refused.
-const CONFIG_KEYS: [&str; 11] =
-    ["listen", "database", "data_dir", "web_dir", "json_logs", "tokens", "limits", "filter", "trackers", "live", "tak"];
+const CONFIG_KEYS: [&str; 11] = [
+    "listen",
+    "database",
+    "data_dir",
+    "web_dir",
+    "json_logs",
+    "tokens",
+    "limits",
+    "filter",
+    "trackers",
+    "live",
+    "tak",
+];
 
 fn is_config_key(key: &str) -> bool {
     // Nested keys arrive as `filter.particles` (or `filter__particles` before splitting).
     let top = key.split('.').next().unwrap_or(key);
     let top = top.split("__").next().unwrap_or(top);
     CONFIG_KEYS.iter().any(|k| k.eq_ignore_ascii_case(top))
-}
-
-#[cfg(test)]
-mod env_tests {
-    #[test]
-    fn only_config_keys_are_taken_from_the_environment() {
-        assert!(super::is_config_key("listen"));
-        assert!(super::is_config_key("filter.particles"));
-        assert!(super::is_config_key("FILTER__PARTICLES"));
-        assert!(!super::is_config_key("bin"));
-        assert!(!super::is_config_key("url"));
-    }
 }
 
 impl Config {
@@ -198,7 +197,11 @@ impl Config {
             figment = figment.merge(Toml::file(file));
         }
         let config: Config = figment
-            .merge(Env::prefixed("LANTERN_").split("__").filter(|key| is_config_key(key.as_str())))
+            .merge(
+                Env::prefixed("LANTERN_")
+                    .split("__")
+                    .filter(|key| is_config_key(key.as_str())),
+            )
             .extract()
             .map_err(|e| anyhow::anyhow!("config: {e}"))?;
         config.check()?;
@@ -222,5 +225,17 @@ impl Config {
             "limits.requests_per_second must be > 0"
         );
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod env_tests {
+    #[test]
+    fn only_config_keys_are_taken_from_the_environment() {
+        assert!(super::is_config_key("listen"));
+        assert!(super::is_config_key("filter.particles"));
+        assert!(super::is_config_key("FILTER__PARTICLES"));
+        assert!(!super::is_config_key("bin"));
+        assert!(!super::is_config_key("url"));
     }
 }

@@ -13,7 +13,11 @@ mod sim;
 mod track;
 
 #[derive(Parser)]
-#[command(name = "lantern", version, about = "Lantern: first-responder localization with FootSLAM")]
+#[command(
+    name = "lantern",
+    version,
+    about = "Lantern: first-responder localization with FootSLAM"
+)]
 pub struct Cli {
     #[command(subcommand)]
     command: Command,
