@@ -51,6 +51,22 @@ pub struct PathPoint {
     pub heading: f64,
 }
 
+/// One particle as seen from outside the filter (for recordings and diagnostics).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ParticleView {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+    /// Building-frame heading after the last fused message, radians.
+    pub heading: f64,
+    /// Rotation from the NavShoe frame to the building frame, radians.
+    pub heading_offset: f64,
+    /// Step-scale error (0.01 = steps 1 % longer than reported).
+    pub scale: f64,
+    /// Normalised weight (the weights of all particles sum to 1).
+    pub weight: f64,
+}
+
 /// Why a message was not fused. Every field problem names the field.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum InputError {
@@ -271,6 +287,24 @@ impl FootSlam {
             radius95,
             converged: radius95 <= self.config.converged_radius,
         }
+    }
+
+    /// Every particle's pose, odometry errors and weight, in particle order (empty before the
+    /// first message).
+    pub fn particles(&self) -> Vec<ParticleView> {
+        let heading = self.last.as_ref().map_or(0.0, |m| m.heading);
+        self.particles
+            .iter()
+            .map(|p| ParticleView {
+                x: p.pos[0],
+                y: p.pos[1],
+                z: p.pos[2],
+                heading: wrap_angle(heading + p.offset),
+                heading_offset: p.offset,
+                scale: p.scale,
+                weight: p.weight,
+            })
+            .collect()
     }
 
     /// Effective sample size of the normalised weights.

@@ -35,7 +35,7 @@ pub mod transition;
 pub mod validate;
 
 pub use config::{FilterConfig, MapSharing, StartPose};
-pub use filter::{Estimate, FilterStats, FootSlam, InputError, PathPoint};
+pub use filter::{Estimate, FilterStats, FootSlam, InputError, ParticleView, PathPoint};
 pub use hexgrid::{Crossing, Face, HexGrid, PrismId};
 pub use message::{NavShoeMessage, Stairs};
 pub use prior_map::PriorMap;
