@@ -968,3 +968,233 @@ async fn tak_push_over_udp_and_openapi_and_health() {
     let (_, metrics) = server.text("/metrics", COMMANDER).await;
     assert!(metrics.contains("lantern_messages_total 3"), "{metrics}");
 }
+
+async fn stored_token(server: &Server, body: Value) -> (i64, String) {
+    let (status, created) = server.post("/api/v1/tokens", ADMIN, body).await;
+    assert_eq!(status, 201, "{created}");
+    let secret = created["token"].as_str().expect("token").to_string();
+    assert_eq!(secret.len(), 64, "{created}");
+    (created["id"].as_i64().expect("id"), secret)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn stored_tokens_are_hashed_and_their_roles_allow_and_refuse() {
+    let server = Server::start("");
+    let incident = server.incident(None).await;
+    let other = server.incident(None).await;
+    let m = walk(1)[0].clone();
+    let (field_id, field) = stored_token(
+        &server,
+        json!({"name": "unit-r2", "role": "field-unit", "responder": "r2", "incident": incident}),
+    )
+    .await;
+    let (_, commander) = stored_token(
+        &server,
+        json!({"name": "cmd-1", "role": "commander", "incident": incident}),
+    )
+    .await;
+    let (_, operator) = stored_token(&server, json!({"name": "ops", "role": "operator"})).await;
+
+    // The field unit posts for its own responder in its own incident only, and reads nothing.
+    assert_eq!(server.post(&messages_path(incident, "r2"), &field, m.clone()).await.0, 200);
+    assert_eq!(server.post(&messages_path(incident, "r1"), &field, m.clone()).await.0, 403);
+    assert_eq!(server.post(&messages_path(other, "r2"), &field, m.clone()).await.0, 403);
+    assert_eq!(server.get(&format!("/api/v1/incidents/{incident}/positions"), &field).await.0, 403);
+    // The commander reads its incident, not the other one; it creates nothing.
+    assert_eq!(server.get(&format!("/api/v1/incidents/{incident}/positions"), &commander).await.0, 200);
+    let (status, refused) = server.get(&format!("/api/v1/incidents/{other}/positions"), &commander).await;
+    assert_eq!(status, 403, "{refused}");
+    assert!(refused["message"].as_str().unwrap().contains("reads only incident"), "{refused}");
+    assert_eq!(server.post("/api/v1/tokens", &commander, json!({"name": "x", "role": "admin"})).await.0, 403);
+    // The operator creates incidents but manages no tokens.
+    let body = json!({"name": "x", "start": {"x": 0, "y": 0, "z": 0}});
+    assert_eq!(server.post("/api/v1/incidents", &operator, body).await.0, 201);
+    assert_eq!(server.get("/api/v1/tokens", &operator).await.0, 403);
+    assert_eq!(server.post("/api/v1/tokens", &operator, json!({"name": "y", "role": "admin"})).await.0, 403);
+
+    // Bad input names the field; names are unique across config and database.
+    let (status, bad) = server.post("/api/v1/tokens", ADMIN, json!({"name": "z", "role": "chief"})).await;
+    assert_eq!(status, 400);
+    assert!(bad["message"].as_str().unwrap().contains("`role`"), "{bad}");
+    let (status, bad) = server
+        .post("/api/v1/tokens", ADMIN, json!({"name": "z", "role": "operator", "responder": "r1"}))
+        .await;
+    assert_eq!(status, 400);
+    assert!(bad["message"].as_str().unwrap().contains("`responder`"), "{bad}");
+    assert_eq!(server.post("/api/v1/tokens", ADMIN, json!({"name": "ops", "role": "admin"})).await.0, 409);
+    assert_eq!(server.post("/api/v1/tokens", ADMIN, json!({"name": "commander", "role": "admin"})).await.0, 409);
+
+    // The list names every token, config and stored, and holds no secret.
+    let (status, list) = server.get("/api/v1/tokens", ADMIN).await;
+    assert_eq!(status, 200);
+    let names: Vec<&str> = list.as_array().unwrap().iter().map(|t| t["name"].as_str().unwrap()).collect();
+    for name in ["admin", "operator", "commander", "field-r1", "unit-r2", "cmd-1", "ops"] {
+        assert!(names.contains(&name), "{name} missing from {list}");
+    }
+    let listed = list.to_string();
+    for secret in [&field, &commander, &operator] {
+        assert!(!listed.contains(secret.as_str()), "a secret is listed: {listed}");
+    }
+    // Only digests are stored.
+    let pool = lantern::db::open(&server.dir.join("lantern.db")).await.expect("db");
+    let digests: Vec<Vec<u8>> = sqlx::query_scalar("SELECT sha256 FROM tokens ORDER BY id")
+        .fetch_all(&pool)
+        .await
+        .expect("tokens");
+    pool.close().await;
+    assert_eq!(digests.len(), 3);
+    assert_eq!(digests[0], lantern::auth::digest(&field).to_vec());
+
+    // Revoked: refused from the next request on, and after a restart; the others survive it.
+    let (status, revoked) = server
+        .call(reqwest::Method::DELETE, &format!("/api/v1/tokens/{field_id}"), Some(ADMIN), None)
+        .await;
+    assert_eq!(status, 200, "{revoked}");
+    assert_eq!(server.post(&messages_path(incident, "r2"), &field, m.clone()).await.0, 401);
+    assert_eq!(
+        server.call(reqwest::Method::DELETE, "/api/v1/tokens/999", Some(ADMIN), None).await.0,
+        404
+    );
+    let restarted = Server::start_in(server.kill9(), "");
+    assert_eq!(restarted.post(&messages_path(incident, "r2"), &field, m).await.0, 401);
+    assert_eq!(
+        restarted.get(&format!("/api/v1/incidents/{incident}/positions"), &commander).await.0,
+        200
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_first_admin_token_is_printed_once_when_none_is_configured() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let config = dir.path().join("server.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "listen = \"127.0.0.1:0\"\ndatabase = {:?}\ndata_dir = {:?}\n[filter]\nparticles = 64\n",
+            dir.path().join("lantern.db"),
+            dir.path().join("assets")
+        ),
+    )
+    .expect("config");
+    let start = || {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_lantern"))
+            .args(["serve", "--config"])
+            .arg(&config)
+            .env("RUST_LOG", "warn")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .expect("start lantern serve");
+        let mut stdout = BufReader::new(child.stdout.take().expect("stdout"));
+        let mut line = String::new();
+        stdout.read_line(&mut line).expect("address line");
+        let base = line.trim().strip_prefix("lantern listening on ").expect("address").to_string();
+        (child, stdout, base)
+    };
+    let (mut child, mut stdout, base) = start();
+    let mut line = String::new();
+    stdout.read_line(&mut line).expect("token line");
+    let secret = line
+        .trim()
+        .strip_prefix("first admin token (shown once, stored hashed): ")
+        .unwrap_or_else(|| panic!("unexpected line {line:?}"))
+        .to_string();
+    let http = reqwest::Client::new();
+    let created = http
+        .post(format!("{base}/api/v1/tokens"))
+        .bearer_auth(&secret)
+        .json(&json!({"name": "ops", "role": "operator"}))
+        .send()
+        .await
+        .expect("create");
+    assert_eq!(created.status().as_u16(), 201);
+    child.kill().expect("kill");
+    child.wait().expect("reap");
+    // The second start generates nothing; the first admin token still works.
+    let (mut child, _stdout, base) = start();
+    let listed = http
+        .get(format!("{base}/api/v1/tokens"))
+        .bearer_auth(&secret)
+        .send()
+        .await
+        .expect("list");
+    assert_eq!(listed.status().as_u16(), 200);
+    let list: Value = listed.json().await.expect("json");
+    let admins = list.as_array().unwrap().iter().filter(|t| t["name"] == "first-admin").count();
+    assert_eq!(admins, 1, "{list}");
+    assert_eq!(list.as_array().unwrap().len(), 2, "{list}");
+    child.kill().expect("kill");
+    child.wait().expect("reap");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_point_cloud_without_a_plan_is_reconstructed_into_a_building_with_a_prior() {
+    let server = Server::start("");
+    // A simulated scan (seeded) of the small hall: 12 x 6 m, one wall at x = 8 with a door.
+    let plan = floorplan::FloorPlan::from_geojson_str(&small_plan()).expect("plan");
+    let scan = sim::scan::Scan::new(
+        &plan,
+        sim::scan::ScanConfig {
+            points: 150_000,
+            seed: 5,
+            noise_m: 0.01,
+            room_coverage: 1.0,
+            clutter: false,
+        },
+    );
+    let mut ply = sim::scan::ply_header(scan.len()).into_bytes();
+    for p in scan.points() {
+        ply.extend_from_slice(&p.ply_record());
+    }
+    let response = server
+        .http
+        .put(format!(
+            "{}/api/v1/buildings/scanned-hall/pointcloud?format=ply&name=Scanned%20Hall",
+            server.base
+        ))
+        .bearer_auth(OPERATOR)
+        .body(ply)
+        .send()
+        .await
+        .expect("upload");
+    assert_eq!(response.status().as_u16(), 202);
+    let reply: Value = response.json().await.expect("json");
+    assert_eq!(reply["reconstruct"], true, "{reply}");
+    let job = wait_job(&server, reply["job"].as_i64().expect("job")).await;
+    assert_eq!(job["state"], "done", "{job}");
+    assert_eq!(job["progress"].as_f64(), Some(1.0), "{job}");
+    assert_eq!(job["result"]["points"].as_u64(), Some(150_000), "{job}");
+    assert_eq!(job["result"]["levels"].as_u64(), Some(1), "{job}");
+    assert!(job["result"]["walls"].as_u64().unwrap() >= 5, "outline and the middle wall: {job}");
+    // The building exists with the reconstructed plan, its prior and its octree.
+    let (status, building) = server.get("/api/v1/buildings/scanned-hall", COMMANDER).await;
+    assert_eq!(status, 200, "{building}");
+    assert_eq!(building["name"], "Scanned Hall");
+    assert_eq!(building["priors"], json!(["plan"]), "{building}");
+    assert_eq!(building["has_pointcloud"], true);
+    let (status, text) = server.text("/api/v1/buildings/scanned-hall/plan", COMMANDER).await;
+    assert_eq!(status, 200);
+    let rebuilt = floorplan::FloorPlan::from_geojson_str(&text).expect("stored plan parses");
+    // The middle wall is found within 0.2 m of x = 8 m.
+    let middle = rebuilt.features.iter().any(|f| match &f.kind {
+        floorplan::FeatureKind::Wall { line, .. } => {
+            line.iter().all(|p| (p[0] - 8.0).abs() < 0.2) && (line[0][1] - line[line.len() - 1][1]).abs() > 1.5
+        }
+        _ => false,
+    });
+    assert!(middle, "no wall near x = 8 m in {text}");
+    let (status, hexagons) = server.get("/api/v1/buildings/scanned-hall/prior/hexagons", COMMANDER).await;
+    assert_eq!(status, 200);
+    assert!(hexagons["hexagons"].as_array().unwrap().len() > 50, "{}", hexagons["hexagons"].as_array().unwrap().len());
+    // A bad axis is refused, naming the query field.
+    let (status, value) = server
+        .call(
+            reqwest::Method::PUT,
+            "/api/v1/buildings/other/pointcloud?format=ply&up=w",
+            Some(OPERATOR),
+            Some("x".into()),
+        )
+        .await;
+    assert_eq!(status, 400);
+    assert!(value["message"].as_str().unwrap().contains("`up`"), "{value}");
+}

@@ -1,9 +1,11 @@
-//! Bearer tokens -> roles. Tokens come from the config and are kept only as SHA-256 digests;
-//! each token has its own rate limit (a flood from one token gets 429, the others go on).
+//! Bearer tokens -> roles. Tokens come from the config and from the `tokens` table (created by
+//! an admin, `crate::tokens`); both are kept only as SHA-256 digests. Each token has its own rate
+//! limit (a flood from one token gets 429, the others go on). When neither holds an admin token
+//! at the first start, one is generated, stored hashed and printed once.
 
 use std::collections::HashMap;
 use std::num::NonZeroU32;
-use std::sync::Arc;
+use std::sync::{Arc, RwLock};
 
 use axum::extract::FromRequestParts;
 use axum::http::request::Parts;
@@ -20,10 +22,33 @@ use crate::state::AppState;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Role {
+    #[serde(alias = "field-unit")]
     Field,
     Commander,
     Operator,
     Admin,
+}
+
+impl Role {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Role::Field => "field",
+            Role::Commander => "commander",
+            Role::Operator => "operator",
+            Role::Admin => "admin",
+        }
+    }
+
+    /// `field` (or `field-unit`), `commander`, `operator` or `admin`.
+    pub fn parse(s: &str) -> Option<Role> {
+        match s {
+            "field" | "field-unit" => Some(Role::Field),
+            "commander" => Some(Role::Commander),
+            "operator" => Some(Role::Operator),
+            "admin" => Some(Role::Admin),
+            _ => None,
+        }
+    }
 }
 
 /// The authenticated caller of one request.
@@ -33,13 +58,32 @@ pub struct Caller {
     pub role: Role,
     /// A field token bound to one responder (and optionally one incident).
     pub responder: Option<String>,
+    /// Field: posts only in this incident; commander: reads only this incident.
     pub incident: Option<i64>,
 }
 
 impl Caller {
-    /// Reads positions and live streams (commander, operator, admin).
+    /// Reads buildings, jobs and the list of incidents (commander, operator, admin).
     pub fn require_reader(&self) -> Result<(), ApiError> {
         self.require(Role::Commander)
+    }
+
+    /// Reads positions, tracks and the live stream of `incident`: a commander bound to another
+    /// incident is refused.
+    pub fn require_reader_of(&self, incident: i64) -> Result<(), ApiError> {
+        self.require(Role::Commander)?;
+        match self.incident {
+            Some(own) if self.role == Role::Commander && own != incident => Err(ApiError::forbidden(format!(
+                "token `{}` reads only incident {own}, not incident {incident}",
+                self.name
+            ))),
+            _ => Ok(()),
+        }
+    }
+
+    /// Creates, lists and revokes tokens.
+    pub fn require_admin(&self) -> Result<(), ApiError> {
+        self.require(Role::Admin)
     }
 
     /// Changes buildings, incidents and responders.
@@ -82,9 +126,11 @@ impl Caller {
     }
 }
 
-/// The configured tokens by digest, and one rate limiter keyed by token name.
+/// The configured and the stored tokens by digest, and one rate limiter keyed by token name.
 pub struct Tokens {
     by_digest: HashMap<[u8; 32], Caller>,
+    /// Live tokens of the `tokens` table, by digest, with their row id (revoked ones removed).
+    stored: RwLock<HashMap<[u8; 32], (i64, Caller)>>,
     limiter: DefaultKeyedRateLimiter<String>,
 }
 
@@ -110,15 +156,88 @@ impl Tokens {
         let per_second = NonZeroU32::new(limits.requests_per_second).unwrap_or(NonZeroU32::MIN);
         let burst = NonZeroU32::new(limits.burst.max(1)).unwrap_or(NonZeroU32::MIN);
         let limiter = RateLimiter::keyed(Quota::per_second(per_second).allow_burst(burst));
-        Ok(Tokens { by_digest, limiter })
+        Ok(Tokens {
+            by_digest,
+            stored: RwLock::default(),
+            limiter,
+        })
+    }
+
+    /// The configured tokens (name, role, responder, incident), for the admin's list.
+    pub fn configured(&self) -> Vec<Caller> {
+        let mut all: Vec<Caller> = self.by_digest.values().cloned().collect();
+        all.sort_by(|a, b| a.name.cmp(&b.name));
+        all
+    }
+
+    /// Whether a config token has this name (names are unique across config and database).
+    pub fn is_configured_name(&self, name: &str) -> bool {
+        self.by_digest.values().any(|c| c.name == name)
+    }
+
+    /// Takes a stored token into use (at start, or just created).
+    pub fn insert_stored(&self, id: i64, digest: [u8; 32], caller: Caller) {
+        self.stored
+            .write()
+            .expect("stored tokens lock")
+            .insert(digest, (id, caller));
+    }
+
+    /// Stops accepting a stored token at once.
+    pub fn revoke_stored(&self, id: i64) {
+        self.stored
+            .write()
+            .expect("stored tokens lock")
+            .retain(|_, (i, _)| *i != id);
+    }
+
+    /// Loads the live tokens of the `tokens` table; at the first start, with no admin token in
+    /// the config, creates one and returns it (its only appearance in clear).
+    pub async fn load(&self, pool: &sqlx::SqlitePool) -> anyhow::Result<Option<String>> {
+        use sqlx::Row;
+        let rows = sqlx::query("SELECT id, name, role, sha256, responder, incident FROM tokens WHERE revoked_at IS NULL")
+            .fetch_all(pool)
+            .await?;
+        for row in &rows {
+            let role: String = row.get("role");
+            let bytes: Vec<u8> = row.get("sha256");
+            let (Some(role), Ok(digest)) = (Role::parse(&role), <[u8; 32]>::try_from(bytes.as_slice())) else {
+                anyhow::bail!("tokens row {}: bad role or digest", row.get::<i64, _>("id"));
+            };
+            let caller = Caller {
+                name: row.get("name"),
+                role,
+                responder: row.get("responder"),
+                incident: row.get("incident"),
+            };
+            self.insert_stored(row.get("id"), digest, caller);
+        }
+        let any_stored: i64 = sqlx::query("SELECT COUNT(*) FROM tokens").fetch_one(pool).await?.get(0);
+        let config_admin = self.by_digest.values().any(|c| c.role == Role::Admin);
+        if any_stored > 0 || config_admin {
+            return Ok(None);
+        }
+        let secret = new_secret();
+        let caller = Caller {
+            name: "first-admin".into(),
+            role: Role::Admin,
+            responder: None,
+            incident: None,
+        };
+        let id = insert_token(pool, &caller, &digest(&secret)).await?;
+        self.insert_stored(id, digest(&secret), caller);
+        Ok(Some(secret))
     }
 
     /// The caller of a presented token, after its rate limit.
     pub fn authenticate(&self, presented: &str) -> Result<Caller, ApiError> {
+        let digest = digest(presented);
+        let stored = self.stored.read().expect("stored tokens lock");
         let caller = self
             .by_digest
-            .get(&digest(presented))
-            .ok_or_else(|| ApiError::unauthorized("the bearer token is not known".into()))?;
+            .get(&digest)
+            .or_else(|| stored.get(&digest).map(|(_, c)| c))
+            .ok_or_else(|| ApiError::unauthorized("the bearer token is not known (or revoked)".into()))?;
         if self.limiter.check_key(&caller.name).is_err() {
             metrics::counter!("lantern_rate_limited_total").increment(1);
             return Err(ApiError::rate_limited(format!(
@@ -133,6 +252,30 @@ impl Tokens {
 /// SHA-256 of a token, as stored.
 pub fn digest(token: &str) -> [u8; 32] {
     Sha256::digest(token.as_bytes()).into()
+}
+
+/// A fresh token: 32 random bytes as 64 hex digits.
+pub fn new_secret() -> String {
+    use rand::RngExt;
+    let bytes: [u8; 32] = rand::rng().random();
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Stores a token's digest; returns its row id.
+pub async fn insert_token(pool: &sqlx::SqlitePool, caller: &Caller, digest: &[u8; 32]) -> sqlx::Result<i64> {
+    use sqlx::Row;
+    let row = sqlx::query(
+        "INSERT INTO tokens (name, role, sha256, responder, incident, created_at) VALUES (?, ?, ?, ?, ?, ?) RETURNING id",
+    )
+    .bind(&caller.name)
+    .bind(caller.role.as_str())
+    .bind(digest.as_slice())
+    .bind(&caller.responder)
+    .bind(caller.incident)
+    .bind(crate::db::now_ms())
+    .fetch_one(pool)
+    .await?;
+    Ok(row.get(0))
 }
 
 fn parse_hex_digest(hex: &str) -> Option<[u8; 32]> {

@@ -66,6 +66,22 @@ pub async fn create(
         floorplan::FloorPlan::from_geojson_str(&body).map_err(|e| ApiError::bad_request(format!("floor plan: {e}")))?;
     let id = q.id.unwrap_or_else(|| slug(&plan.name));
     valid_id(&id)?;
+    insert_row(&app, &id, &plan, &body).await?;
+    let job = app
+        .jobs
+        .create("prior", "waiting to build the prior from the plan")
+        .await?;
+    tokio::spawn(run_job(
+        app.clone(),
+        job,
+        "building the prior from the plan",
+        build_prior(app.clone(), id.clone(), plan, job, (0.0, 1.0)),
+    ));
+    Ok((StatusCode::CREATED, Json(json!({"id": id, "job": job}))))
+}
+
+/// Stores a building with its plan (as given in `text`); 409 if the id is taken.
+async fn insert_row(app: &AppState, id: &str, plan: &floorplan::FloorPlan, text: &str) -> ApiResult<()> {
     let levels = serde_json::to_string(&plan.levels).map_err(|e| ApiError::internal(e.to_string()))?;
     let georef = plan
         .georef
@@ -73,9 +89,9 @@ pub async fn create(
         .map(|g| serde_json::to_string(g).unwrap_or_default());
     let inserted =
         sqlx::query("INSERT INTO buildings (id, name, plan, levels, georef, created_at) VALUES (?, ?, ?, ?, ?, ?)")
-            .bind(&id)
+            .bind(id)
             .bind(&plan.name)
-            .bind(&body)
+            .bind(text)
             .bind(levels)
             .bind(georef)
             .bind(now_ms())
@@ -87,30 +103,28 @@ pub async fn create(
         return Err(ApiError::conflict(format!("building `{id}` exists")));
     }
     inserted?;
-    let job = app
-        .jobs
-        .create("prior", "waiting to build the prior from the plan")
-        .await?;
-    tokio::spawn(run_job(
-        app.clone(),
-        job,
-        "building the prior from the plan",
-        build_prior(app.clone(), id.clone(), plan, job),
-    ));
-    Ok((StatusCode::CREATED, Json(json!({"id": id, "job": job}))))
+    Ok(())
 }
 
-/// The prior pipeline on a blocking thread, reporting progress, then the blob in SQLite.
-async fn build_prior(
+/// Stores a building whose plan was made here (reconstructed from its point cloud).
+pub async fn insert_building(app: &AppState, id: &str, plan: &floorplan::FloorPlan) -> ApiResult<()> {
+    insert_row(app, id, plan, &plan.to_geojson_string()).await
+}
+
+/// The prior pipeline on a blocking thread, reporting progress within `span` of the job, then
+/// the blob in SQLite.
+pub async fn build_prior(
     app: Arc<AppState>,
     building: String,
     plan: floorplan::FloorPlan,
     job: i64,
+    span: (f64, f64),
 ) -> Result<(String, Value), String> {
     let progress_app = app.clone();
     let built = tokio::task::spawn_blocking(move || {
         let cfg = prior::PriorConfig::default();
-        let map = prior::build::build_from_plan(&plan, &cfg, &mut |f| progress_app.jobs.set_progress(job, f))?;
+        let mut progress = |f: f64| progress_app.jobs.set_progress(job, span.0 + (span.1 - span.0) * f);
+        let map = prior::build::build_from_plan(&plan, &cfg, &mut progress)?;
         Ok::<_, prior::PriorError>(prior::format::write_prior(&prior::format::PriorFile::for_plan(
             &plan, map,
         )))
@@ -253,6 +267,14 @@ pub async fn prior_hexagons(
 #[derive(Deserialize)]
 pub struct UploadQuery {
     format: String,
+    /// For a building without a plan (an id not known yet): its name; default: the id.
+    name: Option<String>,
+    /// Units of the cloud (m, cm, mm, ft, in; default m) and its up axis (x, y, z, -x, -y, -z;
+    /// default z), for the reading and the reconstruction.
+    units: Option<String>,
+    up: Option<String>,
+    /// Number of the lowest level the reconstruction finds (default 0).
+    first_level: Option<i32>,
 }
 
 #[utoipa::path(put, path = "/api/v1/buildings/{building}/pointcloud", tag = "buildings",
@@ -267,7 +289,13 @@ pub async fn upload_pointcloud(
     body: Body,
 ) -> ApiResult<(StatusCode, Json<Value>)> {
     caller.require_operator()?;
-    building_row(&app, &id).await?;
+    valid_id(&id)?;
+    // A building without a plan is made from its cloud: reconstruction, then prior.
+    let known = match building_row(&app, &id).await {
+        Ok(_) => true,
+        Err(e) if e.status == StatusCode::NOT_FOUND => false,
+        Err(e) => return Err(e),
+    };
     let format = q.format.to_ascii_lowercase();
     if !["las", "laz", "ply", "e57", "xyz"].contains(&format.as_str()) {
         return Err(ApiError::bad_request(format!(
@@ -275,12 +303,38 @@ pub async fn upload_pointcloud(
             q.format
         )));
     }
+    let scale = pointcloud::ReadOptions::scale_of_unit(q.units.as_deref().unwrap_or("m"))
+        .map_err(|e| ApiError::bad_request(format!("query `units`: {e}")))?;
+    let up = q
+        .up
+        .as_deref()
+        .unwrap_or("z")
+        .parse::<pointcloud::UpAxis>()
+        .map_err(|e| ApiError::bad_request(format!("query `up`: {e}")))?;
+    let reading = crate::pointcloud::Reading {
+        format: format.clone(),
+        scale,
+        up,
+        first_level: q.first_level.unwrap_or(0),
+    };
     let dir = app.config.data_dir.join(&id);
     tokio::fs::create_dir_all(&dir)
         .await
         .map_err(|e| ApiError::internal(format!("creating {}: {e}", dir.display())))?;
     let path = dir.join(format!("upload.{format}"));
     let bytes = stream_to_file(body, &path).await?;
+    let potree_dir = dir.join("potree");
+    if !known {
+        let job = app
+            .jobs
+            .create("pointcloud", "waiting to reconstruct the building from its point cloud")
+            .await?;
+        let name = q.name.clone().unwrap_or_else(|| id.clone());
+        let work = crate::pointcloud::process_new_building(app.clone(), id.clone(), name, path, reading, potree_dir, job);
+        let start = "point cloud -> octree, reconstructed plan, prior";
+        tokio::spawn(run_job(app.clone(), job, start, work));
+        return Ok((StatusCode::ACCEPTED, Json(json!({"job": job, "bytes": bytes, "reconstruct": true}))));
+    }
     sqlx::query(
         "INSERT OR REPLACE INTO assets (building, name, path, bytes, created_at) VALUES (?, 'upload', ?, ?, ?)",
     )
@@ -294,10 +348,9 @@ pub async fn upload_pointcloud(
         .jobs
         .create("pointcloud", "waiting to process the point cloud")
         .await?;
-    let potree_dir = dir.join("potree");
-    let work = crate::pointcloud::process(app.clone(), id.clone(), path, format, potree_dir, job);
+    let work = crate::pointcloud::process(app.clone(), id.clone(), path, reading, potree_dir, job);
     tokio::spawn(run_job(app.clone(), job, "processing the point cloud", work));
-    Ok((StatusCode::ACCEPTED, Json(json!({"job": job, "bytes": bytes}))))
+    Ok((StatusCode::ACCEPTED, Json(json!({"job": job, "bytes": bytes, "reconstruct": false}))))
 }
 
 /// Writes the body to a temporary file chunk by chunk (never all in memory), then renames it.

@@ -31,6 +31,9 @@ pub struct Config {
     pub trackers: Trackers,
     pub live: Live,
     pub tak: Option<Tak>,
+    /// Rerun viewer that operators can stream a responder's filter to (builds with the `rerun`
+    /// feature), e.g. `rerun+http://127.0.0.1:9876/proxy`.
+    pub rerun_address: Option<String>,
 }
 
 /// One API token. Give `token` (plain) or `sha256` (hex digest of the token, so the config
@@ -68,6 +71,8 @@ pub struct Limits {
 pub struct Trackers {
     /// Commands waiting for one tracker; a full queue holds back the poster (back-pressure).
     pub queue: usize,
+    /// Filter updates that run at the same time, first come first served; 0: one per core.
+    pub workers: usize,
     /// FeetSLAM: a responder's tracker starts from the building prior combined with what the
     /// other responders of the incident have walked so far.
     pub map_sharing: bool,
@@ -130,6 +135,7 @@ impl Default for Config {
             trackers: Trackers::default(),
             live: Live::default(),
             tak: None,
+            rerun_address: None,
         }
     }
 }
@@ -149,6 +155,7 @@ impl Default for Trackers {
     fn default() -> Self {
         Trackers {
             queue: 1024,
+            workers: 0,
             map_sharing: false,
             map_sharing_weight: 1.0,
         }

@@ -129,7 +129,7 @@ pub async fn list(State(app): State<Arc<AppState>>, caller: Caller) -> ApiResult
 #[utoipa::path(get, path = "/api/v1/incidents/{incident}", tag = "incidents", params(("incident" = i64, Path)),
     responses((status = 200, description = "the incident"), (status = 404, description = "no such incident")))]
 pub async fn get(State(app): State<Arc<AppState>>, caller: Caller, Path(id): Path<i64>) -> ApiResult<Json<Value>> {
-    caller.require_reader()?;
+    caller.require_reader_of(id)?;
     let row = sqlx::query("SELECT * FROM incidents WHERE id = ?")
         .bind(id)
         .fetch_optional(&app.pool)
@@ -256,7 +256,7 @@ pub async fn list_responders(
     caller: Caller,
     Path(incident): Path<i64>,
 ) -> ApiResult<Json<Vec<Value>>> {
-    caller.require_reader()?;
+    caller.require_reader_of(incident)?;
     registry::incident_exists(&app, incident).await?;
     let all = registry::responders(&app, Some(incident)).await?;
     let out = all

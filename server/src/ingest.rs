@@ -60,19 +60,22 @@ pub async fn post_messages(
 ) -> ApiResult<Json<IngestReply>> {
     caller.require_poster(incident, &responder)?;
     let messages = parse(&body, app.config.limits.batch_messages)?;
-    let meta = registry::responder(&app, incident, &responder).await?;
-    let tracker = registry::tracker(&app, &meta).await?;
+    // A running tracker means the responder exists: no database read on the common path.
+    let tracker = match app.trackers.get(incident, &responder) {
+        Some(tracker) => tracker,
+        None => registry::tracker(&app, &registry::responder(&app, incident, &responder).await?).await?,
+    };
 
     // Commit, then enqueue, under the responder's lock: the tracker sees commit order.
     let lock = app.ingest_lock(incident, &responder);
     let _held = lock.lock().await;
     let received_at = now_ms();
-    let mut accepted = store(&app.pool, incident, &responder, &messages, received_at).await?;
+    let (mut accepted, last_seq) = store(&app.pool, incident, &responder, &messages, received_at).await?;
     accepted.sort_by_key(|m| m.message.seq);
     let reply = IngestReply {
         accepted: accepted.len(),
         duplicates: messages.len() - accepted.len(),
-        last_seq: last_seq(&app.pool, incident, &responder).await?,
+        last_seq,
     };
     metrics::counter!("lantern_messages_total").increment(accepted.len() as u64);
     metrics::counter!("lantern_messages_duplicate_total").increment(reply.duplicates as u64);
@@ -141,14 +144,15 @@ pub fn validate(m: &NavShoeMessage) -> Result<(), InputError> {
     Ok(())
 }
 
-/// Inserts the messages; returns those that were new (a stored seq is ignored).
+/// Inserts the messages; returns those that were new (a stored seq is ignored) and the highest
+/// seq stored for the responder.
 async fn store(
     pool: &sqlx::SqlitePool,
     incident: i64,
     responder: &str,
     messages: &[NavShoeMessage],
     received_at: i64,
-) -> ApiResult<Vec<StoredMessage>> {
+) -> ApiResult<(Vec<StoredMessage>, Option<u64>)> {
     let mut tx = pool.begin().await?;
     let mut new_seqs = std::collections::HashSet::new();
     // 10 values per row; SQLite allows 32766 bound values per statement.
@@ -173,6 +177,13 @@ async fn store(
             new_seqs.insert(row.get::<i64, _>(0) as u64);
         }
     }
+    let last_seq = sqlx::query("SELECT MAX(seq) FROM messages WHERE incident = ? AND responder = ?")
+        .bind(incident)
+        .bind(responder)
+        .fetch_one(&mut *tx)
+        .await?
+        .get::<Option<i64>, _>(0)
+        .map(|s| s as u64);
     tx.commit().await?;
     // A seq repeated inside one batch is stored once and fused once.
     let mut accepted: Vec<StoredMessage> = Vec::with_capacity(new_seqs.len());
@@ -184,14 +195,5 @@ async fn store(
             });
         }
     }
-    Ok(accepted)
-}
-
-async fn last_seq(pool: &sqlx::SqlitePool, incident: i64, responder: &str) -> ApiResult<Option<u64>> {
-    let row = sqlx::query("SELECT MAX(seq) FROM messages WHERE incident = ? AND responder = ?")
-        .bind(incident)
-        .bind(responder)
-        .fetch_one(pool)
-        .await?;
-    Ok(row.get::<Option<i64>, _>(0).map(|s| s as u64))
+    Ok((accepted, last_seq))
 }

@@ -15,7 +15,9 @@
 //! - [`cot`] and [`tak`]: Cursor on Target events and the push to a TAK server.
 //! - [`incidents`], [`buildings`], [`pointcloud`], [`jobs`]: the operator resources and the
 //!   background jobs (prior build, Potree conversion) with progress.
+//! - [`tokens`]: the admin's endpoints to create, list and revoke stored tokens.
 //! - [`observe`]: health, readiness, metrics, the OpenAPI document.
+//! - `rerun` (cargo feature `rerun`): Rerun recordings of filter runs and of whole incidents.
 //!
 //! [`serve`] is the one entry point: it runs until its shutdown future resolves, then stops
 //! taking requests, lets the trackers fuse what is queued, flushes the estimates and closes the
@@ -35,8 +37,11 @@ pub mod observe;
 pub mod pointcloud;
 pub mod reads;
 pub mod registry;
+#[cfg(feature = "rerun")]
+pub mod rerun;
 pub mod state;
 pub mod tak;
+pub mod tokens;
 pub mod tracker;
 
 use std::future::Future;
@@ -46,7 +51,7 @@ use std::sync::atomic::Ordering;
 
 use axum::Router;
 use axum::extract::DefaultBodyLimit;
-use axum::routing::{get, post, put};
+use axum::routing::{delete, get, post, put};
 use tokio::net::TcpListener;
 use tokio::sync::{mpsc, watch};
 use tower_http::services::ServeDir;
@@ -79,6 +84,8 @@ pub fn router(app: Arc<AppState>) -> Router {
             get(buildings::pointcloud_file),
         )
         .route("/api/v1/jobs/{job}", get(jobs::get_job))
+        .route("/api/v1/tokens", post(tokens::create).get(tokens::list))
+        .route("/api/v1/tokens/{id}", delete(tokens::revoke))
         .route("/api/v1/incidents", post(incidents::create).get(incidents::list))
         .route("/api/v1/incidents/{incident}", get(incidents::get))
         .route(
@@ -102,6 +109,11 @@ pub fn router(app: Arc<AppState>) -> Router {
         .route("/api/v1/incidents/{incident}/export.csv", get(reads::export_csv))
         .route("/api/v1/incidents/{incident}/cot", get(reads::export_cot))
         .route("/api/v1/incidents/{incident}/live", get(live::websocket));
+    #[cfg(feature = "rerun")]
+    let api = api.route(
+        "/api/v1/incidents/{incident}/responders/{responder}/rerun",
+        post(rerun::live::start).delete(rerun::live::stop),
+    );
     api.fallback_service(ServeDir::new(&app.config.web_dir))
         .layer(axum::middleware::map_response(observe::json_errors))
         .layer(DefaultBodyLimit::max(app.config.limits.body_bytes))
@@ -126,6 +138,15 @@ pub async fn serve(
         writer_tx,
     )?);
     app.jobs.fail_interrupted().await?;
+    if let Some(secret) = app.tokens.load(&pool).await? {
+        // Its only appearance in clear: the database keeps its digest. (Not `println!`: a closed
+        // stdout must not stop the server.)
+        use std::io::Write;
+        let mut out = std::io::stdout().lock();
+        let _ = writeln!(out, "first admin token (shown once, stored hashed): {secret}");
+        let _ = out.flush();
+        tracing::warn!("no admin token was configured: generated `first-admin`, printed on stdout once");
+    }
 
     // Trackers rebuilt from the stored messages before the first new one is taken.
     let replayed = registry::replay_all(&app).await?;

@@ -163,7 +163,7 @@ pub async fn websocket(
     Path(incident): Path<i64>,
     upgrade: WebSocketUpgrade,
 ) -> ApiResult<Response> {
-    caller.require_reader()?;
+    caller.require_reader_of(incident)?;
     crate::registry::incident_exists(&app, incident).await?;
     let hub = app.hubs.get(incident);
     let timeout = Duration::from_millis(app.config.live.send_timeout_ms);

@@ -1,7 +1,11 @@
 //! The point-cloud job: the uploaded file -> a Potree 2.0 octree for the viewer
 //! (`crates/pointcloud` reads the formats, `crates/potree` builds the octree), on a blocking
-//! thread with progress. The reconstruction of a floor plan from a scan is the offline
-//! `lantern reconstruct`; its plan is uploaded with `POST /api/v1/buildings`.
+//! thread with progress.
+//!
+//! A cloud uploaded for a building that has no plan yet (an id not known) goes further: the
+//! reconstruction (`crates/reconstruct`) finds its levels, walls and doors, the plan becomes the
+//! building's, and the prior is built from it (`crate::buildings::build_prior`). Progress: the
+//! octree 0-40 %, the reconstruction 40-80 %, the prior 80-100 %.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -11,44 +15,86 @@ use serde_json::{Value, json};
 use crate::db::now_ms;
 use crate::state::AppState;
 
-pub async fn process(
-    app: Arc<AppState>,
-    building: String,
+/// How the uploaded file is read.
+#[derive(Clone, Debug)]
+pub struct Reading {
+    pub format: String,
+    /// Metres per file unit.
+    pub scale: f64,
+    pub up: pointcloud::UpAxis,
+    /// Number of the lowest level the reconstruction finds.
+    pub first_level: i32,
+}
+
+impl Reading {
+    fn options(&self) -> pointcloud::ReadOptions {
+        pointcloud::ReadOptions {
+            format: pointcloud_format(&self.format),
+            scale: self.scale,
+            up: self.up,
+            ..Default::default()
+        }
+    }
+}
+
+/// The octree of a cloud, on a blocking thread; progress mapped into `span`.
+async fn convert(
+    app: &Arc<AppState>,
+    building: &str,
     upload: PathBuf,
-    format: String,
+    reading: &Reading,
     out_dir: PathBuf,
     job: i64,
-) -> Result<(String, Value), String> {
+    span: (f64, f64),
+) -> Result<potree::Summary, String> {
     let progress_app = app.clone();
-    let dir = out_dir.clone();
-    let name = building.clone();
-    let summary = tokio::task::spawn_blocking(move || {
-        let options = pointcloud::ReadOptions {
-            format: pointcloud_format(&format),
-            ..Default::default()
-        };
+    let name = building.to_string();
+    let options = reading.options();
+    tokio::task::spawn_blocking(move || {
         let mut cloud = pointcloud::open(&upload, &options).map_err(|e| format!("reading the point cloud: {e}"))?;
         let potree_options = potree::Options {
             name,
             ..Default::default()
         };
-        potree::convert_source(&mut cloud, &dir, &potree_options, |p| {
-            progress_app.jobs.set_progress(job, p.fraction())
+        potree::convert_source(&mut cloud, &out_dir, &potree_options, |p| {
+            progress_app.jobs.set_progress(job, span.0 + (span.1 - span.0) * p.fraction())
         })
         .map_err(|e| format!("Potree conversion: {e}"))
     })
     .await
-    .map_err(|e| format!("point-cloud job panicked: {e}"))??;
+    .map_err(|e| format!("point-cloud job panicked: {e}"))?
+}
+
+async fn record_octree(
+    app: &AppState,
+    building: &str,
+    out_dir: &std::path::Path,
+    summary: &potree::Summary,
+) -> Result<(), String> {
     sqlx::query(
         "INSERT OR REPLACE INTO assets (building, name, path, bytes, created_at) VALUES (?, 'potree', ?, ?, ?)",
     )
-    .bind(&building)
+    .bind(building)
     .bind(out_dir.display().to_string())
     .bind((summary.octree_bytes + summary.hierarchy_bytes) as i64)
     .bind(now_ms())
     .execute(&app.pool)
     .await
     .map_err(|e| format!("recording the octree: {e}"))?;
+    Ok(())
+}
+
+/// A cloud for a known building: its octree.
+pub async fn process(
+    app: Arc<AppState>,
+    building: String,
+    upload: PathBuf,
+    reading: Reading,
+    out_dir: PathBuf,
+    job: i64,
+) -> Result<(String, Value), String> {
+    let summary = convert(&app, &building, upload, &reading, out_dir.clone(), job, (0.0, 1.0)).await?;
+    record_octree(&app, &building, &out_dir, &summary).await?;
     Ok((
         format!(
             "{} points in a Potree octree of {} nodes",
@@ -56,6 +102,84 @@ pub async fn process(
         ),
         json!({"building": building, "points": summary.points, "nodes": summary.nodes, "depth": summary.depth,
                "octree_bytes": summary.octree_bytes}),
+    ))
+}
+
+/// A cloud for a building without a plan: octree, reconstructed plan (the building is created
+/// with it), upload recorded, prior built.
+pub async fn process_new_building(
+    app: Arc<AppState>,
+    building: String,
+    name: String,
+    upload: PathBuf,
+    reading: Reading,
+    out_dir: PathBuf,
+    job: i64,
+) -> Result<(String, Value), String> {
+    let summary = convert(&app, &building, upload.clone(), &reading, out_dir.clone(), job, (0.0, 0.4)).await?;
+    let progress_app = app.clone();
+    let (options, first_level, file) = (reading.options(), reading.first_level, upload.clone());
+    let rec = tokio::task::spawn_blocking(move || {
+        let mut cloud = pointcloud::open(&file, &options).map_err(|e| format!("reading the point cloud: {e}"))?;
+        let total = cloud.header().point_count.unwrap_or(0).max(1) as f64;
+        let cfg = reconstruct::Config {
+            first_level,
+            ..reconstruct::Config::default()
+        };
+        // Four passes over the points (bounds, levels, grid, walls): 40 % to 80 %.
+        let mut progress = |stage: reconstruct::Stage, n: u64| {
+            let pass = match stage {
+                reconstruct::Stage::Bounds => 0.0,
+                reconstruct::Stage::Levels => 1.0,
+                reconstruct::Stage::Grid => 2.0,
+                reconstruct::Stage::Walls => 3.0,
+            };
+            let within = (n as f64 / total).min(1.0);
+            progress_app.jobs.set_progress(job, 0.4 + 0.1 * (pass + within));
+        };
+        reconstruct::reconstruct(&mut cloud, &cfg, &reconstruct::OperatorInput::default(), &mut progress)
+            .map_err(|e| format!("reconstruction: {e}"))
+    })
+    .await
+    .map_err(|e| format!("reconstruction panicked: {e}"))??;
+    let mut plan = rec.plan;
+    plan.name = name;
+    let walls = plan
+        .features
+        .iter()
+        .filter(|f| matches!(f.kind, floorplan::FeatureKind::Wall { .. }))
+        .count();
+    let doors = plan
+        .features
+        .iter()
+        .filter(|f| matches!(f.kind, floorplan::FeatureKind::Door { .. }))
+        .count();
+    crate::buildings::insert_building(&app, &building, &plan)
+        .await
+        .map_err(|e| format!("creating building `{building}` from its reconstruction: {e}"))?;
+    let bytes = std::fs::metadata(&upload).map(|m| m.len()).unwrap_or(0);
+    sqlx::query(
+        "INSERT OR REPLACE INTO assets (building, name, path, bytes, created_at) VALUES (?, 'upload', ?, ?, ?)",
+    )
+    .bind(&building)
+    .bind(upload.display().to_string())
+    .bind(bytes as i64)
+    .bind(now_ms())
+    .execute(&app.pool)
+    .await
+    .map_err(|e| format!("recording the upload: {e}"))?;
+    record_octree(&app, &building, &out_dir, &summary).await?;
+    let (_, prior) = crate::buildings::build_prior(app.clone(), building.clone(), plan.clone(), job, (0.8, 1.0)).await?;
+    Ok((
+        format!(
+            "{} points: octree of {} nodes; plan reconstructed ({} levels, {walls} walls, {doors} doors); prior built",
+            summary.points,
+            summary.nodes,
+            plan.levels.len()
+        ),
+        json!({"building": building, "points": summary.points, "nodes": summary.nodes, "depth": summary.depth,
+               "octree_bytes": summary.octree_bytes, "plan": "reconstructed", "levels": plan.levels.len(),
+               "walls": walls, "doors": doors, "warnings": rec.warnings, "prior_bytes": prior["bytes"]}),
     ))
 }
 

@@ -202,7 +202,7 @@ pub async fn positions(
     caller: Caller,
     Path(incident): Path<i64>,
 ) -> ApiResult<Json<Vec<ResponderState>>> {
-    caller.require_reader()?;
+    caller.require_reader_of(incident)?;
     registry::incident_exists(&app, incident).await?;
     Ok(Json(app.hubs.get(incident).states()))
 }
@@ -223,7 +223,7 @@ pub async fn trails(
     Path(incident): Path<i64>,
     Query(range): Query<Range>,
 ) -> ApiResult<Json<Value>> {
-    caller.require_reader()?;
+    caller.require_reader_of(incident)?;
     registry::incident_exists(&app, incident).await?;
     let points = tracks(&app.pool, incident, range.from, range.to).await?;
     let responders: Vec<Value> = by_responder(points)
@@ -241,7 +241,7 @@ pub async fn path(
     caller: Caller,
     Path((incident, responder)): Path<(i64, String)>,
 ) -> ApiResult<Json<Value>> {
-    caller.require_reader()?;
+    caller.require_reader_of(incident)?;
     let meta = registry::responder(&app, incident, &responder).await?;
     let tracker = app
         .trackers
@@ -258,7 +258,7 @@ pub async fn export_geojson(
     caller: Caller,
     Path(incident): Path<i64>,
 ) -> ApiResult<Response> {
-    caller.require_reader()?;
+    caller.require_reader_of(incident)?;
     registry::incident_exists(&app, incident).await?;
     let points = tracks(&app.pool, incident, None, None).await?;
     let g = georef(&app.pool, incident).await?;
@@ -273,7 +273,7 @@ pub async fn export_csv(
     caller: Caller,
     Path(incident): Path<i64>,
 ) -> ApiResult<Response> {
-    caller.require_reader()?;
+    caller.require_reader_of(incident)?;
     registry::incident_exists(&app, incident).await?;
     let points = tracks(&app.pool, incident, None, None).await?;
     let body = csv(&points).map_err(|e| ApiError::internal(e.to_string()))?;
@@ -287,7 +287,7 @@ pub async fn export_cot(
     caller: Caller,
     Path(incident): Path<i64>,
 ) -> ApiResult<Response> {
-    caller.require_reader()?;
+    caller.require_reader_of(incident)?;
     registry::incident_exists(&app, incident).await?;
     let stale = app.config.tak.as_ref().map_or(30.0, |t| t.stale_s);
     let body = cot_events(&app.pool, incident, stale)

@@ -48,7 +48,7 @@ impl AppState {
         Ok(AppState {
             hubs: Hubs::new(config.live.channel, config.live.trail),
             tokens,
-            trackers: Trackers::default(),
+            trackers: Trackers::new(config.trackers.workers),
             priors: PriorCache::default(),
             jobs: Jobs::new(pool.clone()),
             metrics,

@@ -5,14 +5,19 @@
 //! unbounded buffer. Every estimate goes to the live hub at once and to the estimate writer,
 //! which stores it in SQLite in batches. On shutdown the queues are closed, the threads fuse what
 //! is queued and exit, then the writer flushes.
+//!
+//! Each update first takes a permit of one first-come-first-served gate with as many permits as
+//! there are cores (`trackers.workers`): with a hundred threads all runnable, the kernel would
+//! share the cores among them and every update in a burst would finish late; through the gate
+//! each update runs alone on its core and finishes after the ones that came before it.
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use footslam::{Estimate, FootSlam, NavShoeMessage, PathPoint, PriorMap};
-use tokio::sync::{mpsc, oneshot};
+use tokio::sync::{Semaphore, mpsc, oneshot};
 
 use crate::live::IncidentHub;
 
@@ -28,6 +33,9 @@ pub enum Command {
     Fuse(Vec<StoredMessage>),
     Path(oneshot::Sender<Vec<PathPoint>>),
     LearnedMap(oneshot::Sender<PriorMap>),
+    /// Start (Some) or stop (None) streaming this filter to a Rerun viewer (feature `rerun`).
+    #[cfg(feature = "rerun")]
+    Rerun(Option<crate::rerun::live::Start>),
 }
 
 /// One estimate on its way to the `estimates` table.
@@ -85,14 +93,25 @@ pub struct Spawn {
     pub queue: usize,
 }
 
-/// The running tracker threads, by (incident, responder).
-#[derive(Default)]
+/// The running tracker threads, by (incident, responder), and the gate they share.
 pub struct Trackers {
     running: Mutex<HashMap<(i64, String), Arc<Tracker>>>,
     threads: Mutex<Vec<JoinHandle<()>>>,
+    gate: Arc<Semaphore>,
 }
 
 impl Trackers {
+    /// `workers` filter updates at a time; 0 means one per core.
+    pub fn new(workers: usize) -> Trackers {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let workers = if workers == 0 { cores } else { workers };
+        Trackers {
+            running: Mutex::default(),
+            threads: Mutex::default(),
+            gate: Arc::new(Semaphore::new(workers)),
+        }
+    }
+
     pub fn get(&self, incident: i64, responder: &str) -> Option<Arc<Tracker>> {
         self.running
             .lock()
@@ -111,8 +130,13 @@ impl Trackers {
             .collect()
     }
 
-    /// Starts the thread of one responder's filter.
+    /// Starts the thread of one responder's filter (from within the runtime).
     pub fn spawn(&self, s: Spawn) -> anyhow::Result<Arc<Tracker>> {
+        // The thread waits for the gate's permits through the runtime's handle.
+        let gate = Gate {
+            permits: self.gate.clone(),
+            runtime: tokio::runtime::Handle::try_current()?,
+        };
         let (queue, commands) = mpsc::channel(s.queue);
         let tracker = Arc::new(Tracker {
             queue,
@@ -120,7 +144,7 @@ impl Trackers {
         });
         let name = format!("tracker-{}-{}", s.incident, s.responder);
         let key = (s.incident, s.responder.clone());
-        let thread = std::thread::Builder::new().name(name).spawn(move || run(s, commands))?;
+        let thread = std::thread::Builder::new().name(name).spawn(move || run(s, gate, commands))?;
         self.running.lock().expect("trackers lock").insert(key, tracker.clone());
         self.threads.lock().expect("trackers lock").push(thread);
         Ok(tracker)
@@ -138,10 +162,27 @@ impl Trackers {
     }
 }
 
+/// The cores, shared first come first served by the tracker threads.
+struct Gate {
+    permits: Arc<Semaphore>,
+    runtime: tokio::runtime::Handle,
+}
+
+impl Gate {
+    /// Blocks this (non-runtime) thread until a core is free; the permit frees it on drop.
+    fn enter(&self) -> Option<tokio::sync::SemaphorePermit<'_>> {
+        // The semaphore is never closed; `None` would only let the update run ungated.
+        self.runtime.block_on(self.permits.acquire()).ok()
+    }
+}
+
 /// The tracker thread: fuse messages in queue order, answer path and map requests.
-fn run(mut s: Spawn, mut commands: mpsc::Receiver<Command>) {
+fn run(mut s: Spawn, gate: Gate, mut commands: mpsc::Receiver<Command>) {
     let mut last_seq: Option<u64> = None;
     let latency = metrics::histogram!("lantern_tracker_update_seconds");
+    let waiting = metrics::histogram!("lantern_tracker_wait_seconds");
+    #[cfg(feature = "rerun")]
+    let mut live = crate::rerun::live::Live::new(&s.responder);
     while let Some(command) = commands.blocking_recv() {
         match command {
             Command::Fuse(messages) => {
@@ -151,9 +192,15 @@ fn run(mut s: Spawn, mut commands: mpsc::Receiver<Command>) {
                         metrics::counter!("lantern_messages_late_total").increment(1);
                         continue;
                     }
+                    let queued = Instant::now();
+                    let permit = gate.enter();
                     let started = Instant::now();
                     let result = s.slam.update(&stored.message);
+                    drop(permit);
+                    waiting.record((started - queued).as_secs_f64());
                     latency.record(started.elapsed().as_secs_f64());
+                    #[cfg(feature = "rerun")]
+                    live.record(&s.slam, &stored.message, &result);
                     match result {
                         Ok(estimate) => {
                             last_seq = Some(estimate.seq);
@@ -176,19 +223,37 @@ fn run(mut s: Spawn, mut commands: mpsc::Receiver<Command>) {
                 }
             }
             Command::Path(reply) => {
+                let _permit = gate.enter();
                 let _ = reply.send(s.slam.path());
             }
             Command::LearnedMap(reply) => {
+                let _permit = gate.enter();
                 let _ = reply.send(s.slam.learned_map());
             }
+            #[cfg(feature = "rerun")]
+            Command::Rerun(start) => live.set(start, &s.slam),
         }
     }
 }
 
+/// How long the estimate writer gathers rows before one commit. Estimates are derived data
+/// (a restart rebuilds them); one commit per `FLUSH` instead of one per fused message leaves
+/// SQLite's single write lock, and the disk's syncs, to the acknowledged messages.
+const FLUSH: Duration = Duration::from_millis(250);
+
 /// Stores estimates in batches (one transaction per batch) until every sender is gone.
 pub async fn write_estimates(pool: sqlx::SqlitePool, mut rows: mpsc::Receiver<EstimateRow>) {
-    let mut batch = Vec::with_capacity(512);
-    while rows.recv_many(&mut batch, 512).await > 0 {
+    let mut batch = Vec::with_capacity(4096);
+    while rows.recv_many(&mut batch, 4096).await > 0 {
+        let gathering = tokio::time::sleep(FLUSH);
+        tokio::pin!(gathering);
+        // Gather until the interval is over, the batch is full or every sender is gone.
+        while batch.len() < 4096 {
+            tokio::select! {
+                _ = &mut gathering => break,
+                n = rows.recv_many(&mut batch, 4096 - batch.len()) => if n == 0 { break },
+            }
+        }
         if let Err(e) = insert_estimates(&pool, &batch).await {
             tracing::error!("storing {} estimates: {e}", batch.len());
         }

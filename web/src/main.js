@@ -38,18 +38,27 @@ $('login').addEventListener('submit', async (event) => {
   try {
     start(await signIn($('token').value.trim()));
   } catch (error) {
-    showLogin(error.status === 401 || error.status === 403 ? 'That token is not accepted.' : error.message);
+    showLogin(refusal(error));
   }
 });
+
+function refusal(error) {
+  return error.status === 401 || error.status === 403 ? 'That token is not accepted.' : error.message;
+}
 
 $('logout').addEventListener('click', () => {
   sessionStorage.removeItem(TOKEN_KEY);
   window.location.search = '';
 });
 
-function start({ api, buildings }) {
+async function start({ api, buildings }) {
   $('login').hidden = true;
   $('app').hidden = false;
+  // `?incident=` without `?building=` (the demo's link) opens the incident's building.
+  const incidentBuilding = async (incident) => {
+    if (!incident) return null;
+    try { return String((await api.get(`/incidents/${encodeURIComponent(incident)}`)).building); } catch { return null; }
+  };
   const view = new View($('view'));
   const levelBar = new LevelBar($('levels'));
   const responders = new Responders(view, $('responders'), (level) => levelBar.select('only', level));
@@ -152,7 +161,7 @@ function start({ api, buildings }) {
 
   const buildingSelect = $('building');
   buildingSelect.replaceChildren(...buildings.map((b) => new Option(b.name ?? `Building ${b.id}`, b.id)));
-  const wanted = params.get('building');
+  const wanted = params.get('building') ?? await incidentBuilding(params.get('incident'));
   if (wanted && buildings.some((b) => String(b.id) === wanted)) buildingSelect.value = wanted;
   const open = async () => {
     try {
@@ -170,7 +179,20 @@ function start({ api, buildings }) {
 
 const nextFrame = () => new Promise((resolve) => requestAnimationFrame(() => requestAnimationFrame(resolve)));
 
-// A stored token signs in without the form; a rejected one shows the form again.
+// A token in the address (`lantern demo` prints such a link) signs in once and is then taken out
+// of the address bar, so it is neither bookmarked, nor kept in the history, nor shown over a shoulder.
+function tokenFromAddress() {
+  const token = params.get('token');
+  if (token === null) return null;
+  params.delete('token');
+  const query = params.toString();
+  window.history.replaceState(window.history.state, '', `${window.location.pathname}${query ? `?${query}` : ''}${window.location.hash}`);
+  return token.trim() || null;
+}
+
+// Otherwise a stored token signs in without the form; a rejected one shows the form again.
+const linked = tokenFromAddress();
 const stored = sessionStorage.getItem(TOKEN_KEY);
-if (stored) signIn(stored).then(start, () => showLogin('Please sign in again.'));
+if (linked) signIn(linked).then(start, (error) => showLogin(refusal(error)));
+else if (stored) signIn(stored).then(start, () => showLogin('Please sign in again.'));
 else showLogin();

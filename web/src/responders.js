@@ -69,10 +69,25 @@ class Responder {
     this.trailGeometry.attributes.position.needsUpdate = true;
   }
 
+  // Sets the label's text only when it changes: a write is a new text node and a layout.
+  setLabel(text) {
+    if (this.labelText === text) return;
+    this.labelText = text;
+    this.labelElement.textContent = text;
+  }
+
   dispose(scene) {
     scene.remove(this.marker, this.trail);
     this.labelElement.remove();
-    this.trailGeometry.dispose();
+    this.item?.remove();
+    this.item = null;
+    // Geometries and materials hold GPU buffers until disposed.
+    for (const object of [this.marker, this.trail]) {
+      object.traverse((o) => {
+        o.geometry?.dispose();
+        o.material?.dispose();
+      });
+    }
   }
 }
 
@@ -89,7 +104,10 @@ export class Responders {
     this.movedAt = new Map();
     this.receivedAt = new Map();
     this.pendingMoves = new Set();
+    this.listDirty = false;
     view.beforeFrame.push(() => this.frame());
+    // A move counts as drawn once the frame with it has been rendered.
+    view.afterFrame.push(() => this.drawn());
   }
 
   // A state from the live stream (snapshot or update); `receivedAt` is the local clock.
@@ -108,7 +126,8 @@ export class Responders {
       r.setTrail(state.trail ?? []);
       this.pendingMoves.add(state.id);
     }
-    this.renderList();
+    // The list is redrawn once per frame however many updates came in (50 responders: 50 a second).
+    this.listDirty = true;
   }
 
   // Replay: puts every responder at its position at the replayed time.
@@ -134,7 +153,7 @@ export class Responders {
     for (const r of this.items.values()) r.dispose(this.view.scene);
     this.items.clear();
     this.following = null;
-    this.renderList();
+    this.listDirty = true;
   }
 
   setVisibleLevels(levels) {
@@ -143,7 +162,7 @@ export class Responders {
 
   follow(id) {
     this.following = this.following === id ? null : id;
-    this.renderList();
+    this.listDirty = true;
   }
 
   frame() {
@@ -157,12 +176,11 @@ export class Responders {
       if (stale !== r.stale) {
         r.stale = stale;
         r.labelElement.classList.toggle('stale', stale);
-        this.renderList();
+        this.listDirty = true;
       }
-      r.labelElement.textContent = r.state.callsign ?? r.id;
+      r.setLabel(r.state.callsign ?? r.id);
     }
-    for (const id of this.pendingMoves) this.movedAt.set(id, now);
-    this.pendingMoves.clear();
+    if (this.listDirty) this.renderList();
     // Follow: keep the camera's offset, move its target onto the responder.
     const followed = this.items.get(this.following);
     if (followed) {
@@ -173,31 +191,48 @@ export class Responders {
     }
   }
 
+  drawn() {
+    if (this.pendingMoves.size === 0) return;
+    const now = Date.now();
+    for (const id of this.pendingMoves) this.movedAt.set(id, now);
+    this.pendingMoves.clear();
+  }
+
+  // Each responder keeps its list item; only its texts and classes change.
   renderList() {
-    this.list.replaceChildren(...[...this.items.values()].map((r) => this.listItem(r)));
+    this.listDirty = false;
+    for (const r of this.items.values()) {
+      if (!r.item) r.item = this.listItem(r);
+      const s = r.state;
+      const { item } = r;
+      setText(item.name, s.callsign ?? r.id);
+      setText(item.team, `${s.team ?? ''}${r.stale ? ' · stale' : ''}`);
+      setText(item.meta, `level ${s.level} · ±${(s.radius95 ?? 0).toFixed(1)} m${s.converged ? '' : ' · converging'}`);
+      item.li.classList.toggle('stale', Boolean(r.stale));
+      item.follow.classList.toggle('on', this.following === r.id);
+      if (item.li.parentNode !== this.list) this.list.append(item.li);
+    }
   }
 
   listItem(r) {
     const li = document.createElement('li');
     li.dataset.responder = r.id;
     li.style.setProperty('--team', hex(r.colour));
-    li.classList.toggle('stale', Boolean(r.stale));
-    const s = r.state;
-    const name = document.createElement('div');
-    name.innerHTML = '<strong></strong> <span class="meta"></span>';
-    name.querySelector('strong').textContent = s.callsign ?? r.id;
-    name.querySelector('.meta').textContent = `${s.team ?? ''}${r.stale ? ' · stale' : ''}`;
+    const title = document.createElement('div');
+    title.innerHTML = '<strong></strong> <span class="meta"></span>';
     const meta = document.createElement('div');
     meta.className = 'meta';
-    meta.textContent = `level ${s.level} · ±${(s.radius95 ?? 0).toFixed(1)} m${s.converged ? '' : ' · converging'}`;
     const follow = document.createElement('button');
     follow.textContent = 'Follow';
-    follow.className = this.following === r.id ? 'on' : '';
     follow.addEventListener('click', () => this.follow(r.id));
     const go = document.createElement('button');
     go.textContent = 'Go to level';
     go.addEventListener('click', () => this.onGoToLevel(r.level, r));
-    li.append(name, meta, follow, go);
-    return li;
+    li.append(title, meta, follow, go);
+    return { li, name: title.querySelector('strong'), team: title.querySelector('.meta'), meta, follow, remove: () => li.remove() };
   }
+}
+
+function setText(element, text) {
+  if (element.textContent !== text) element.textContent = text;
 }

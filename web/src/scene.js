@@ -6,6 +6,9 @@ import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 import { CSS2DRenderer } from 'three/examples/jsm/renderers/CSS2DRenderer.js';
 import { Potree, PotreeRenderer, ClipMode, createClipBox, PointSizeType, PointShape } from 'potree-core';
 
+// potree-core's ColorEncoding.SRGB (the enum is not exported by the package).
+const SRGB = 1;
+
 export class View {
   constructor(container) {
     this.container = container;
@@ -28,6 +31,7 @@ export class View {
     this.potreeRenderer = new PotreeRenderer({ edl: { enabled: true, strength: 0.6, radius: 1.2 } });
     this.pointClouds = [];
     this.beforeFrame = [];
+    this.afterFrame = [];
     this.frames = 0;
     new ResizeObserver(() => this.resize()).observe(container);
     this.resize();
@@ -51,6 +55,12 @@ export class View {
     cloud.material.size = 2;
     cloud.material.pointSizeType = PointSizeType.FIXED;
     cloud.material.shape = PointShape.CIRCLE;
+    // The scan's colours are sRGB bytes and go to an sRGB canvas unchanged. potree-core 2.0.15's
+    // default (sRGB in, linear out) runs its fromLinear(), whose mix() branches are swapped, so
+    // every channel above ~0.08 clamps to 1 and the cloud renders white (tentone/potree-core#101,
+    // fixed upstream after 2.0.15). Equal encodings skip the conversion.
+    cloud.material.inputColorEncoding = SRGB;
+    cloud.material.outputColorEncoding = SRGB;
     this.scene.add(cloud);
     this.pointClouds.push(cloud);
     return cloud;
@@ -112,5 +122,6 @@ export class View {
     this.potreeRenderer.updateAndRender(this.potree, this.pointClouds, this.camera, this.renderer, this.scene);
     this.labels.render(this.scene, this.camera);
     this.frames += 1;
+    for (const step of this.afterFrame) step(time);
   }
 }

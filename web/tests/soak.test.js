@@ -1,5 +1,6 @@
 // Soak: 50 live responders, each stepping once a second, for SOAK_MINUTES (default 10); the
-// page's JavaScript heap after garbage collection must not grow. Run with `npm run soak`.
+// page's JavaScript heap after garbage collection, its DOM nodes and its event listeners must not
+// grow. Run with `npm run soak`; the samples (one a minute) are printed as JSON.
 
 import { test, after } from 'node:test';
 import assert from 'node:assert/strict';
@@ -40,10 +41,19 @@ test(`${RESPONDERS} responders for ${MINUTES} min: the heap does not grow`, { ti
   await page.goto(`${server.base}/?building=${building}&incident=${incident}`);
   await page.fill('#token', TOKENS.commander);
   await page.click('#login button');
-  const heap = async () => {
+  const started = Date.now();
+  const sample = async () => {
     await cdp.send('HeapProfiler.collectGarbage');
     const { metrics } = await cdp.send('Performance.getMetrics');
-    return metrics.find((m) => m.name === 'JSHeapUsedSize').value / 1e6;
+    const metric = (name) => metrics.find((m) => m.name === name).value;
+    const frames = await page.evaluate(() => window.lantern.view?.frames ?? 0);
+    return {
+      minute: Math.round((Date.now() - started) / 6000) / 10,
+      heapMB: Math.round(metric('JSHeapUsedSize') / 1e5) / 10,
+      nodes: metric('Nodes'),
+      listeners: metric('JSEventListeners'),
+      frames,
+    };
   };
   // Walk back and forth along x (10 m legs) so positions stay inside the building.
   const stepAll = () => Promise.all(walkers.map((w) => {
@@ -60,16 +70,22 @@ test(`${RESPONDERS} responders for ${MINUTES} min: the heap does not grow`, { ti
   while (Date.now() < end) {
     await stepAll();
     if (Date.now() >= next) {
-      samples.push(await heap());
+      samples.push(await sample());
       next += 60_000;
     }
     await new Promise((r) => setTimeout(r, 1000));
   }
-  samples.push(await heap());
+  samples.push(await sample());
   const listed = await page.$$eval('#responders li', (li) => li.length);
-  console.log(`heap MB per minute: ${samples.map((s) => s.toFixed(1)).join(' ')}; responders listed: ${listed}`);
+  const moved = await page.evaluate(() => window.lantern.responders.movedAt.size);
+  console.log(`soak samples: ${JSON.stringify(samples)}`);
+  console.log(`responders listed: ${listed}, moved on screen: ${moved}, steps per responder: ${walkers[0].seq}`);
   assert.equal(listed, RESPONDERS);
-  // The first minute fills caches; compare later samples to it.
+  assert.equal(moved, RESPONDERS);
+  // The first minute fills caches; compare the last sample to the one after it.
   const settled = samples[Math.min(1, samples.length - 1)];
-  assert.ok(samples.at(-1) <= settled * 1.2 + 2, `heap grew from ${settled.toFixed(1)} MB to ${samples.at(-1).toFixed(1)} MB`);
+  const last = samples.at(-1);
+  assert.ok(last.heapMB <= settled.heapMB * 1.2 + 2, `heap grew from ${settled.heapMB} MB to ${last.heapMB} MB`);
+  assert.ok(last.nodes <= settled.nodes * 1.1 + 50, `DOM nodes grew from ${settled.nodes} to ${last.nodes}`);
+  assert.ok(last.listeners <= settled.listeners * 1.1 + 50, `event listeners grew from ${settled.listeners} to ${last.listeners}`);
 });

@@ -31,6 +31,25 @@ async function shot(name) {
   await page.screenshot({ path: path.join(RESULTS, `${name}.png`) });
 }
 
+// Counts the canvas's pixels by colour: lit (brighter than the background), slab-like (red over
+// blue, the scan's floors), wall-like (blue over red, the scan's walls) and grey/white.
+const pixelColours = () => page.evaluate(() => {
+  const c = window.lantern.view.renderer.domElement;
+  const gl = c.getContext('webgl2');
+  const px = new Uint8Array(4 * c.width * c.height);
+  gl.readPixels(0, 0, c.width, c.height, gl.RGBA, gl.UNSIGNED_BYTE, px);
+  const n = { lit: 0, slab: 0, wall: 0, grey: 0 };
+  for (let i = 0; i < px.length; i += 4) {
+    const [r, g, b] = [px[i], px[i + 1], px[i + 2]];
+    if (r + g + b <= 3 * 40) continue;
+    n.lit += 1;
+    if (r > b + 20) n.slab += 1;
+    if (b > r + 20) n.wall += 1;
+    if (Math.max(r, g, b) - Math.min(r, g, b) < 12) n.grey += 1;
+  }
+  return n;
+});
+
 const marker = (id) => page.evaluate((rid) => {
   const r = window.lantern.responders.items.get(rid);
   if (!r) return null;
@@ -125,6 +144,21 @@ test('point-cloud nodes load, and more load as the camera moves closer', async (
   await shot('building');
 });
 
+test('the point cloud shows the colours of the scan', async () => {
+  // Cloud only, the whole building in view: the scan's floors are red-brown, its walls blue.
+  await page.click('#show-cloud');
+  await page.evaluate(() => window.lantern.view.lookAt([-8, -14, 16], [12, 6, 1]));
+  await sleep(1500);
+  const n = await pixelColours();
+  await shot('pointcloud-colours');
+  await page.click('#show-both');
+  figures.cloudPixels = n;
+  assert.ok(n.lit > 5000, `only ${n.lit} pixels show points`);
+  assert.ok(n.slab > n.lit * 0.1, `floors: ${n.slab} of ${n.lit} lit pixels are red over blue`);
+  assert.ok(n.wall > n.lit * 0.1, `walls: ${n.wall} of ${n.lit} lit pixels are blue over red`);
+  assert.ok(n.grey < n.lit * 0.05, `${n.grey} of ${n.lit} lit pixels are grey or white`);
+});
+
 test('responders appear and move when messages are posted (latency measured)', async () => {
   await page.waitForFunction(() => document.querySelectorAll('#responders li').length === 2, null, { timeout: 10_000 });
   const labels = await page.$$eval('.label', (ls) => ls.map((l) => l.textContent).sort());
@@ -195,4 +229,25 @@ test('replay moves the markers back in time', async () => {
   await shot('replay');
   await page.click('#replay-toggle');
   if (process.env.LANTERN_UPDATE_SCREENSHOT) copyFileSync(path.join(RESULTS, 'building.png'), path.join(ROOT, 'docs', 'screenshot.png'));
+});
+
+test('signs in from ?token= in the address (the link `lantern demo` prints) and drops it', async () => {
+  const context = await browser.newContext({ viewport: { width: 640, height: 400 } });
+  try {
+    const tab = await context.newPage();
+    // The demo's link names the incident only: its building is opened.
+    await tab.goto(`${server.base}/?incident=${ids.incident}&token=${TOKENS.commander}`);
+    await tab.waitForFunction(() => window.lantern.incident && window.lantern.timing.firstBuildingFrameMs !== undefined, null, { timeout: 10_000 });
+    assert.equal(await tab.evaluate(() => window.location.search), `?incident=${ids.incident}`);
+    assert.equal(await tab.$eval('#building', (s) => s.value), String(ids.building));
+    assert.equal(await tab.$eval('#incident', (s) => s.value), String(ids.incident));
+    assert.equal(await tab.isVisible('#login'), false);
+    // A refused token in the address shows the form with the reason, and is dropped as well.
+    await tab.goto(`${server.base}/?building=${ids.building}&token=not-a-token`);
+    await tab.waitForFunction(() => document.getElementById('login-error').textContent.length > 0, null, { timeout: 5000 });
+    assert.equal(await tab.textContent('#login-error'), 'That token is not accepted.');
+    assert.equal(await tab.evaluate(() => window.location.search), `?building=${ids.building}`);
+  } finally {
+    await context.close();
+  }
 });

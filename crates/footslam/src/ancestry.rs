@@ -1,9 +1,8 @@
-//! Each particle's full history, kept cheaply as an ancestry tree: between resamplings a particle
-//! appends poses to its own tail; at resampling a parent's tail is frozen into a shared chunk that
-//! all its children point to. Chunks of lines that die out are freed by reference counting.
-
-use std::collections::HashSet;
-use std::sync::Arc;
+//! Every particle's full history as an ancestry tree: one node per pose, pointing to the pose
+//! before it. Particles copied at resampling point to the same last pose, so the past they have in
+//! common is stored once. All nodes of one filter live in one [`HistoryStore`] addressed by plain
+//! indices; poses of lines that died out are found by marking back from the live particles
+//! ([`HistoryStore::collect`]) whenever the store has grown fourfold since the last collection.
 
 /// One stored pose, compact (single precision is centimetre-exact within kilometres).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -14,72 +13,156 @@ pub struct Pose {
     pub heading: f32,
 }
 
-struct Chunk {
-    poses: Vec<Pose>,
-    parent: Option<Arc<Chunk>>,
+/// No node (the pose before the first).
+const NONE: u32 = u32::MAX;
+/// The store is collected when it has grown to this many times what was live after the last
+/// collection: marking costs what is live, so collecting rarely keeps its share of the time small;
+/// the price is memory (at most this factor over what is live).
+const COLLECT_GROWTH: usize = 4;
+/// The store is not collected before it holds this many poses.
+const MIN_COLLECT_AT: usize = 1 << 16;
+
+#[derive(Clone, Copy)]
+struct Node {
+    pose: Pose,
+    before: u32,
 }
 
-/// A particle's history: shared ancestors plus its own tail.
-#[derive(Clone, Default)]
+/// A particle's history: its last pose in the [`HistoryStore`]. Copying it shares the past.
+#[derive(Clone, Copy, Debug)]
 pub struct History {
-    frozen: Option<Arc<Chunk>>,
-    tail: Vec<Pose>,
+    last: u32,
 }
 
-impl History {
-    pub fn push(&mut self, pose: Pose) {
-        self.tail.push(pose);
+impl Default for History {
+    fn default() -> Self {
+        History { last: NONE }
     }
+}
 
-    /// Freezes the tail so that copies share it (called once per parent at resampling).
-    pub fn freeze(&mut self) {
-        if !self.tail.is_empty() {
-            let poses = std::mem::take(&mut self.tail);
-            self.frozen = Some(Arc::new(Chunk {
-                poses,
-                parent: self.frozen.take(),
-            }));
+/// The poses of every particle of one filter.
+pub struct HistoryStore {
+    nodes: Vec<Node>,
+    free: Vec<u32>,
+    /// Collect when this many poses are in use ([`COLLECT_GROWTH`] times what was live after the last collection).
+    collect_at: usize,
+    live: Vec<bool>,
+}
+
+impl Default for HistoryStore {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl HistoryStore {
+    pub fn new() -> Self {
+        HistoryStore {
+            nodes: Vec::new(),
+            free: Vec::new(),
+            collect_at: MIN_COLLECT_AT,
+            live: Vec::new(),
         }
     }
 
-    /// Every pose from the first message on, in order.
-    pub fn poses(&self) -> Vec<Pose> {
-        let mut chunks = Vec::new();
-        let mut next = self.frozen.as_deref();
-        while let Some(chunk) = next {
-            chunks.push(&chunk.poses);
-            next = chunk.parent.as_deref();
+    /// Appends `pose` to `history`.
+    pub fn push(&mut self, history: &mut History, pose: Pose) {
+        let node = Node {
+            pose,
+            before: history.last,
+        };
+        history.last = match self.free.pop() {
+            Some(i) => {
+                self.nodes[i as usize] = node;
+                i
+            }
+            None => {
+                self.nodes.push(node);
+                (self.nodes.len() - 1) as u32
+            }
+        };
+    }
+
+    /// Every pose of `history` from the first on, in order.
+    pub fn poses(&self, history: &History) -> Vec<Pose> {
+        let mut out = Vec::new();
+        let mut next = history.last;
+        while next != NONE {
+            let node = &self.nodes[next as usize];
+            out.push(node.pose);
+            next = node.before;
         }
-        let mut out: Vec<Pose> = chunks.iter().rev().flat_map(|c| c.iter().copied()).collect();
-        out.extend_from_slice(&self.tail);
+        out.reverse();
         out
     }
 
-    /// Bytes held by this history not yet counted in `seen` (shared chunks count once).
-    pub fn count_new_bytes(&self, seen: &mut HashSet<usize>) -> usize {
-        let mut bytes = self.tail.capacity() * std::mem::size_of::<Pose>();
-        let mut next = self.frozen.as_ref();
-        while let Some(chunk) = next {
-            if !seen.insert(Arc::as_ptr(chunk) as usize) {
-                break;
-            }
-            bytes += std::mem::size_of::<Chunk>() + chunk.poses.capacity() * std::mem::size_of::<Pose>();
-            next = chunk.parent.as_ref();
-        }
-        bytes
+    /// Whether enough poses may have become unreachable for [`Self::collect`] to be worth it.
+    pub fn wants_collection(&self) -> bool {
+        self.nodes.len() - self.free.len() >= self.collect_at
     }
-}
 
-impl Drop for Chunk {
-    /// Long lines of single-child chunks are freed iteratively, not by deep recursion.
-    fn drop(&mut self) {
-        let mut next = self.parent.take();
-        while let Some(chunk) = next {
-            match Arc::try_unwrap(chunk) {
-                Ok(mut owned) => next = owned.parent.take(),
-                Err(_) => break,
+    /// Frees every pose that none of `histories` reaches (all live histories must be given). When
+    /// nearly all of the store turns out to be garbage, the live poses are moved to the front and the
+    /// store shrinks.
+    pub fn collect(&mut self, histories: &mut [&mut History]) {
+        self.live.clear();
+        self.live.resize(self.nodes.len(), false);
+        let mut live = 0usize;
+        for history in histories.iter() {
+            // Walk back until a pose already marked: the rest of the line is marked too.
+            let mut next = history.last;
+            while next != NONE && !std::mem::replace(&mut self.live[next as usize], true) {
+                live += 1;
+                next = self.nodes[next as usize].before;
             }
         }
+        if self.nodes.len() > MIN_COLLECT_AT && 2 * COLLECT_GROWTH * live < self.nodes.len() {
+            self.compact(histories);
+        } else {
+            // Free list in descending order, so that new poses come from the front of the store.
+            self.free.clear();
+            let marked = &self.live;
+            self.free
+                .extend((0..self.nodes.len() as u32).rev().filter(|&i| !marked[i as usize]));
+        }
+        self.collect_at = (COLLECT_GROWTH * live).max(MIN_COLLECT_AT);
+    }
+
+    /// Moves the marked poses to the front (keeping their order), rewrites the links, and releases
+    /// the rest of the memory but for room to grow.
+    fn compact(&mut self, histories: &mut [&mut History]) {
+        // New places first: a reused slot may hold a pose that comes after one stored later.
+        let mut new_index = vec![NONE; self.nodes.len()];
+        let mut next = 0u32;
+        for (old, _) in self.live.iter().enumerate().filter(|(_, l)| **l) {
+            new_index[old] = next;
+            next += 1;
+        }
+        let mut next = 0usize;
+        for old in 0..self.nodes.len() {
+            if self.live[old] {
+                let mut node = self.nodes[old];
+                if node.before != NONE {
+                    node.before = new_index[node.before as usize];
+                }
+                self.nodes[next] = node;
+                next += 1;
+            }
+        }
+        self.nodes.truncate(next);
+        self.nodes.shrink_to(COLLECT_GROWTH * next);
+        for history in histories.iter_mut().filter(|h| h.last != NONE) {
+            history.last = new_index[history.last as usize];
+        }
+        self.free = Vec::new();
+        self.live = Vec::new();
+    }
+
+    /// Heap bytes held by the store, unreachable poses not yet collected included.
+    pub fn memory_bytes(&self) -> usize {
+        self.nodes.capacity() * std::mem::size_of::<Node>()
+            + self.free.capacity() * std::mem::size_of::<u32>()
+            + self.live.capacity()
     }
 }
 
@@ -97,34 +180,65 @@ mod tests {
     }
 
     #[test]
-    fn children_share_the_frozen_past_and_keep_their_own_tails() {
+    fn copies_share_the_past_and_keep_their_own_futures() {
+        let mut store = HistoryStore::new();
         let mut parent = History::default();
-        (0..3).for_each(|i| parent.push(pose(i)));
-        parent.freeze();
-        let mut a = parent.clone();
-        let mut b = parent.clone();
-        a.push(pose(10));
-        b.push(pose(20));
-        b.freeze();
-        b.push(pose(21));
-        let xs = |h: &History| h.poses().iter().map(|p| p.x).collect::<Vec<_>>();
+        (0..3).for_each(|i| store.push(&mut parent, pose(i)));
+        let (mut a, mut b) = (parent, parent);
+        store.push(&mut a, pose(10));
+        store.push(&mut b, pose(20));
+        store.push(&mut b, pose(21));
+        let xs = |h: &History| store.poses(h).iter().map(|p| p.x).collect::<Vec<_>>();
         assert_eq!(xs(&a), vec![0.0, 1.0, 2.0, 10.0]);
         assert_eq!(xs(&b), vec![0.0, 1.0, 2.0, 20.0, 21.0]);
-        let mut seen = HashSet::new();
-        let first = a.count_new_bytes(&mut seen);
-        let second = b.count_new_bytes(&mut seen);
-        // b's shared root chunk is not counted again.
-        assert!(second < first + 3 * std::mem::size_of::<Pose>());
+        assert_eq!(store.nodes.len(), 6, "the common past is stored once");
     }
 
     #[test]
-    fn a_very_long_line_drops_without_overflowing_the_stack() {
-        let mut h = History::default();
-        for i in 0..200_000 {
-            h.push(pose(i));
-            h.freeze();
+    fn collection_frees_dead_lines_and_keeps_live_ones() {
+        let mut store = HistoryStore::new();
+        let mut trunk = History::default();
+        (0..1000).for_each(|i| store.push(&mut trunk, pose(i)));
+        // 500 lines branch off and die out.
+        for i in 0..500 {
+            let mut dead = trunk;
+            (0..10).for_each(|k| store.push(&mut dead, pose(10_000 + 10 * i + k)));
         }
-        assert_eq!(h.poses().len(), 200_000);
-        drop(h);
+        let mut alive = trunk;
+        store.push(&mut alive, pose(7));
+        store.collect(&mut [&mut alive]);
+        assert_eq!(store.nodes.len() - store.free.len(), 1001);
+        let mut reused = alive;
+        (0..100).for_each(|i| store.push(&mut reused, pose(i)));
+        assert_eq!(store.nodes.len(), 1000 + 5000 + 1, "freed poses are reused first");
+        let path = store.poses(&alive);
+        assert_eq!(path.len(), 1001);
+        assert_eq!(path[999].x, 999.0);
+        assert_eq!(path[1000].x, 7.0);
+        assert_eq!(store.poses(&reused).len(), 1101);
+    }
+
+    #[test]
+    fn a_store_that_is_nearly_all_garbage_is_compacted_and_keeps_its_lines() {
+        let mut store = HistoryStore::new();
+        // A dead line first, then the trunk: after a collection the trunk's continuation is
+        // stored in the freed slots below the trunk.
+        let mut early = History::default();
+        (0..200).for_each(|i| store.push(&mut early, pose(i)));
+        let mut trunk = History::default();
+        (0..100).for_each(|i| store.push(&mut trunk, pose(i)));
+        store.collect(&mut [&mut trunk]);
+        let mut alive = trunk;
+        (0..50).for_each(|i| store.push(&mut alive, pose(1000 + i)));
+        assert!(alive.last < 200, "the continuation went into a reused slot");
+        for _ in 0..2_000 {
+            let mut dead = trunk;
+            (0..50).for_each(|i| store.push(&mut dead, pose(i)));
+        }
+        let expected = store.poses(&alive);
+        store.collect(&mut [&mut alive]);
+        assert!(store.free.is_empty(), "compaction leaves no free list");
+        assert_eq!(store.nodes.len(), 150);
+        assert_eq!(store.poses(&alive), expected);
     }
 }

@@ -1,20 +1,19 @@
-//! A particle's transition counts on the faces of the prisms it has crossed, as a persistent
-//! (copy-on-write) trie of tiles, so that particles copied at resampling share every tile they
-//! have not changed since.
+//! The particles' transition counts on the faces of the prisms they have crossed, as persistent
+//! (copy-on-write) tries of tiles that particles copied at resampling share until they change them.
 //!
-//! Layout: a tile holds the 8 face counters of 4 x 4 hexagons of one layer. Tiles are found by a
+//! Layout: a tile holds the 8 face counters of 4 x 4 hexagons of one layer. A tile is found by a
 //! key made of the zig-zag encoded tile coordinates, bit-interleaved (Morton order) so that tiles
 //! close in space share trie paths; each trie level consumes 4 bits (16 children). The trie grows
-//! in height when a key does not fit. Writing copies only the nodes on one root-to-tile path, and
-//! only those still shared with another particle (`Arc::make_mut`).
+//! in height when a key does not fit.
 //!
-//! The tile the particle is working in is kept as a private copy next to the trie (the "work
-//! tile"): reads and writes there touch no shared node, and it is written back into the trie (one
-//! path copy) only when the particle moves on to another tile. Copying a particle copies the work
-//! tile (256 bytes, no reference counts).
-
-use std::collections::HashSet;
-use std::sync::Arc;
+//! All nodes of all particles of one filter live in one [`MapStore`], addressed by plain indices:
+//! no allocation per node, no reference counts. Instead every node carries the owner tag of the
+//! map that made it, and a map changes in place only the nodes that carry its own tag. Sharing a
+//! map gives both the original and the copy fresh tags, so from then on neither may change the
+//! nodes they have in common: the first write copies the root-to-tile path (a few hundred bytes),
+//! later writes on that path are in place. Nodes that no map reaches any more are found by
+//! marking from the live maps ([`MapStore::collect`]) whenever the store has grown fourfold since the last
+//! collection.
 
 use crate::hexgrid::{Face, PrismId};
 
@@ -25,28 +24,57 @@ const TILE_SIDE: i32 = 4;
 const TILE_PRISMS: usize = (TILE_SIDE * TILE_SIDE) as usize;
 const FANOUT: usize = 16;
 const BITS: u32 = 4;
+/// No node (an absent child, an empty map).
+const NONE: u32 = u32::MAX;
+/// No key is this (Morton keys use 63 bits).
+const NO_KEY: u64 = u64::MAX;
+/// The store is collected when it has grown to this many times what was live after the last
+/// collection: marking costs what is live, so collecting rarely keeps its share of the time small;
+/// the price is memory (at most this factor over what is live).
+const COLLECT_GROWTH: usize = 4;
+/// The store is not collected before it holds this many nodes.
+const MIN_COLLECT_AT: usize = 1 << 14;
 
-#[derive(Clone)]
-enum Node {
-    Branch([Option<Arc<Node>>; FANOUT]),
-    Tile([FaceCounts; TILE_PRISMS]),
+/// Which map made a node; only that map changes it in place.
+type Owner = u64;
+
+#[derive(Clone, Copy)]
+struct Branch {
+    children: [u32; FANOUT],
+    owner: Owner,
 }
 
-/// The counts of one particle. `Clone` is O(1): it shares the trie and copies the work tile.
-#[derive(Clone, Default)]
+#[derive(Clone, Copy)]
+struct Tile {
+    counts: [FaceCounts; TILE_PRISMS],
+    owner: Owner,
+}
+
+/// The nodes of every map of one filter.
+pub struct MapStore {
+    branches: Vec<Branch>,
+    tiles: Vec<Tile>,
+    free_branches: Vec<u32>,
+    free_tiles: Vec<u32>,
+    next_owner: Owner,
+    /// Collect when this many nodes are in use ([`COLLECT_GROWTH`] times what was live after the last collection).
+    collect_at: usize,
+    /// Mark bits, kept between collections to avoid reallocating them.
+    live_branches: Vec<bool>,
+    live_tiles: Vec<bool>,
+}
+
+/// One particle's map: a root in the [`MapStore`]. Copying the struct does not copy the map, and
+/// a plain copy must not be written to: use [`MapStore::share`] to make a writable copy.
+#[derive(Clone, Copy, Debug)]
 pub struct TransitionCounts {
-    root: Option<Arc<Node>>,
+    root: u32,
     /// Branch levels above the tiles.
     height: u32,
-    work: Option<WorkTile>,
-}
-
-/// The private copy of the tile being written, with its trie key.
-#[derive(Clone)]
-struct WorkTile {
-    key: u64,
-    counts: [FaceCounts; TILE_PRISMS],
-    dirty: bool,
+    owner: Owner,
+    /// The tile last looked up or written, as (key, tile), so that the prisms of one tile are
+    /// reached without walking the trie. `NONE` caches "no such tile".
+    recent: (u64, u32),
 }
 
 /// Where a prism lives: the trie key of its tile and its slot in the tile.
@@ -56,189 +84,30 @@ fn locate(id: PrismId) -> (u64, usize) {
     (morton(zigzag(tq), zigzag(tr), zigzag(id.layer)), slot)
 }
 
+/// The child index of `key` at trie level `level` (0: the level whose children are tiles).
+fn digit(key: u64, level: u32) -> usize {
+    ((key >> (BITS * level)) & 0xf) as usize
+}
+
 fn zigzag(v: i32) -> u64 {
     ((v << 1) ^ (v >> 31)) as u32 as u64
 }
 
-/// Interleave the low 21 bits of three numbers.
+/// Interleave the low 21 bits of three numbers (bit i of `a` goes to bit 3i, of `b` to 3i + 1,
+/// of `c` to 3i + 2). This runs for every crossing, so it spreads bits with masks, not a loop.
 fn morton(a: u64, b: u64, c: u64) -> u64 {
-    let mut key = 0u64;
-    for bit in 0..21 {
-        key |= ((a >> bit) & 1) << (3 * bit);
-        key |= ((b >> bit) & 1) << (3 * bit + 1);
-        key |= ((c >> bit) & 1) << (3 * bit + 2);
-    }
-    key
+    spread3(a) | spread3(b) << 1 | spread3(c) << 2
 }
 
-fn empty_branch() -> Node {
-    Node::Branch(Default::default())
-}
-
-impl TransitionCounts {
-    pub fn new() -> Self {
-        Self::default()
-    }
-
-    /// The counters of prism `id` (zeros if never crossed).
-    pub fn get(&self, id: PrismId) -> FaceCounts {
-        let (key, slot) = locate(id);
-        match &self.work {
-            Some(w) if w.key == key => w.counts[slot],
-            _ => self.trie_tile(key).map_or([0; Face::COUNT], |t| t[slot]),
-        }
-    }
-
-    /// Adds one crossing to face `face` of prism `id` (saturating).
-    pub fn add(&mut self, id: PrismId, face: Face) {
-        let (key, slot) = locate(id);
-        if self.work.as_ref().is_none_or(|w| w.key != key) {
-            self.flush();
-            let counts = self.trie_tile(key).copied().unwrap_or([[0; Face::COUNT]; TILE_PRISMS]);
-            self.work = Some(WorkTile {
-                key,
-                counts,
-                dirty: false,
-            });
-        }
-        let work = self.work.as_mut().expect("work tile loaded above");
-        let c = &mut work.counts[slot][face.index()];
-        *c = c.saturating_add(1);
-        work.dirty = true;
-    }
-
-    /// Writes the work tile back into the trie.
-    fn flush(&mut self) {
-        if let Some(w) = self.work.take().filter(|w| w.dirty) {
-            self.store_tile(w.key, w.counts);
-        }
-    }
-
-    /// The tile with trie key `key`, if it exists.
-    fn trie_tile(&self, key: u64) -> Option<&[FaceCounts; TILE_PRISMS]> {
-        if self.height < 16 && key >> (BITS * self.height) != 0 {
-            return None;
-        }
-        let mut node = self.root.as_ref()?;
-        for level in (0..self.height).rev() {
-            let Node::Branch(children) = node.as_ref() else {
-                unreachable!("tiles sit at level 0")
-            };
-            node = children[((key >> (BITS * level)) & 0xf) as usize].as_ref()?;
-        }
-        match node.as_ref() {
-            Node::Tile(counts) => Some(counts),
-            Node::Branch(_) => unreachable!("level 0 holds tiles"),
-        }
-    }
-
-    /// Puts `counts` at `key`, copying the shared nodes on the way (path copy).
-    fn store_tile(&mut self, key: u64, tile: [FaceCounts; TILE_PRISMS]) {
-        self.grow_to_fit(key);
-        let mut node = self.root.get_or_insert_with(|| Arc::new(empty_branch()));
-        for level in (0..self.height).rev() {
-            let Node::Branch(children) = Arc::make_mut(node) else {
-                unreachable!("branches above level 0")
-            };
-            let child = &mut children[((key >> (BITS * level)) & 0xf) as usize];
-            if level == 0 {
-                // The tile itself is replaced, never copied first.
-                match child {
-                    Some(node) => match Arc::get_mut(node) {
-                        Some(Node::Tile(counts)) => *counts = tile,
-                        _ => *node = Arc::new(Node::Tile(tile)),
-                    },
-                    None => *child = Some(Arc::new(Node::Tile(tile))),
-                }
-                return;
-            }
-            node = child.get_or_insert_with(|| Arc::new(empty_branch()));
-        }
-    }
-
-    /// Adds branch levels on top until `key` fits under the root.
-    fn grow_to_fit(&mut self, key: u64) {
-        if self.height == 0 {
-            self.height = 1;
-            self.root = None;
-        }
-        while self.height < 16 && key >> (BITS * self.height) != 0 {
-            if let Some(old) = self.root.take() {
-                let mut children: [Option<Arc<Node>>; FANOUT] = Default::default();
-                children[0] = Some(old);
-                self.root = Some(Arc::new(Node::Branch(children)));
-            }
-            self.height += 1;
-        }
-    }
-
-    /// A copy that shares nothing (the benchmark baseline `MapSharing::DeepCopy`).
-    pub fn deep_copy(&self) -> Self {
-        fn copy(node: &Node) -> Node {
-            match node {
-                Node::Tile(counts) => Node::Tile(*counts),
-                Node::Branch(children) => {
-                    Node::Branch(std::array::from_fn(|i| children[i].as_ref().map(|c| Arc::new(copy(c)))))
-                }
-            }
-        }
-        TransitionCounts {
-            root: self.root.as_ref().map(|r| Arc::new(copy(r))),
-            height: self.height,
-            work: self.work.clone(),
-        }
-    }
-
-    /// Every prism with a non-zero counter, with its counters.
-    pub fn for_each(&self, f: impl FnMut(PrismId, &FaceCounts)) {
-        let mut flushed = self.clone();
-        flushed.flush();
-        flushed.for_each_in_trie(f);
-    }
-
-    fn for_each_in_trie(&self, mut f: impl FnMut(PrismId, &FaceCounts)) {
-        fn walk(node: &Node, level: u32, prefix: u64, f: &mut dyn FnMut(PrismId, &FaceCounts)) {
-            match node {
-                Node::Branch(children) => {
-                    for (i, child) in children.iter().enumerate() {
-                        if let Some(child) = child {
-                            let key = prefix | ((i as u64) << (BITS * (level - 1)));
-                            walk(child, level - 1, key, f);
-                        }
-                    }
-                }
-                Node::Tile(counts) => {
-                    let (tq, tr, layer) = unmorton(prefix);
-                    for (slot, c) in counts.iter().enumerate() {
-                        if c.iter().any(|&n| n > 0) {
-                            let q = tq * TILE_SIDE + slot as i32 / TILE_SIDE;
-                            let r = tr * TILE_SIDE + slot as i32 % TILE_SIDE;
-                            f(PrismId { q, r, layer }, c);
-                        }
-                    }
-                }
-            }
-        }
-        if let Some(root) = &self.root {
-            walk(root, self.height, 0, &mut f);
-        }
-    }
-
-    /// Adds the nodes of this map not yet in `seen` to the tally; returns bytes added.
-    pub fn count_new_bytes(&self, seen: &mut HashSet<usize>) -> usize {
-        fn walk(node: &Arc<Node>, seen: &mut HashSet<usize>) -> usize {
-            if !seen.insert(Arc::as_ptr(node) as usize) {
-                return 0;
-            }
-            // Arc header (two counters) plus the node itself.
-            let own = std::mem::size_of::<Node>() + 2 * std::mem::size_of::<usize>();
-            match node.as_ref() {
-                Node::Tile(_) => own,
-                Node::Branch(children) => own + children.iter().flatten().map(|c| walk(c, seen)).sum::<usize>(),
-            }
-        }
-        self.root.as_ref().map_or(0, |r| walk(r, seen))
-    }
+/// Moves bit i of the low 21 bits of `v` to bit 3i.
+fn spread3(v: u64) -> u64 {
+    let mut x = v & 0x1f_ffff;
+    x = (x | x << 32) & 0x001f_0000_0000_ffff;
+    x = (x | x << 16) & 0x001f_0000_ff00_00ff;
+    x = (x | x << 8) & 0x100f_00f0_0f00_f00f;
+    x = (x | x << 4) & 0x10c3_0c30_c30c_30c3;
+    x = (x | x << 2) & 0x1249_2492_4924_9249;
+    x
 }
 
 fn unzigzag(v: u64) -> i32 {
@@ -256,13 +125,406 @@ fn unmorton(key: u64) -> (i32, i32, i32) {
     (unzigzag(a), unzigzag(b), unzigzag(c))
 }
 
+impl Default for MapStore {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl MapStore {
+    pub fn new() -> Self {
+        MapStore {
+            branches: Vec::new(),
+            tiles: Vec::new(),
+            free_branches: Vec::new(),
+            free_tiles: Vec::new(),
+            next_owner: 0,
+            collect_at: MIN_COLLECT_AT,
+            live_branches: Vec::new(),
+            live_tiles: Vec::new(),
+        }
+    }
+
+    fn fresh_owner(&mut self) -> Owner {
+        self.next_owner += 1;
+        self.next_owner
+    }
+
+    /// A map with no counts.
+    pub fn new_map(&mut self) -> TransitionCounts {
+        TransitionCounts {
+            root: NONE,
+            height: 0,
+            owner: self.fresh_owner(),
+            recent: (NO_KEY, NONE),
+        }
+    }
+
+    /// A copy of `map` that shares all its nodes, in constant time. Both `map` and the copy get
+    /// fresh owner tags, so that neither changes what they now have in common.
+    pub fn share(&mut self, map: &mut TransitionCounts) -> TransitionCounts {
+        map.owner = self.fresh_owner();
+        TransitionCounts {
+            owner: self.fresh_owner(),
+            ..*map
+        }
+    }
+
+    /// A copy of `map` that shares nothing (the benchmark baseline `MapSharing::DeepCopy`).
+    pub fn deep_copy(&mut self, map: &TransitionCounts) -> TransitionCounts {
+        let owner = self.fresh_owner();
+        let root = match map.root {
+            NONE => NONE,
+            root => self.copy_subtree(root, map.height - 1, owner),
+        };
+        TransitionCounts {
+            root,
+            height: map.height,
+            owner,
+            recent: (NO_KEY, NONE),
+        }
+    }
+
+    fn copy_subtree(&mut self, branch: u32, level: u32, owner: Owner) -> u32 {
+        let mut children = self.branches[branch as usize].children;
+        for child in children.iter_mut().filter(|c| **c != NONE) {
+            *child = if level == 0 {
+                let tile = self.tiles[*child as usize];
+                self.alloc_tile(Tile { owner, ..tile })
+            } else {
+                self.copy_subtree(*child, level - 1, owner)
+            };
+        }
+        self.alloc_branch(Branch { children, owner })
+    }
+
+    fn alloc_branch(&mut self, branch: Branch) -> u32 {
+        match self.free_branches.pop() {
+            Some(i) => {
+                self.branches[i as usize] = branch;
+                i
+            }
+            None => {
+                self.branches.push(branch);
+                (self.branches.len() - 1) as u32
+            }
+        }
+    }
+
+    fn alloc_tile(&mut self, tile: Tile) -> u32 {
+        match self.free_tiles.pop() {
+            Some(i) => {
+                self.tiles[i as usize] = tile;
+                i
+            }
+            None => {
+                self.tiles.push(tile);
+                (self.tiles.len() - 1) as u32
+            }
+        }
+    }
+
+    /// `branch` if `owner` may change it in place, else a copy it may change (a new empty branch
+    /// for `NONE`).
+    fn writable_branch(&mut self, branch: u32, owner: Owner) -> u32 {
+        match branch {
+            NONE => self.alloc_branch(Branch {
+                children: [NONE; FANOUT],
+                owner,
+            }),
+            b if self.branches[b as usize].owner == owner => b,
+            b => {
+                let copy = self.branches[b as usize];
+                self.alloc_branch(Branch { owner, ..copy })
+            }
+        }
+    }
+
+    /// Like [`Self::writable_branch`], for a tile.
+    fn writable_tile(&mut self, tile: u32, owner: Owner) -> u32 {
+        match tile {
+            NONE => self.alloc_tile(Tile {
+                counts: [[0; Face::COUNT]; TILE_PRISMS],
+                owner,
+            }),
+            t if self.tiles[t as usize].owner == owner => t,
+            t => {
+                let copy = self.tiles[t as usize];
+                self.alloc_tile(Tile { owner, ..copy })
+            }
+        }
+    }
+
+    /// Nodes in use (live, or unreachable and not yet collected).
+    fn in_use(&self) -> usize {
+        self.branches.len() - self.free_branches.len() + self.tiles.len() - self.free_tiles.len()
+    }
+
+    /// Whether enough nodes may have become unreachable for [`Self::collect`] to be worth it.
+    pub fn wants_collection(&self) -> bool {
+        self.in_use() >= self.collect_at
+    }
+
+    /// Frees every node that none of `maps` reaches (all live maps must be given). When nearly all
+    /// of the store turns out to be garbage (after the first resamplings of a walk, say), the live
+    /// nodes are moved to the front and the store shrinks, so that memory follows what is live.
+    pub fn collect(&mut self, maps: &mut [&mut TransitionCounts]) {
+        self.mark(maps);
+        let (live_branches, live_tiles) = (self.count_live_branches(), self.count_live_tiles());
+        let nodes = self.branches.len() + self.tiles.len();
+        if nodes > MIN_COLLECT_AT && 2 * COLLECT_GROWTH * (live_branches + live_tiles) < nodes {
+            self.compact(maps);
+        } else {
+            // Free lists in descending order, so that new nodes come from the front of the store.
+            self.free_branches.clear();
+            let live = &self.live_branches;
+            self.free_branches
+                .extend((0..self.branches.len() as u32).rev().filter(|&i| !live[i as usize]));
+            self.free_tiles.clear();
+            let live = &self.live_tiles;
+            self.free_tiles
+                .extend((0..self.tiles.len() as u32).rev().filter(|&i| !live[i as usize]));
+        }
+        self.collect_at = (COLLECT_GROWTH * self.in_use()).max(MIN_COLLECT_AT);
+    }
+
+    fn count_live_branches(&self) -> usize {
+        self.live_branches.iter().filter(|&&l| l).count()
+    }
+
+    fn count_live_tiles(&self) -> usize {
+        self.live_tiles.iter().filter(|&&l| l).count()
+    }
+
+    /// Sets the mark bits of every node reachable from `maps`.
+    fn mark(&mut self, maps: &[&mut TransitionCounts]) {
+        self.live_branches.clear();
+        self.live_branches.resize(self.branches.len(), false);
+        self.live_tiles.clear();
+        self.live_tiles.resize(self.tiles.len(), false);
+        let mut stack: Vec<(u32, u32)> = maps
+            .iter()
+            .filter(|m| m.root != NONE)
+            .map(|m| (m.root, m.height - 1))
+            .collect();
+        while let Some((branch, level)) = stack.pop() {
+            if std::mem::replace(&mut self.live_branches[branch as usize], true) {
+                continue;
+            }
+            for &child in self.branches[branch as usize].children.iter().filter(|&&c| c != NONE) {
+                if level == 0 {
+                    self.live_tiles[child as usize] = true;
+                } else if !self.live_branches[child as usize] {
+                    stack.push((child, level - 1));
+                }
+            }
+        }
+    }
+
+    /// Moves the marked nodes to the front of the store (keeping their order), rewrites every
+    /// index to them, and releases the rest of the memory but for room to grow.
+    fn compact(&mut self, maps: &mut [&mut TransitionCounts]) {
+        let new_branch = slide_to_front(&mut self.branches, &self.live_branches);
+        let new_tile = slide_to_front(&mut self.tiles, &self.live_tiles);
+        // Children of branches at level 0 are tiles, all others branches: only a walk from the
+        // roots knows which, so rewrite along it, each branch once.
+        let mut rewritten = vec![false; self.branches.len()];
+        for map in maps.iter_mut().filter(|m| m.root != NONE) {
+            map.root = new_branch[map.root as usize];
+            if map.recent.1 != NONE {
+                map.recent.1 = new_tile[map.recent.1 as usize];
+            }
+            let mut stack = vec![(map.root, map.height - 1)];
+            while let Some((branch, level)) = stack.pop() {
+                if std::mem::replace(&mut rewritten[branch as usize], true) {
+                    continue;
+                }
+                for child in self.branches[branch as usize].children.iter_mut().filter(|c| **c != NONE) {
+                    if level == 0 {
+                        *child = new_tile[*child as usize];
+                    } else {
+                        *child = new_branch[*child as usize];
+                        stack.push((*child, level - 1));
+                    }
+                }
+            }
+        }
+        self.free_branches = Vec::new();
+        self.free_tiles = Vec::new();
+        self.branches.shrink_to(COLLECT_GROWTH * self.branches.len());
+        self.tiles.shrink_to(COLLECT_GROWTH * self.tiles.len());
+        self.live_branches = Vec::new();
+        self.live_tiles = Vec::new();
+    }
+
+    /// Heap bytes held by the store, unreachable nodes not yet collected included.
+    pub fn memory_bytes(&self) -> usize {
+        self.branches.capacity() * std::mem::size_of::<Branch>()
+            + self.tiles.capacity() * std::mem::size_of::<Tile>()
+            + (self.free_branches.capacity() + self.free_tiles.capacity()) * std::mem::size_of::<u32>()
+            + self.live_branches.capacity()
+            + self.live_tiles.capacity()
+    }
+}
+
+/// Moves the items whose `live` bit is set to the front, in order, truncates the rest, and
+/// returns each old index's new index (meaningful for live items only).
+fn slide_to_front<T: Copy>(items: &mut Vec<T>, live: &[bool]) -> Vec<u32> {
+    let mut new_index = vec![NONE; items.len()];
+    let mut next = 0usize;
+    for old in 0..items.len() {
+        if live[old] {
+            items[next] = items[old];
+            new_index[old] = next as u32;
+            next += 1;
+        }
+    }
+    items.truncate(next);
+    new_index
+}
+
+impl TransitionCounts {
+    /// The tile with trie key `key`, or `NONE`.
+    fn find_tile(&self, store: &MapStore, key: u64) -> u32 {
+        if self.root == NONE || (self.height < 16 && key >> (BITS * self.height) != 0) {
+            return NONE;
+        }
+        let mut node = self.root;
+        for level in (0..self.height).rev() {
+            node = store.branches[node as usize].children[digit(key, level)];
+            if node == NONE {
+                return NONE;
+            }
+        }
+        node
+    }
+
+    /// The counters of prism `id` (zeros if never crossed).
+    pub fn get(&mut self, store: &MapStore, id: PrismId) -> FaceCounts {
+        let (key, slot) = locate(id);
+        if self.recent.0 != key {
+            self.recent = (key, self.find_tile(store, key));
+        }
+        match self.recent.1 {
+            NONE => [0; Face::COUNT],
+            tile => store.tiles[tile as usize].counts[slot],
+        }
+    }
+
+    /// Adds one crossing to face `face` of prism `id` (saturating).
+    pub fn add(&mut self, store: &mut MapStore, id: PrismId, face: Face) {
+        let (key, slot) = locate(id);
+        let (recent_key, recent_tile) = self.recent;
+        let tile = if recent_key == key && recent_tile != NONE && store.tiles[recent_tile as usize].owner == self.owner
+        {
+            recent_tile
+        } else {
+            self.writable_path(store, key)
+        };
+        self.recent = (key, tile);
+        let c = &mut store.tiles[tile as usize].counts[slot][face.index()];
+        *c = c.saturating_add(1);
+    }
+
+    /// Makes every node from the root to the tile at `key` this map's own (copying shared ones,
+    /// creating missing ones) and returns the tile.
+    fn writable_path(&mut self, store: &mut MapStore, key: u64) -> u32 {
+        self.grow_to_fit(store, key);
+        self.root = store.writable_branch(self.root, self.owner);
+        let mut branch = self.root;
+        for level in (1..self.height).rev() {
+            let d = digit(key, level);
+            let child = store.writable_branch(store.branches[branch as usize].children[d], self.owner);
+            store.branches[branch as usize].children[d] = child;
+            branch = child;
+        }
+        let d = digit(key, 0);
+        let tile = store.writable_tile(store.branches[branch as usize].children[d], self.owner);
+        store.branches[branch as usize].children[d] = tile;
+        tile
+    }
+
+    /// Adds branch levels on top until `key` fits under the root.
+    fn grow_to_fit(&mut self, store: &mut MapStore, key: u64) {
+        if self.height == 0 {
+            self.height = 1;
+        }
+        while self.height < 16 && key >> (BITS * self.height) != 0 {
+            if self.root != NONE {
+                let mut children = [NONE; FANOUT];
+                children[0] = self.root;
+                self.root = store.alloc_branch(Branch {
+                    children,
+                    owner: self.owner,
+                });
+            }
+            self.height += 1;
+        }
+    }
+
+    /// Every prism with a non-zero counter, with its counters.
+    pub fn for_each(&self, store: &MapStore, mut f: impl FnMut(PrismId, &FaceCounts)) {
+        fn walk(store: &MapStore, branch: u32, level: u32, prefix: u64, f: &mut dyn FnMut(PrismId, &FaceCounts)) {
+            for (i, &child) in store.branches[branch as usize].children.iter().enumerate() {
+                if child == NONE {
+                    continue;
+                }
+                let key = prefix | ((i as u64) << (BITS * level));
+                if level > 0 {
+                    walk(store, child, level - 1, key, f);
+                    continue;
+                }
+                let (tq, tr, layer) = unmorton(key);
+                for (slot, c) in store.tiles[child as usize].counts.iter().enumerate() {
+                    if c.iter().any(|&n| n > 0) {
+                        let q = tq * TILE_SIDE + slot as i32 / TILE_SIDE;
+                        let r = tr * TILE_SIDE + slot as i32 % TILE_SIDE;
+                        f(PrismId { q, r, layer }, c);
+                    }
+                }
+            }
+        }
+        if self.root != NONE {
+            walk(store, self.root, self.height - 1, 0, &mut f);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    fn listed(map: &TransitionCounts, store: &MapStore) -> Vec<(PrismId, u32)> {
+        let mut out = Vec::new();
+        map.for_each(store, |id, c| out.push((id, c.iter().map(|&n| n as u32).sum::<u32>())));
+        out.sort();
+        out
+    }
+
+    #[test]
+    fn morton_keys_interleave_bits_and_invert() {
+        let by_loop = |a: u64, b: u64, c: u64| {
+            (0..21).fold(0u64, |key, bit| {
+                key | ((a >> bit) & 1) << (3 * bit) | ((b >> bit) & 1) << (3 * bit + 1) | ((c >> bit) & 1) << (3 * bit + 2)
+            })
+        };
+        let mut x = 0x9E37_79B9_7F4A_7C15u64;
+        for _ in 0..10_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let (a, b, c) = (x & 0x1f_ffff, (x >> 21) & 0x1f_ffff, (x >> 42) & 0x1f_ffff);
+            assert_eq!(morton(a, b, c), by_loop(a, b, c));
+        }
+        for (q, r, layer) in [(0, 0, 0), (-1, 5, -7), (1 << 19, -(1 << 19), 3)] {
+            assert_eq!(unmorton(morton(zigzag(q), zigzag(r), zigzag(layer))), (q, r, layer));
+        }
+    }
+
     #[test]
     fn counts_round_trip_and_copies_are_independent() {
-        let mut a = TransitionCounts::new();
+        let mut store = MapStore::new();
+        let mut a = store.new_map();
         let ids = [
             PrismId { q: 0, r: 0, layer: 0 },
             PrismId { q: -5, r: 7, layer: -2 },
@@ -274,38 +536,98 @@ mod tests {
         ];
         for (i, id) in ids.iter().enumerate() {
             for _ in 0..=i {
-                a.add(*id, Face(i as u8));
+                a.add(&mut store, *id, Face(i as u8));
             }
         }
-        let b = a.clone();
-        let mut c = a.deep_copy();
-        c.add(ids[0], Face(0));
-        a.add(ids[1], Face(1));
-        assert_eq!(b.get(ids[0])[0], 1);
-        assert_eq!(c.get(ids[0])[0], 2);
-        assert_eq!(a.get(ids[1])[1], 3);
-        assert_eq!(b.get(ids[1])[1], 2);
-        assert_eq!(a.get(ids[2])[2], 3);
-        assert_eq!(a.get(PrismId { q: 1, r: 0, layer: 0 }), [0; 8]);
-        let mut listed = Vec::new();
-        a.for_each(|id, c| listed.push((id, c.iter().map(|&n| n as u32).sum::<u32>())));
-        listed.sort();
-        assert_eq!(listed, vec![(ids[1], 3), (ids[0], 1), (ids[2], 3)]);
+        let mut b = store.share(&mut a);
+        let mut c = store.deep_copy(&a);
+        c.add(&mut store, ids[0], Face(0));
+        a.add(&mut store, ids[1], Face(1));
+        assert_eq!(b.get(&store, ids[0])[0], 1);
+        assert_eq!(c.get(&store, ids[0])[0], 2);
+        assert_eq!(a.get(&store, ids[1])[1], 3);
+        assert_eq!(b.get(&store, ids[1])[1], 2);
+        assert_eq!(a.get(&store, ids[2])[2], 3);
+        assert_eq!(a.get(&store, PrismId { q: 1, r: 0, layer: 0 }), [0; 8]);
+        assert_eq!(listed(&a, &store), vec![(ids[1], 3), (ids[0], 1), (ids[2], 3)]);
+        assert_eq!(listed(&b, &store), vec![(ids[1], 2), (ids[0], 1), (ids[2], 3)]);
     }
 
     #[test]
-    fn shared_copies_count_their_nodes_once() {
-        let mut a = TransitionCounts::new();
+    fn a_shared_map_copies_one_path_on_its_first_write_only() {
+        let mut store = MapStore::new();
+        let mut a = store.new_map();
         for q in 0..40 {
-            a.add(PrismId { q, r: 0, layer: 0 }, Face(0));
+            a.add(&mut store, PrismId { q, r: 0, layer: 0 }, Face(0));
         }
-        let b = a.clone();
-        let mut seen = HashSet::new();
-        let first = a.count_new_bytes(&mut seen);
-        assert!(first > 0);
-        assert_eq!(b.count_new_bytes(&mut seen), 0);
-        let mut seen = HashSet::new();
-        a.count_new_bytes(&mut seen);
-        assert_eq!(b.deep_copy().count_new_bytes(&mut seen), first);
+        let nodes = store.in_use();
+        let mut b = store.share(&mut a);
+        assert_eq!(store.in_use(), nodes, "sharing copies nothing");
+        b.add(&mut store, PrismId { q: 1, r: 0, layer: 0 }, Face(2));
+        let path = store.in_use() - nodes;
+        assert_eq!(path as u32, b.height + 1, "one branch per level and the tile");
+        b.add(&mut store, PrismId { q: 2, r: 0, layer: 0 }, Face(2));
+        assert_eq!(store.in_use() - nodes, path, "later writes on the path are in place");
+        assert_eq!(a.get(&store, PrismId { q: 1, r: 0, layer: 0 })[2], 0);
+    }
+
+    #[test]
+    fn collection_frees_what_no_map_reaches_and_keeps_the_rest_intact() {
+        let mut store = MapStore::new();
+        let mut a = store.new_map();
+        for q in 0..200 {
+            a.add(&mut store, PrismId { q, r: q / 3, layer: q % 5 }, Face((q % 8) as u8));
+        }
+        let before = listed(&a, &store);
+        // A hundred short-lived copies, each writing once and then dropped.
+        for q in 0..100 {
+            let mut b = store.share(&mut a);
+            b.add(&mut store, PrismId { q, r: 0, layer: 0 }, Face(1));
+        }
+        let mut kept = store.share(&mut a);
+        kept.add(&mut store, PrismId { q: 7, r: 7, layer: 7 }, Face(3));
+        let garbage_and_live = store.in_use();
+        store.collect(&mut [&mut a, &mut kept]);
+        assert!(store.in_use() < garbage_and_live / 2, "{} of {garbage_and_live}", store.in_use());
+        assert_eq!(listed(&a, &store), before);
+        assert_eq!(kept.get(&store, PrismId { q: 7, r: 7, layer: 7 })[3], 1);
+        // Freed nodes are reused and do not disturb the survivors.
+        let mut c = store.share(&mut kept);
+        for q in 0..50 {
+            c.add(&mut store, PrismId { q: -q, r: q, layer: 1 }, Face(4));
+        }
+        assert_eq!(listed(&a, &store), before);
+        assert_eq!(kept.get(&store, PrismId { q: -3, r: 3, layer: 1 })[4], 0);
+        assert_eq!(c.get(&store, PrismId { q: -3, r: 3, layer: 1 })[4], 1);
+    }
+
+    #[test]
+    fn a_store_that_is_nearly_all_garbage_is_compacted_and_its_maps_still_read_right() {
+        let mut store = MapStore::new();
+        let mut keep = store.new_map();
+        for q in 0..64 {
+            keep.add(&mut store, PrismId { q, r: -q, layer: 2 }, Face((q % 8) as u8));
+        }
+        let before = listed(&keep, &store);
+        // Thousands of maps that each own a long path, then die (a walk before its first resampling).
+        for m in 0..2_000 {
+            let mut dead = store.new_map();
+            for k in 0..8 {
+                dead.add(&mut store, PrismId { q: 4 * k, r: m, layer: 0 }, Face(0));
+            }
+        }
+        let mut reader = store.share(&mut keep);
+        let probe = PrismId { q: 10, r: -10, layer: 2 };
+        assert_eq!(reader.get(&store, probe)[2], 1);
+        let held = store.memory_bytes();
+        store.collect(&mut [&mut keep, &mut reader]);
+        assert!(store.free_tiles.is_empty(), "compaction leaves no free list");
+        assert!(store.memory_bytes() * 10 < held, "{} of {held} bytes kept", store.memory_bytes());
+        assert_eq!(listed(&keep, &store), before);
+        // The cached tile of `reader` was moved with the rest.
+        assert_eq!(reader.get(&store, probe)[2], 1);
+        reader.add(&mut store, probe, Face(2));
+        assert_eq!(reader.get(&store, probe)[2], 2);
+        assert_eq!(keep.get(&store, probe)[2], 1);
     }
 }

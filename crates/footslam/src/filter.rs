@@ -7,7 +7,6 @@
 //! let learned: PriorMap = slam.learned_map();  // counts of the best particle
 //! ```
 
-use std::collections::HashSet;
 use std::sync::Arc;
 
 use rand::rngs::Xoshiro256PlusPlus;
@@ -15,7 +14,9 @@ use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
+use crate::ancestry::HistoryStore;
 use crate::config::{FilterConfig, MapSharing, StartPose};
+use crate::counts::MapStore;
 use crate::estimate::{weighted_mean, weighted_radius};
 use crate::hexgrid::{Crossing, HexGrid, PrismId};
 use crate::message::NavShoeMessage;
@@ -106,6 +107,11 @@ pub struct FootSlam {
     alpha: PriorAlpha,
     noise: MotionNoise,
     particles: Vec<Particle>,
+    /// The next generation is built here at resampling (kept to reuse its allocation).
+    resampled: Vec<Particle>,
+    /// Every particle's transition counts and every particle's history.
+    maps: MapStore,
+    histories: HistoryStore,
     rng: Xoshiro256PlusPlus,
     last: Option<NavShoeMessage>,
     /// (seq, t) of every fused message, index-aligned with each particle's history.
@@ -164,6 +170,9 @@ impl FootSlam {
             start,
             noise,
             particles: Vec::new(),
+            resampled: Vec::new(),
+            maps: MapStore::new(),
+            histories: HistoryStore::new(),
             last: None,
             stamps: Vec::new(),
             crossings: Vec::with_capacity(16),
@@ -195,6 +204,7 @@ impl FootSlam {
         self.stats.fused += 1;
         let estimate = self.estimate(m);
         self.resample_if_degenerate();
+        self.collect_garbage();
         Ok(estimate)
     }
 
@@ -219,10 +229,10 @@ impl FootSlam {
                 entered_by: None,
                 weight: 1.0 / n as f64,
                 log_likelihood: 0.0,
-                counts: Default::default(),
+                counts: self.maps.new_map(),
                 history: Default::default(),
             };
-            p.record(wrap_angle(m.heading + offset));
+            p.record(wrap_angle(m.heading + offset), &mut self.histories);
             particles.push(p);
         }
         self.particles = particles;
@@ -245,10 +255,10 @@ impl FootSlam {
         for p in self.particles.iter_mut() {
             let from = p.pos;
             p.propagate(&step, &self.noise, &mut self.rng);
-            let log_factor = p.cross(&self.grid, from, &self.alpha, fold, &mut self.crossings);
+            let log_factor = p.cross(&self.grid, from, &self.alpha, fold, &mut self.crossings, &mut self.maps);
             p.weight *= log_factor.exp();
             p.log_likelihood += log_factor;
-            p.record(wrap_angle(m.heading + p.offset));
+            p.record(wrap_angle(m.heading + p.offset), &mut self.histories);
             total += p.weight;
         }
         let n = self.particles.len() as f64;
@@ -331,28 +341,37 @@ impl FootSlam {
             }
             parents.push(i);
         }
-        // Parents freeze their history tails once; children share them.
-        let mut frozen = vec![false; n];
-        for &i in &parents {
-            if !frozen[i] {
-                self.particles[i].history.freeze();
-                frozen[i] = true;
-            }
-        }
+        // Children share their parent's map (or copy it whole, for the baseline) and history.
         let deep = self.config.map_sharing == MapSharing::DeepCopy;
         let weight = 1.0 / n as f64;
-        let next: Vec<Particle> = parents
-            .iter()
-            .map(|&i| {
-                let mut p = self.particles[i].clone();
-                if deep {
-                    p.counts = p.counts.deep_copy();
-                }
-                p.weight = weight;
-                p
-            })
-            .collect();
-        self.particles = next;
+        let mut next = std::mem::take(&mut self.resampled);
+        next.clear();
+        for &i in &parents {
+            let parent = &mut self.particles[i];
+            let counts = if deep {
+                self.maps.deep_copy(&parent.counts)
+            } else {
+                self.maps.share(&mut parent.counts)
+            };
+            next.push(Particle {
+                counts,
+                weight,
+                ..*parent
+            });
+        }
+        self.resampled = std::mem::replace(&mut self.particles, next);
+    }
+
+    /// Frees the map nodes and poses that no particle reaches any more, when enough may have piled up.
+    fn collect_garbage(&mut self) {
+        if self.maps.wants_collection() {
+            let mut maps: Vec<_> = self.particles.iter_mut().map(|p| &mut p.counts).collect();
+            self.maps.collect(&mut maps);
+        }
+        if self.histories.wants_collection() {
+            let mut histories: Vec<_> = self.particles.iter_mut().map(|p| &mut p.history).collect();
+            self.histories.collect(&mut histories);
+        }
     }
 
     /// The particle whose whole line has the highest likelihood.
@@ -365,8 +384,8 @@ impl FootSlam {
     /// Non-real-time path: the best particle's full history, one point per fused message.
     pub fn path(&self) -> Vec<PathPoint> {
         let Some(best) = self.best() else { return Vec::new() };
-        best.history
-            .poses()
+        self.histories
+            .poses(&best.history)
             .iter()
             .zip(&self.stamps)
             .map(|(pose, &(seq, t))| PathPoint {
@@ -390,7 +409,7 @@ impl FootSlam {
         };
         if let Some(best) = self.best() {
             best.counts
-                .for_each(|id, c| self.unfold(id, |id| add_counts(&mut map, id, c, 1.0)));
+                .for_each(&self.maps, |id, c| self.unfold(id, |id| add_counts(&mut map, id, c, 1.0)));
         }
         map
     }
@@ -403,7 +422,7 @@ impl FootSlam {
         };
         for p in &self.particles {
             p.counts
-                .for_each(|id, c| self.unfold(id, |id| add_counts(&mut map, id, c, p.weight)));
+                .for_each(&self.maps, |id, c| self.unfold(id, |id| add_counts(&mut map, id, c, p.weight)));
         }
         map
     }
@@ -423,15 +442,13 @@ impl FootSlam {
         }
     }
 
-    /// Heap bytes held by the particles, their maps and their histories (shared parts once).
+    /// Heap bytes held by the particles and the stores of their maps and histories (shared parts
+    /// once; nodes that died since the last collection included).
     pub fn memory_bytes(&self) -> usize {
-        let mut seen = HashSet::new();
-        let mut bytes = self.particles.capacity() * std::mem::size_of::<Particle>();
-        for p in &self.particles {
-            bytes += p.counts.count_new_bytes(&mut seen);
-            bytes += p.history.count_new_bytes(&mut seen);
-        }
-        bytes + self.stamps.capacity() * std::mem::size_of::<(u64, f64)>()
+        (self.particles.capacity() + self.resampled.capacity()) * std::mem::size_of::<Particle>()
+            + self.maps.memory_bytes()
+            + self.histories.memory_bytes()
+            + self.stamps.capacity() * std::mem::size_of::<(u64, f64)>()
     }
 
     /// Switches how maps are copied at the next resamplings (benchmarks warm up shared, then

@@ -9,8 +9,8 @@
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::ancestry::{History, Pose};
-use crate::counts::TransitionCounts;
+use crate::ancestry::{History, HistoryStore, Pose};
+use crate::counts::{MapStore, TransitionCounts};
 use crate::filter::GAP_SECONDS;
 use crate::hexgrid::{Crossing, Face, HexGrid, PrismId};
 use crate::transition::{PriorAlpha, transition_factor};
@@ -41,7 +41,9 @@ pub struct MotionNoise {
     pub step_per_sqrt_m: f64,
 }
 
-#[derive(Clone)]
+/// A particle is plain data: its map and history are handles into the filter's stores, so copying
+/// a particle shares them (see [`MapStore::share`] for making the copy's map writable).
+#[derive(Clone, Copy)]
 pub struct Particle {
     pub pos: [f64; 3],
     /// Building heading = NavShoe heading + offset.
@@ -91,6 +93,7 @@ impl Particle {
         alpha: &PriorAlpha,
         fold: Option<i32>,
         scratch: &mut Vec<Crossing>,
+        maps: &mut MapStore,
     ) -> f64 {
         scratch.clear();
         self.prism = grid.traverse_from(self.prism, from, self.pos, scratch);
@@ -104,20 +107,20 @@ impl Particle {
         };
         let mut log_factor = 0.0;
         for c in scratch.iter() {
-            let counts = self.counts.get(key(c.from));
+            let counts = self.counts.get(maps, key(c.from));
             log_factor += transition_factor(&counts, self.entered_by, &alpha.alpha(c.from), c.face).ln();
             // One counter per physical face, seen from both prisms.
-            self.counts.add(key(c.from), c.face);
-            self.counts.add(key(c.to), c.face.opposite());
+            self.counts.add(maps, key(c.from), c.face);
+            self.counts.add(maps, key(c.to), c.face.opposite());
             self.entered_by = Some(c.face.opposite());
         }
         log_factor
     }
 
     /// Appends the current pose (with building heading `heading`) to the history.
-    pub fn record(&mut self, heading: f64) {
+    pub fn record(&mut self, heading: f64, store: &mut HistoryStore) {
         let [x, y, z] = self.pos;
-        self.history.push(Pose {
+        store.push(&mut self.history, Pose {
             x: x as f32,
             y: y as f32,
             z: z as f32,

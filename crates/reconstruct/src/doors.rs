@@ -28,7 +28,7 @@ const CLEARANCE: f64 = 0.8;
 /// Is the spot `t` metres along `p`-`q` clear from 0.2 m to door height, on the wall line and
 /// up to `CLEARANCE` either side (checked every grid cell)? A door is walked through; a wall hidden behind a cupboard has the
 /// cupboard in front of it.
-fn clear(grid: &LevelGrid, p: [f64; 2], dir: [f64; 2], t: f64, cfg: &Config) -> bool {
+pub(crate) fn clear(grid: &LevelGrid, p: [f64; 2], dir: [f64; 2], t: f64, cfg: &Config) -> bool {
     let normal = [-dir[1], dir[0]];
     let n = (CLEARANCE / grid.cell).round() as i32;
     (-n..=n).all(|k| {

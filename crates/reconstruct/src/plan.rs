@@ -7,7 +7,7 @@ use crate::grid::LevelGrid;
 use crate::levels::LevelSpan;
 use crate::operator::OperatorInput;
 use crate::segment::Segment;
-use crate::{Config, contour, stairs, walls};
+use crate::{Config, contour, lintels, stairs, walls};
 use floorplan::{Feature, FeatureKind, FloorPlan, Level, Point2};
 
 /// What was found on one level, kept for the picture and the report.
@@ -42,6 +42,10 @@ fn level_walls(
     let fragments = walls::fragments(grid, &groups, cfg);
     let mut segs = contour::merge_collinear(fragments, cfg);
     let mut found = doors::detect(&mut segs, grid, cfg);
+    // Openings with a wall piece on one side only (glass, a corner) or wider than a door leaf,
+    // marked by their lintel; before the bridging below, which would close them.
+    let under_lintels = lintels::detect(&mut segs, &found, grid, &wall, cfg);
+    found.extend(under_lintels);
     // Gaps wider than a door where the wall shows above a cupboard are closed before the
     // corners, door-wide ones only after the second door search (a door beside a T-junction).
     segs = contour::bridge_occluded(segs, grid, cfg, cfg.door_width.1 + 0.05);
@@ -57,6 +61,7 @@ fn level_walls(
     contour::intersect_ends(&mut segs, cfg.corner_snap);
     // A door beside a T-junction shows its true width only once the wall reaches the junction.
     found.extend(doors::detect(&mut segs, grid, cfg));
+    lintels::close_stubs(&mut segs, &found, cfg.corner_snap + 0.3, cfg);
     segs = contour::bridge_occluded(segs, grid, cfg, 0.0);
     (wall, segs, found)
 }
@@ -114,6 +119,15 @@ pub fn build(
                 },
             });
         }
+        // The prior pipeline needs a walkable area: the convex hull of the walls found (a concave
+        // building gets its courtyards inside, where no prior harm is done: walls still block).
+        if let Some(polygon) = convex_hull(walls.iter().flatten().copied().collect()) {
+            plan.features.push(Feature {
+                id: Some(format!("L{level}-outline")),
+                level,
+                kind: FeatureKind::Outline { polygon },
+            });
+        }
         for (n, (d, _)) in doors.iter().enumerate() {
             let id = Some(format!("L{level}-door-{n}"));
             plan.features.push(Feature {
@@ -145,5 +159,57 @@ pub fn build(
         levels: results,
         warnings,
         points,
+    }
+}
+
+/// The convex hull of the points as a closed counter-clockwise ring (Andrew's monotone chain);
+/// None when the points span no area.
+fn convex_hull(mut pts: Vec<Point2>) -> Option<Vec<Point2>> {
+    pts.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+    pts.dedup();
+    let cross = |o: Point2, a: Point2, b: Point2| (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]);
+    let chain = |ordered: &mut dyn Iterator<Item = Point2>| {
+        let mut h: Vec<Point2> = Vec::new();
+        for p in ordered {
+            while h.len() >= 2 && cross(h[h.len() - 2], h[h.len() - 1], p) <= 0.0 {
+                h.pop();
+            }
+            h.push(p);
+        }
+        h.pop();
+        h
+    };
+    let mut hull = chain(&mut pts.iter().copied());
+    hull.extend(chain(&mut pts.iter().rev().copied()));
+    if hull.len() < 3 {
+        return None;
+    }
+    hull.push(hull[0]);
+    Some(hull)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::convex_hull;
+
+    #[test]
+    fn hull_of_a_square_with_inner_points_is_the_square() {
+        let pts = vec![
+            [0.0, 0.0],
+            [2.0, 0.0],
+            [1.0, 1.0],
+            [2.0, 2.0],
+            [0.0, 2.0],
+            [1.0, 0.0],
+            [0.5, 1.5],
+        ];
+        let hull = convex_hull(pts).unwrap();
+        assert_eq!(hull, vec![[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0], [0.0, 0.0]]);
+        assert_eq!(
+            convex_hull(vec![[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]]),
+            None,
+            "collinear: no area"
+        );
+        assert_eq!(convex_hull(vec![]), None);
     }
 }

@@ -47,6 +47,10 @@ fn office_scan_meets_the_targets() {
         )
         .unwrap();
     }
+    // The plan is one the prior pipeline accepts (every door on walls, stairs on both levels).
+    if let Err(e) = floorplan::validate::check(&rec.plan) {
+        panic!("the reconstructed plan does not validate: {e}");
+    }
     // Over the whole plan, the rooms that were not scanned count as missed.
     let whole = quality::evaluate(&rec.plan, &plan).summary();
     eprintln!("whole plan {whole:?}");
@@ -58,6 +62,7 @@ fn office_scan_meets_the_targets() {
     }
     let s = q.summary();
     eprintln!("summary {s:?}");
+    print_missed_and_false_doors(&rec.plan, &plan, &scan.scanned_rooms);
     assert!(
         s.completeness_without_glass >= 0.9,
         "completeness {}",
@@ -66,9 +71,9 @@ fn office_scan_meets_the_targets() {
     assert!(s.correctness >= 0.9, "correctness {}", s.correctness);
     assert!(s.accuracy_median <= 0.05, "accuracy {}", s.accuracy_median);
     assert!(s.corners.iter().all(|&d| d <= 0.27), "corners {:?}", s.corners);
-    // Measured 139 of 156 (89 %), short of the 95 % target: doors in the glass stretches have
-    // no wall on either side to open a gap in.
-    assert!(s.doors_found as f64 >= 0.85 * s.doors_reference as f64, "doors {s:?}");
+    // Measured 156 of 156, none false: the doors beside glass and corners are found by their
+    // lintels (139 of 156 by wall gaps alone).
+    assert!(s.doors_found as f64 >= 0.95 * s.doors_reference as f64, "doors {s:?}");
     assert!((s.doors_false as f64) <= 0.03 * s.doors_reference as f64, "doors {s:?}");
 }
 
@@ -86,4 +91,33 @@ fn dist_to_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     let (d, q) = ([b[0] - a[0], b[1] - a[1]], [p[0] - a[0], p[1] - a[1]]);
     let t = ((q[0] * d[0] + q[1] * d[1]) / (d[0] * d[0] + d[1] * d[1]).max(1e-12)).clamp(0.0, 1.0);
     (q[0] - t * d[0]).hypot(q[1] - t * d[1])
+}
+
+fn door_centres(plan: &floorplan::FloorPlan, level: i32) -> Vec<[f64; 2]> {
+    plan.features_on(level)
+        .filter_map(|f| match &f.kind {
+            floorplan::FeatureKind::Door { line } if line.len() >= 2 => {
+                let (a, b) = (line[0], line[line.len() - 1]);
+                Some([0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])])
+            }
+            _ => None,
+        })
+        .collect()
+}
+
+/// Where the doors went wrong, for whoever tunes the detector.
+fn print_missed_and_false_doors(rec: &floorplan::FloorPlan, reference: &floorplan::FloorPlan, scanned: &[String]) {
+    for level in reference.levels.iter().map(|l| l.level) {
+        let (r, f) = (door_centres(reference, level), door_centres(rec, level));
+        let near = |p: [f64; 2], set: &[[f64; 2]]| set.iter().any(|q| (p[0] - q[0]).hypot(p[1] - q[1]) <= 0.5);
+        for p in r
+            .iter()
+            .filter(|p| seen(reference, scanned, level, **p) && !near(**p, &f))
+        {
+            eprintln!("missed door level {level} at ({:.2}, {:.2})", p[0], p[1]);
+        }
+        for p in f.iter().filter(|p| !near(**p, &r)) {
+            eprintln!("false door level {level} at ({:.2}, {:.2})", p[0], p[1]);
+        }
+    }
 }

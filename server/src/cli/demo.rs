@@ -33,7 +33,7 @@ pub struct Args {
     web_dir: PathBuf,
 }
 
-fn token() -> String {
+pub(super) fn token() -> String {
     use rand::RngExt;
     let bytes: [u8; 16] = rand::rng().random();
     bytes.iter().map(|b| format!("{b:02x}")).collect()
@@ -100,14 +100,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     })
 }
 
-struct Client {
-    http: reqwest::Client,
-    base: String,
-    token: String,
+pub(super) struct Client {
+    pub http: reqwest::Client,
+    pub base: String,
+    pub token: String,
 }
 
 impl Client {
-    async fn send(&self, method: reqwest::Method, path: &str, body: Option<String>) -> anyhow::Result<(u16, Value)> {
+    pub async fn send(&self, method: reqwest::Method, path: &str, body: Option<String>) -> anyhow::Result<(u16, Value)> {
         let mut request = self
             .http
             .request(method, format!("{}{path}", self.base))
@@ -124,6 +124,20 @@ impl Client {
 
 /// The office building (once per data dir) and a fresh incident in it.
 async fn setup(client: &Client, args: &Args) -> anyhow::Result<i64> {
+    upload_office(client).await?;
+    let plan = sim::building::office();
+    let start = sim::walks::short_walk(&plan).map_err(|e| anyhow::anyhow!("{e}"))?.start;
+    let body = json!({"name": format!("Demo ({} responders)", args.responders), "building": "office",
+        "start": {"x": start.x, "y": start.y, "z": start.z, "heading": start.heading, "level": start.level}});
+    let (status, created) = client
+        .send(reqwest::Method::POST, "/api/v1/incidents", Some(body.to_string()))
+        .await?;
+    anyhow::ensure!(status == 201, "creating the incident: {status} {created}");
+    created["id"].as_i64().context("incident id")
+}
+
+/// Uploads the simulated office as building `office` (unless it is there) and waits for its prior.
+pub(super) async fn upload_office(client: &Client) -> anyhow::Result<()> {
     let (status, _) = client
         .send(reqwest::Method::GET, "/api/v1/buildings/office", None)
         .await?;
@@ -149,15 +163,7 @@ async fn setup(client: &Client, args: &Args) -> anyhow::Result<i64> {
             tokio::time::sleep(Duration::from_secs(1)).await;
         }
     }
-    let plan = sim::building::office();
-    let start = sim::walks::short_walk(&plan).map_err(|e| anyhow::anyhow!("{e}"))?.start;
-    let body = json!({"name": format!("Demo ({} responders)", args.responders), "building": "office",
-        "start": {"x": start.x, "y": start.y, "z": start.z, "heading": start.heading, "level": start.level}});
-    let (status, created) = client
-        .send(reqwest::Method::POST, "/api/v1/incidents", Some(body.to_string()))
-        .await?;
-    anyhow::ensure!(status == 201, "creating the incident: {status} {created}");
-    created["id"].as_i64().context("incident id")
+    Ok(())
 }
 
 /// One task per responder posting its messages at `speed` per second.

@@ -3,9 +3,13 @@
 //! For each walk: six sensors (five `mtw` units, seeds 1-5, and one `mti600`, seed 6, as in the
 //! paper) run through FootSLAM with each prior kind; the error at every GTP visit gives each cell's
 //! mean and max. Columns: no prior in real time and non-real time, the known floor plan (real
-//! time) and a map learned from the `mti600` sensor's no-prior run (real time). Convergence: the
-//! first and the last sensor over `--seeds` filter seeds with no prior. Independent runs go on two
+//! time), the scan prior (real time: the building's synthetic scan reconstructed into a plan,
+//! [`scan_prior`]) and a map learned from the `mti600` sensor's no-prior run (real time).
+//! Convergence: the first and the last sensor over `--seeds` filter seeds, with no prior, the
+//! known plan and the scan prior (seed 1 is the table's own run). Independent runs go on two
 //! threads; each run is single-threaded and deterministic.
+
+mod scan_prior;
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -31,7 +35,7 @@ pub struct Args {
     /// Filter seeds for the convergence test (0 skips it).
     #[arg(long, default_value_t = 10)]
     seeds: u64,
-    /// Skip the known-plan and learned-map columns.
+    /// Skip the known-plan, scan-prior and learned-map columns.
     #[arg(long)]
     no_prior: bool,
     /// Filter configuration file replacing the built-in config/filter.toml.
@@ -40,6 +44,11 @@ pub struct Args {
     /// Output folder for eval.json and the pictures.
     #[arg(long, default_value = "eval-out")]
     out: PathBuf,
+    /// Also write a Rerun recording of each table run (seed 1) into this folder (docs/formats.md "Rerun").
+    #[arg(long, value_name = "DIR")]
+    rerun: Option<PathBuf>,
+    #[command(flatten)]
+    recording: super::recording::RecordingArgs,
 }
 
 /// A run converged when its non-real-time path is within these at the GTPs (docs/footslam.md).
@@ -59,6 +68,24 @@ struct Outcome {
     learned: Option<PriorMap>,
 }
 
+/// The priors of the table's columns (None: column skipped).
+struct Priors<'a> {
+    plan: Option<Arc<PriorMap>>,
+    scan: Option<Arc<PriorMap>>,
+    /// The reconstructed plan the scan prior came from, for its pictures.
+    scan_plan: Option<&'a floorplan::FloorPlan>,
+}
+
+impl Priors<'_> {
+    fn for_kind(&self, prior: &str) -> Option<Arc<PriorMap>> {
+        match prior {
+            "plan" => self.plan.clone(),
+            "scan" => self.scan.clone(),
+            _ => None,
+        }
+    }
+}
+
 /// One filter run to do.
 struct Job {
     sensor: usize,
@@ -75,6 +102,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let file = load_filter_file(args.config.as_deref())?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    if let Some(dir) = &args.rerun {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
     let plan = sim::building::office();
     let plan_prior = if args.no_prior {
         None
@@ -83,6 +113,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let map = prior::build_from_plan(&plan, &prior::PriorConfig::default(), &mut |_| {})?;
         Some(Arc::new(map))
     };
+    let scan = if args.no_prior {
+        None
+    } else {
+        eprintln!("scanning the simulated building, reconstructing its plan and building the scan prior ...");
+        let scan = scan_prior::build(&plan, &args.out)?;
+        let r = &scan.report;
+        eprintln!(
+            "scan prior: {} points -> {} levels, {} walls, {} doors, {} stairs ({:.1} s); prior {:.1} s",
+            r.points, r.levels, r.walls, r.doors, r.stairs, r.seconds_scan_and_reconstruct, r.seconds_prior
+        );
+        Some(scan)
+    };
+    let priors = Priors {
+        plan: plan_prior,
+        scan: scan.as_ref().map(|s| Arc::new(s.map.clone())),
+        scan_plan: scan.as_ref().map(|s| &s.plan),
+    };
     let mut tables = Vec::new();
     for name in walks {
         let walk = if *name == "short" {
@@ -90,7 +137,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         } else {
             sim::walks::long_walk(&plan)?
         };
-        let table = evaluate_walk(&args, &file, &plan, &walk, plan_prior.clone())?;
+        let table = evaluate_walk(&args, &file, &plan, &walk, &priors)?;
         println!("{}", table.to_markdown());
         tables.push(table);
     }
@@ -106,7 +153,7 @@ fn evaluate_walk(
     file: &FilterFile,
     plan: &floorplan::FloorPlan,
     walk: &TrueWalk,
-    plan_prior: Option<Arc<PriorMap>>,
+    priors: &Priors,
 ) -> anyhow::Result<Table> {
     let mut sensors: Vec<Sensor> = (1..=5)
         .map(|seed| Sensor {
@@ -140,26 +187,24 @@ fn evaluate_walk(
         bars: &bars,
     };
 
-    // Stage 1: no prior and the known plan, every sensor.
-    let mut jobs: Vec<Job> = (0..sensors.len())
-        .map(|sensor| Job {
-            sensor,
-            prior: "none",
-            seed: 1,
-        })
+    // Stage 1: no prior, the known plan and the scan prior, every sensor; seed 1.
+    let kinds: Vec<&'static str> = ["none", "plan", "scan"]
+        .into_iter()
+        .filter(|k| *k == "none" || priors.for_kind(k).is_some())
         .collect();
-    if plan_prior.is_some() {
-        jobs.extend((0..sensors.len()).map(|sensor| Job {
-            sensor,
-            prior: "plan",
-            seed: 1,
-        }));
-    }
-    let outcomes = runner.run_all(&jobs, |job| if job.prior == "plan" { plan_prior.clone() } else { None })?;
+    let jobs: Vec<Job> = kinds
+        .iter()
+        .flat_map(|&prior| (0..sensors.len()).map(move |sensor| Job { sensor, prior, seed: 1 }))
+        .collect();
+    let outcomes = runner.run_all(&jobs, |job| priors.for_kind(job.prior))?;
+    let stage1 = |prior: &str, sensor: usize| {
+        let k = kinds.iter().position(|k| *k == prior).expect("a stage-1 kind");
+        &outcomes[k * sensors.len() + sensor]
+    };
     // Stage 2: the map learned by the mti600 without prior, as a prior for every sensor.
     let mti600 = sensors.len() - 1;
-    let learned = outcomes[mti600].learned.clone().map(Arc::new);
-    let learned_jobs: Vec<Job> = match (&plan_prior, &learned) {
+    let learned = stage1("none", mti600).learned.clone().map(Arc::new);
+    let learned_jobs: Vec<Job> = match (&priors.plan, &learned) {
         (Some(_), Some(_)) => (0..sensors.len())
             .map(|sensor| Job {
                 sensor,
@@ -180,17 +225,20 @@ fn evaluate_walk(
         accuracy(&errors_at_gtps(&walk.gtp_visits, &fixes))
     };
     let mut columns = vec!["no prior RT".to_string(), "no prior non-RT".to_string()];
-    if plan_prior.is_some() {
+    if priors.plan.is_some() {
         columns.push("known plan RT".into());
+    }
+    if priors.scan.is_some() {
+        columns.push("scan prior RT".into());
     }
     if !learned_jobs.is_empty() {
         columns.push("learned (mti600) RT".into());
     }
     let rows: Vec<Row> = (0..sensors.len())
         .map(|i| {
-            let mut cells: Vec<Option<Accuracy>> = vec![cell(&outcomes[i], true), cell(&outcomes[i], false)];
-            if plan_prior.is_some() {
-                cells.push(cell(&outcomes[sensors.len() + i], true));
+            let mut cells: Vec<Option<Accuracy>> = vec![cell(stage1("none", i), true), cell(stage1("none", i), false)];
+            for kind in kinds.iter().filter(|k| **k != "none") {
+                cells.push(cell(stage1(kind, i), true));
             }
             if !learned_jobs.is_empty() {
                 cells.push(cell(&learned_outcomes[i], true));
@@ -204,25 +252,30 @@ fn evaluate_walk(
     let particles = filter_config(file, "mtw", "none", args.particles, 1)?.particles;
     let mut table = Table::new(walk, particles, columns, rows);
 
-    // Convergence: the first and the last sensor, K seeds, no prior.
+    // Convergence: the first and the last sensor, K seeds, each stage-1 kind; seed 1 is the
+    // table's own run (the same configuration and seed give the same run).
     if args.seeds > 0 {
-        let seed_jobs: Vec<Job> = [0, mti600]
+        let cases: Vec<(&'static str, usize)> = kinds.iter().flat_map(|&prior| [(prior, 0), (prior, mti600)]).collect();
+        let seed_jobs: Vec<Job> = cases
             .iter()
-            .flat_map(|&sensor| {
-                (1..=args.seeds).map(move |seed| Job {
-                    sensor,
-                    prior: "none",
-                    seed,
-                })
-            })
+            .flat_map(|&(prior, sensor)| (2..=args.seeds).map(move |seed| Job { sensor, prior, seed }))
             .collect();
-        let seed_outcomes = runner.run_all(&seed_jobs, |_| None)?;
-        for (k, &sensor) in [0, mti600].iter().enumerate() {
-            let chunk = &seed_outcomes[k * args.seeds as usize..(k + 1) * args.seeds as usize];
-            let results: Vec<Accuracy> = chunk.iter().filter_map(|o| cell(o, false)).collect();
+        let seed_outcomes = runner.run_all(&seed_jobs, |job| priors.for_kind(job.prior))?;
+        let per_case = args.seeds as usize - 1;
+        for (k, &(prior, sensor)) in cases.iter().enumerate() {
+            let chunk = &seed_outcomes[k * per_case..(k + 1) * per_case];
+            let results: Vec<Accuracy> = std::iter::once(stage1(prior, sensor))
+                .chain(chunk)
+                .filter_map(|o| cell(o, false))
+                .collect();
+            let column = match prior {
+                "none" => "no prior",
+                "plan" => "known plan",
+                _ => "scan prior",
+            };
             table.convergence.push(Convergence {
                 sensor: sensors[sensor].name.clone(),
-                column: "no prior".into(),
+                column: column.into(),
                 seeds: args.seeds as usize,
                 converged: results
                     .iter()
@@ -234,7 +287,7 @@ fn evaluate_walk(
     }
 
     // Pictures: sensor 1 without prior, non-real-time path, per level.
-    let fused: Vec<(f64, f64, i32)> = outcomes[0].path.iter().map(|p| (p.x, p.y, p.level)).collect();
+    let fused: Vec<(f64, f64, i32)> = stage1("none", 0).path.iter().map(|p| (p.x, p.y, p.level)).collect();
     let levels: std::collections::BTreeSet<i32> = walk.samples.iter().map(|s| s.level).collect();
     for level in levels {
         let title = format!(
@@ -244,6 +297,17 @@ fn evaluate_walk(
         let png = fused_png(plan, walk, level, &sensors[0].messages, &fused, &title)?;
         let path = args.out.join(format!("{}_level{level}.png", walk.name));
         std::fs::write(&path, png).with_context(|| format!("writing {}", path.display()))?;
+        // The scan prior's run of the same sensor, over the reconstructed plan it came from.
+        if let Some(scan_plan) = priors.scan_plan {
+            let fused: Vec<(f64, f64, i32)> = stage1("scan", 0).path.iter().map(|p| (p.x, p.y, p.level)).collect();
+            let title = format!(
+                "{} walk, sensor {}, scan prior, non-real-time, reconstructed plan",
+                walk.name, sensors[0].name
+            );
+            let png = fused_png(scan_plan, walk, level, &sensors[0].messages, &fused, &title)?;
+            let path = args.out.join(format!("{}_scan_level{level}.png", walk.name));
+            std::fs::write(&path, png).with_context(|| format!("writing {}", path.display()))?;
+        }
     }
     Ok(table)
 }
@@ -306,10 +370,28 @@ impl Runner<'_> {
             "{} sensor {} {} seed {}",
             self.walk.name, sensor.name, job.prior, job.seed
         ));
+        let recorded_prior = prior.clone();
         let mut slam = FootSlam::new(config, self.start.clone(), prior);
+        let run = super::recording::EvalRun {
+            walk: self.walk,
+            sensor: &sensor.name,
+            prior: job.prior,
+            seed: job.seed,
+        };
+        let mut recorder = run.open(
+            self.args.rerun.as_deref(),
+            &self.args.recording,
+            &slam,
+            self.start,
+            recorded_prior,
+        )?;
         let mut realtime = Vec::with_capacity(sensor.messages.len());
         for (i, m) in sensor.messages.iter().enumerate() {
-            if let Ok(e) = slam.update(m) {
+            let result = slam.update(m);
+            if let Some(r) = &mut recorder {
+                r.message(&slam, m, &result)?;
+            }
+            if let Ok(e) = result {
                 realtime.push(Fix {
                     t: e.t,
                     x: e.x,
@@ -322,6 +404,10 @@ impl Runner<'_> {
             }
         }
         bar.finish_and_clear();
+        if let Some(r) = recorder {
+            let stamps: Vec<(u64, f64)> = slam.path().iter().map(|p| (p.seq, p.t)).collect();
+            r.finish(&slam, &errors_at_gtps(&self.walk.gtp_visits, &realtime), &stamps)?;
+        }
         let learned = (job.prior == "none").then(|| slam.learned_map());
         Ok(Outcome {
             realtime,

@@ -22,11 +22,18 @@ pub struct Args {
     /// Output file; default standard output.
     #[arg(long, short)]
     out: Option<PathBuf>,
+    /// Write the whole incident as a Rerun recording instead: every responder's fused track, raw
+    /// inputs and events (a build with `--features rerun`; docs/formats.md "Rerun").
+    #[arg(long, value_name = "OUT.rrd", conflicts_with_all = ["format", "out"])]
+    rerun: Option<PathBuf>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     anyhow::ensure!(args.db.exists(), "database {} does not exist", args.db.display());
     let runtime = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
+    if let Some(path) = &args.rerun {
+        return rerun(&runtime, &args, path);
+    }
     let bytes = runtime.block_on(async {
         let pool = lantern::db::open(&args.db).await?;
         let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM incidents WHERE id = ?")
@@ -63,4 +70,43 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             Ok(())
         }
     }
+}
+
+/// `--rerun OUT.rrd`: the incident as a Rerun recording.
+#[cfg(feature = "rerun")]
+fn rerun(runtime: &tokio::runtime::Runtime, args: &Args, path: &std::path::Path) -> anyhow::Result<()> {
+    let counts = runtime.block_on(async {
+        let pool = lantern::db::open(&args.db).await?;
+        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM incidents WHERE id = ?")
+            .bind(args.incident)
+            .fetch_optional(&pool)
+            .await?;
+        anyhow::ensure!(
+            exists.is_some(),
+            "incident {} is not in {}",
+            args.incident,
+            args.db.display()
+        );
+        let rec = lantern::rerun::save(path, &format!("lantern incident {}", args.incident))?;
+        let counts = lantern::rerun::incident::export(&pool, args.incident, &rec).await;
+        pool.close().await;
+        counts
+    })?;
+    eprintln!(
+        "wrote {}: {} responders, {} messages, {} estimates, {} events, plan on {} levels",
+        path.display(),
+        counts.responders,
+        counts.messages,
+        counts.estimates,
+        counts.events,
+        counts.plan_levels
+    );
+    Ok(())
+}
+
+#[cfg(not(feature = "rerun"))]
+fn rerun(_: &tokio::runtime::Runtime, _: &Args, _: &std::path::Path) -> anyhow::Result<()> {
+    anyhow::bail!(
+        "--rerun needs a lantern built with the `rerun` feature (cargo build --release -p lantern --features rerun)"
+    )
 }

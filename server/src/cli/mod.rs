@@ -2,13 +2,18 @@
 
 use clap::{Parser, Subcommand};
 
+mod bench;
 mod demo;
 mod eval;
 mod export;
 mod navshoe;
 mod prior;
 mod reconstruct;
+mod recording;
+#[cfg(feature = "rerun")]
+mod rerun;
 mod serve;
+mod sharing;
 mod sim;
 mod track;
 
@@ -45,6 +50,13 @@ enum Command {
     Reconstruct(reconstruct::Args),
     /// Raw IMU samples -> NavShoe messages.
     Navshoe(navshoe::Args),
+    /// Read Rerun recordings back: a summary of their entities, a picture of a level.
+    #[cfg(feature = "rerun")]
+    #[command(subcommand)]
+    Rerun(rerun::Command),
+    /// Benchmarks of the running server (`lantern bench load`).
+    #[command(subcommand)]
+    Bench(bench::Command),
 }
 
 impl Cli {
@@ -59,6 +71,9 @@ impl Cli {
             Command::Prior(cmd) => prior::run(cmd),
             Command::Reconstruct(args) => reconstruct::run(args),
             Command::Navshoe(args) => navshoe::run(args),
+            #[cfg(feature = "rerun")]
+            Command::Rerun(cmd) => rerun::run(cmd),
+            Command::Bench(cmd) => bench::run(cmd),
         }
     }
 }

@@ -10,6 +10,9 @@ use std::sync::Arc;
 use anyhow::{Context, bail};
 use footslam::{FilterConfig, FilterFile, FootSlam, InputError, NavShoeMessage, StartPose};
 use indicatif::{ProgressBar, ProgressStyle};
+use sim::evaluate::{Fix, errors_at_gtps};
+
+use super::recording::{self, RecordingArgs};
 
 /// The built-in filter configuration (config/filter.toml).
 const FILTER_TOML: &str = include_str!("../../../config/filter.toml");
@@ -48,6 +51,18 @@ pub struct Args {
     /// Output: JSON Lines of estimates, then the path.
     #[arg(long)]
     out: PathBuf,
+    /// Also write a Rerun recording of the run (a build with `--features rerun`; docs/formats.md "Rerun").
+    #[arg(long, value_name = "OUT.rrd")]
+    rerun: Option<PathBuf>,
+    #[command(flatten)]
+    recording: RecordingArgs,
+    /// Floor plan (Lantern GeoJSON) drawn in the Rerun recording: walls, doors, stairs, GTPs.
+    #[arg(long, value_name = "PLAN.geojson", requires = "rerun")]
+    rerun_plan: Option<PathBuf>,
+    /// Ground-truth file (GTP visits, from `lantern sim walk --truth`): the GTPs and the real-time
+    /// error at each visit in the Rerun recording.
+    #[arg(long, value_name = "TRUTH.jsonl", requires = "rerun")]
+    rerun_truth: Option<PathBuf>,
 }
 
 fn parse_start(s: &str) -> Result<[f64; 4], String> {
@@ -143,7 +158,36 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         sigma_xy: 0.0,
         sigma_heading: 0.0,
     };
-    let mut slam = FootSlam::new(config, start, prior);
+    let config_used = config.clone();
+    let mut slam = FootSlam::new(config, start.clone(), prior.clone());
+    let plan = match &args.rerun_plan {
+        Some(p) => Some(recording::read_plan(p)?),
+        None => None,
+    };
+    let visits = match &args.rerun_truth {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+            sim::files::truth_from_str(&text).with_context(|| format!("ground-truth file {}", p.display()))?
+        }
+        None => Vec::new(),
+    };
+    let known = recording::Static {
+        plan: plan.as_ref(),
+        prior: prior.as_deref(),
+        walk: None,
+        visits: &visits,
+    };
+    let name = format!("lantern track {}", args.walk.display());
+    let mut recorder = recording::open(
+        args.rerun.as_deref(),
+        &args.recording,
+        &name,
+        &slam,
+        &start,
+        &config_used,
+        known,
+    )?;
+    let mut fixes = Vec::new();
 
     let bar = ProgressBar::new(messages.len() as u64);
     bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} messages {eta}").expect("static template"));
@@ -151,9 +195,21 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut last = None;
     for m in &messages {
         bar.inc(1);
-        match slam.update(m) {
+        let result = slam.update(m);
+        if let Some(r) = &mut recorder {
+            r.message(&slam, m, &result)?;
+        }
+        match result {
             Ok(e) => {
                 out += &estimate_line(&e)?;
+                if recorder.is_some() {
+                    fixes.push(Fix {
+                        t: e.t,
+                        x: e.x,
+                        y: e.y,
+                        z: e.z,
+                    });
+                }
                 last = Some(e);
             }
             Err(InputError::Duplicate { .. }) => {}
@@ -169,6 +225,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         out += &(serde_json::to_string(&v)? + "\n");
     }
     std::fs::write(&args.out, out).with_context(|| format!("writing {}", args.out.display()))?;
+    if let Some(r) = recorder {
+        let stamps: Vec<(u64, f64)> = slam.path().iter().map(|p| (p.seq, p.t)).collect();
+        r.finish(&slam, &errors_at_gtps(&visits, &fixes), &stamps)?;
+        eprintln!(
+            "wrote the Rerun recording {}",
+            args.rerun.as_deref().unwrap_or(Path::new("")).display()
+        );
+    }
     let s = slam.stats();
     eprintln!(
         "{} messages: {} fused, {} duplicates ignored, {} rejected, {} gaps; {} resamplings",

@@ -1,0 +1,64 @@
+//! Runs the filter over the crate's synthetic walk and prints the thread CPU time per update in windows,
+//! the memory, and a fingerprint of every estimate (to check that a faster engine gives the same
+//! estimates bit for bit).
+//!
+//! Run: `cargo run --release -p footslam --example walk_timing -- [particles] [minutes]`
+
+use std::time::Duration;
+
+use footslam::synthetic::{Drift, corridor_and_loops};
+use footslam::{FilterConfig, FootSlam, StartPose};
+
+/// CPU time of this thread (the machine is shared; wall time would measure the load).
+fn thread_cpu_time() -> Duration {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: clock_gettime only writes the timespec we pass.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    assert_eq!(rc, 0, "CLOCK_THREAD_CPUTIME_ID is not available");
+    Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
+}
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let particles: usize = args.next().map_or(10_000, |a| a.parse().expect("particles: a number"));
+    let minutes: usize = args.next().map_or(60, |a| a.parse().expect("minutes: a number"));
+    let walk = corridor_and_loops(minutes * 60, Drift::consumer(), 1);
+    let config = FilterConfig {
+        particles,
+        seed: 1,
+        ..FilterConfig::default()
+    };
+    let start = StartPose {
+        x: 0.0,
+        y: 0.0,
+        z: 0.0,
+        heading: 0.0,
+        level: 0,
+        sigma_xy: 0.0,
+        sigma_heading: 0.0,
+    };
+    let mut slam = FootSlam::new(config, start, None);
+    let mut fingerprint = 0u64;
+    let mut window = thread_cpu_time();
+    for (i, m) in walk.messages.iter().enumerate() {
+        let e = slam.update(m).expect("synthetic messages are valid");
+        for v in [e.x, e.y, e.z, e.heading, e.radius95] {
+            fingerprint = fingerprint.rotate_left(7) ^ v.to_bits();
+        }
+        if (i + 1) % 600 == 0 {
+            let ms = (thread_cpu_time() - window).as_secs_f64() * 1e3 / 600.0;
+            println!(
+                "minute {:>3}: {ms:.2} ms/update, memory {:.1} MB, resamplings {}",
+                (i + 1) / 60,
+                slam.memory_bytes() as f64 / 1e6,
+                slam.stats().resamplings
+            );
+            window = thread_cpu_time();
+        }
+    }
+    let path = slam.path();
+    for p in &path {
+        fingerprint = fingerprint.rotate_left(3) ^ p.x.to_bits() ^ p.y.to_bits();
+    }
+    println!("fingerprint {fingerprint:016x} ({} path points)", path.len());
+}

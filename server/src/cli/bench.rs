@@ -1,0 +1,683 @@
+//! `lantern bench load`: the server under N field units, measured from the outside.
+//!
+//! Each run starts the real server (`lantern serve`, a child process, on a fresh database in a
+//! temporary folder, loopback only), uploads the simulated office (its prior built by the job),
+//! creates one incident with N responders, opens one websocket as a commander, and lets N
+//! simulated field units post their NavShoe messages over HTTP, each once per `1/speed` seconds
+//! at its own random phase (seeded). Every message's latency is the time from the start of the
+//! POST that carried it to the websocket update that names its responder and seq. After the
+//! warm-up, for `--seconds`, the run counts posts, frames and misses, then reads the server's
+//! resident memory and CPU time from `/proc` and its tracker timings from `/metrics`.
+//!
+//! `--sweep 25,50,100` runs each N in turn (a fresh server each) and names the largest N whose
+//! p99 met `--target-ms`; it stops at the first N that misses. `--sim-minutes 60` instead posts
+//! 60 simulated minutes per responder (the walk, then standing at its end) as fast as `--speed`
+//! allows, waits until all are fused and reports the memory (bounded by `--seconds` and
+//! `--drain-seconds`).
+
+use std::collections::HashMap;
+use std::io::{BufRead, BufReader, Write};
+use std::path::PathBuf;
+use std::process::{Child, Command as Process, Stdio};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use anyhow::Context;
+use futures_util::StreamExt;
+use rand::{RngExt, SeedableRng};
+use serde_json::{Value, json};
+use tokio::time::Instant;
+use tokio_tungstenite::tungstenite::Message;
+
+use super::demo::{Client, token, upload_office};
+
+#[derive(clap::Subcommand)]
+pub enum Command {
+    /// N simulated field units at 1 Hz against the real server: POST -> websocket latency,
+    /// messages per second, server memory (`docs/benchmarks.md`, "Server load").
+    Load(LoadArgs),
+    /// FeetSLAM map sharing on and off: the errors at the ground-truth points of responders who
+    /// enter after others (`docs/benchmarks.md`, "Map sharing").
+    Sharing(super::sharing::Args),
+}
+
+#[derive(clap::Args, Clone)]
+pub struct LoadArgs {
+    /// Simulated responders (one run); see --sweep for several.
+    #[arg(long, default_value_t = 10)]
+    responders: usize,
+    /// Responder counts to run in turn, e.g. `25,50,100`: reports the largest whose p99 met --target-ms.
+    #[arg(long, value_delimiter = ',')]
+    sweep: Vec<usize>,
+    /// Particles per responder filter.
+    #[arg(long, default_value_t = 10_000)]
+    particles: usize,
+    /// Measured seconds per run, after the warm-up (with --sim-minutes: the most the posting may take).
+    #[arg(long, default_value_t = 60.0)]
+    seconds: f64,
+    /// Seconds of posting before the measurement starts.
+    #[arg(long, default_value_t = 20.0)]
+    warmup: f64,
+    /// Messages per second per responder (1 = real time).
+    #[arg(long, default_value_t = 1.0)]
+    speed: f64,
+    /// Post this many simulated minutes per responder and report the memory after all are fused.
+    #[arg(long)]
+    sim_minutes: Option<f64>,
+    /// Seconds to wait, after the last post, for the frames still to come.
+    #[arg(long, default_value_t = 30.0)]
+    drain_seconds: f64,
+    /// The p99 POST -> frame target, milliseconds.
+    #[arg(long, default_value_t = 250.0)]
+    target_ms: f64,
+    /// `trackers.workers` of the server (filter updates at a time; 0 = one per core).
+    #[arg(long, default_value_t = 0)]
+    workers: usize,
+    /// Folder for the servers' databases (default: the system's temporary folder).
+    #[arg(long)]
+    data_dir: Option<PathBuf>,
+    /// The `lantern` binary to run as the server (default: this one).
+    #[arg(long)]
+    server: Option<PathBuf>,
+    /// Append each run's figures as one JSON line to this file.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// Seed of the field units' phases and sensor errors.
+    #[arg(long, default_value_t = 7)]
+    seed: u64,
+}
+
+pub fn run(command: Command) -> anyhow::Result<()> {
+    match command {
+        Command::Load(args) => load(args),
+        Command::Sharing(args) => super::sharing::run(args),
+    }
+}
+
+fn load(args: LoadArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        args.speed > 0.0 && args.speed.is_finite(),
+        "--speed must be a positive number"
+    );
+    anyhow::ensure!(
+        args.seconds > 0.0 && args.warmup >= 0.0,
+        "--seconds must be > 0 and --warmup >= 0"
+    );
+    anyhow::ensure!(args.particles > 0, "--particles must be > 0");
+    if let Some(m) = args.sim_minutes {
+        anyhow::ensure!(m > 0.0 && m.is_finite(), "--sim-minutes must be a positive number");
+    }
+    let counts = if args.sweep.is_empty() {
+        vec![args.responders]
+    } else {
+        args.sweep.clone()
+    };
+    anyhow::ensure!(
+        counts.iter().all(|&n| n > 0),
+        "responder counts must be > 0"
+    );
+    let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
+    println!("{}", Report::header());
+    let mut best = None;
+    for &n in &counts {
+        let report = runtime.block_on(one_run(&args, n))?;
+        println!("{}", report.line());
+        if let Some(path) = &args.json {
+            let mut file = std::fs::OpenOptions::new().create(true).append(true).open(path)?;
+            writeln!(file, "{}", report.json())?;
+        }
+        if report.met(args.target_ms) {
+            best = Some(n);
+        } else if counts.len() > 1 {
+            println!("N = {n} missed the target: sweep stopped");
+            break;
+        }
+    }
+    if counts.len() > 1 {
+        match best {
+            Some(n) => println!(
+                "largest N with p99 <= {} ms and every frame delivered: {n} ({} particles)",
+                args.target_ms, args.particles
+            ),
+            None => println!("no N met p99 <= {} ms", args.target_ms),
+        }
+    }
+    Ok(())
+}
+
+/// What one run measured.
+#[derive(Default)]
+struct Report {
+    responders: usize,
+    particles: usize,
+    speed: f64,
+    seconds: f64,
+    posts: usize,
+    post_errors: usize,
+    messages: usize,
+    frames: usize,
+    missing: usize,
+    resnapshots: usize,
+    latency_ms: Vec<f64>,
+    rtt_ms: Vec<f64>,
+    rss_mb: f64,
+    peak_rss_mb: f64,
+    server_cpu_s: f64,
+    update_ms: Option<f64>,
+    wait_ms: Option<f64>,
+    load_before: String,
+    load_after: String,
+}
+
+/// The nearest-rank percentile of sorted values.
+fn percentile(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let rank = ((p / 100.0) * sorted.len() as f64).ceil() as usize;
+    sorted[rank.clamp(1, sorted.len()) - 1]
+}
+
+impl Report {
+    fn header() -> &'static str {
+        "    N particles   msg/s  p50 ms  p90 ms  p99 ms  max ms  post p50/p99 ms  update/wait ms  missing  RSS MB (peak)  CPU %  load"
+    }
+
+    fn p(&self, p: f64) -> f64 {
+        percentile(&self.latency_ms, p)
+    }
+
+    fn met(&self, target_ms: f64) -> bool {
+        self.missing == 0 && self.post_errors == 0 && !self.latency_ms.is_empty() && self.p(99.0) <= target_ms
+    }
+
+    fn line(&self) -> String {
+        let ms = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.1}"));
+        format!(
+            "{:5} {:9} {:7.1} {:7.1} {:7.1} {:7.1} {:7.1} {:>16} {:>15} {:8} {:7.0} ({:.0})  {:5.0}  {} -> {}",
+            self.responders,
+            self.particles,
+            self.messages as f64 / self.seconds,
+            self.p(50.0),
+            self.p(90.0),
+            self.p(99.0),
+            self.p(100.0),
+            format!(
+                "{:.1}/{:.1}",
+                percentile(&self.rtt_ms, 50.0),
+                percentile(&self.rtt_ms, 99.0)
+            ),
+            format!("{}/{}", ms(self.update_ms), ms(self.wait_ms)),
+            self.missing,
+            self.rss_mb,
+            self.peak_rss_mb,
+            100.0 * self.server_cpu_s / self.seconds,
+            self.load_before,
+            self.load_after,
+        )
+    }
+
+    fn json(&self) -> Value {
+        json!({"responders": self.responders, "particles": self.particles, "speed": self.speed,
+            "seconds": self.seconds, "posts": self.posts, "post_errors": self.post_errors,
+            "messages": self.messages, "frames": self.frames, "missing": self.missing,
+            "resnapshots": self.resnapshots, "messages_per_s": self.messages as f64 / self.seconds,
+            "p50_ms": self.p(50.0), "p90_ms": self.p(90.0), "p99_ms": self.p(99.0), "max_ms": self.p(100.0),
+            "post_p50_ms": percentile(&self.rtt_ms, 50.0), "post_p99_ms": percentile(&self.rtt_ms, 99.0),
+            "update_mean_ms": self.update_ms, "wait_mean_ms": self.wait_ms,
+            "rss_mb": self.rss_mb, "peak_rss_mb": self.peak_rss_mb, "server_cpu_s": self.server_cpu_s,
+            "load_before": self.load_before, "load_after": self.load_after})
+    }
+}
+
+/// A `lantern serve` child process on its own folder; stopped (SIGTERM, then SIGKILL) on drop.
+pub(super) struct ServerProcess {
+    child: Child,
+    dir: PathBuf,
+    pub base: String,
+}
+
+/// Where and how a benchmark's server runs.
+pub(super) struct ServerSettings<'a> {
+    /// The `lantern` binary (default: this one).
+    pub binary: Option<&'a std::path::Path>,
+    /// Parent of the server's fresh folder (default: the system's temporary folder).
+    pub data_dir: Option<&'a std::path::Path>,
+    /// TOML tables appended to the config (`[filter]`, `[trackers]`).
+    pub tables: String,
+}
+
+impl ServerProcess {
+    /// `tokens`: (name, secret, responder); a token with a responder is a field token bound to
+    /// it, the others have the role of their name.
+    pub fn start(
+        settings: &ServerSettings,
+        tokens: &[(String, String, Option<String>)],
+    ) -> anyhow::Result<ServerProcess> {
+        let root = settings
+            .data_dir
+            .map_or_else(std::env::temp_dir, std::path::Path::to_path_buf);
+        let dir = root.join(format!(
+            "lantern-bench-{}-{}",
+            std::process::id(),
+            lantern::db::now_ms()
+        ));
+        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+        let mut config = format!(
+            "listen = \"127.0.0.1:0\"\ndatabase = {:?}\ndata_dir = {:?}\nweb_dir = {:?}\n\n\
+             [limits]\nrequests_per_second = 100000\nburst = 100000\n\n{}\n\n",
+            dir.join("lantern.db"),
+            dir.join("assets"),
+            dir.join("web"),
+            settings.tables,
+        );
+        for (name, secret, responder) in tokens {
+            let role = if responder.is_some() { "field" } else { name.as_str() };
+            config.push_str(&format!(
+                "[[tokens]]\nname = {name:?}\nrole = {role:?}\ntoken = {secret:?}\n"
+            ));
+            if let Some(r) = responder {
+                config.push_str(&format!("responder = {r:?}\n"));
+            }
+        }
+        let config_path = dir.join("server.toml");
+        std::fs::write(&config_path, config)?;
+        let binary = match settings.binary {
+            Some(b) => b.to_path_buf(),
+            None => std::env::current_exe()?,
+        };
+        let log = std::fs::File::create(dir.join("server.log"))?;
+        let mut child = Process::new(&binary)
+            .args(["serve", "--config"])
+            .arg(&config_path)
+            .env("RUST_LOG", "warn")
+            .stdout(Stdio::piped())
+            .stderr(log)
+            .spawn()
+            .with_context(|| format!("starting {}", binary.display()))?;
+        let stdout = child.stdout.take().context("server stdout")?;
+        let mut line = String::new();
+        BufReader::new(stdout).read_line(&mut line)?;
+        let base = line
+            .trim()
+            .strip_prefix("lantern listening on ")
+            .map(str::to_string);
+        let server = ServerProcess { child, dir, base: base.clone().unwrap_or_default() };
+        match base {
+            Some(_) => Ok(server),
+            None => {
+                let log = std::fs::read_to_string(server.dir.join("server.log")).unwrap_or_default();
+                anyhow::bail!("the server did not start: {line}{log}")
+            }
+        }
+    }
+
+    fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// Resident and peak resident memory, MB.
+    fn memory_mb(&self) -> (f64, f64) {
+        let status = std::fs::read_to_string(format!("/proc/{}/status", self.pid())).unwrap_or_default();
+        let kb = |key: &str| {
+            status
+                .lines()
+                .find_map(|l| l.strip_prefix(key))
+                .and_then(|v| v.split_whitespace().next()?.parse::<f64>().ok())
+                .unwrap_or(f64::NAN)
+        };
+        (kb("VmRSS:") / 1024.0, kb("VmHWM:") / 1024.0)
+    }
+
+    /// User plus system CPU seconds so far (clock ticks of 1/100 s, Linux's USER_HZ).
+    fn cpu_seconds(&self) -> f64 {
+        let stat = std::fs::read_to_string(format!("/proc/{}/stat", self.pid())).unwrap_or_default();
+        // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
+        let after = stat.rsplit_once(')').map_or("", |(_, rest)| rest);
+        let fields: Vec<&str> = after.split_whitespace().collect();
+        let ticks = |i: usize| fields.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN);
+        (ticks(11) + ticks(12)) / 100.0
+    }
+}
+
+impl Drop for ServerProcess {
+    fn drop(&mut self) {
+        // SIGTERM lets it drain; after 30 s it is killed.
+        let _ = Process::new("kill")
+            .args(["-TERM", &self.pid().to_string()])
+            .status();
+        let deadline = std::time::Instant::now() + Duration::from_secs(30);
+        while std::time::Instant::now() < deadline {
+            if let Ok(Some(_)) = self.child.try_wait() {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
+fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .ok()
+        .and_then(|l| l.split_whitespace().next().map(str::to_string))
+        .unwrap_or_else(|| "?".into())
+}
+
+/// A field unit's messages: its walk (short and long alternate), then standing at its end,
+/// `count` messages in all.
+fn unit_messages(
+    walks: &[sim::walks::TrueWalk; 2],
+    i: usize,
+    seed: u64,
+    count: usize,
+) -> Vec<footslam::NavShoeMessage> {
+    let model = sim::sensor::SensorModel::of_grade(sim::sensor::Grade::Mtw, seed.wrapping_mul(1000) + i as u64);
+    let mut messages = model.messages(&walks[i % 2]);
+    messages.truncate(count);
+    if let Some(last) = messages.last().cloned() {
+        for k in messages.len()..count {
+            messages.push(footslam::NavShoeMessage {
+                seq: k as u64,
+                t: k as f64,
+                stairs: footslam::Stairs::None,
+                ..last.clone()
+            });
+        }
+    }
+    messages
+}
+
+/// Send times of the messages in flight, by (responder index, seq).
+type InFlight = Arc<Mutex<HashMap<(usize, u64), Instant>>>;
+
+async fn one_run(args: &LoadArgs, n: usize) -> anyhow::Result<Report> {
+    let (admin, commander) = (token(), token());
+    let mut tokens = vec![
+        ("admin".to_string(), admin.clone(), None),
+        ("commander".to_string(), commander.clone(), None),
+    ];
+    let field: Vec<String> = (0..n).map(|_| token()).collect();
+    for (i, t) in field.iter().enumerate() {
+        tokens.push((format!("field-r{i}"), t.clone(), Some(format!("r{i}"))));
+    }
+    let settings = ServerSettings {
+        binary: args.server.as_deref(),
+        data_dir: args.data_dir.as_deref(),
+        tables: format!(
+            "[filter]\nparticles = {}\n\n[trackers]\nworkers = {}",
+            args.particles, args.workers
+        ),
+    };
+    let server = ServerProcess::start(&settings, &tokens)?;
+    let http = reqwest::Client::new();
+    let client = Client {
+        http: http.clone(),
+        base: server.base.clone(),
+        token: admin,
+    };
+    upload_office(&client).await?;
+
+    // One incident, N responders at the start of their walks.
+    let plan = sim::building::office();
+    let walks = [
+        sim::walks::short_walk(&plan).map_err(|e| anyhow::anyhow!("{e}"))?,
+        sim::walks::long_walk(&plan).map_err(|e| anyhow::anyhow!("{e}"))?,
+    ];
+    let s = &walks[0].start;
+    let body = json!({"name": format!("load {n}"), "building": "office",
+        "start": {"x": s.x, "y": s.y, "z": s.z, "heading": s.heading, "level": s.level}});
+    let (status, created) = client
+        .send(reqwest::Method::POST, "/api/v1/incidents", Some(body.to_string()))
+        .await?;
+    anyhow::ensure!(status == 201, "creating the incident: {status} {created}");
+    let incident = created["id"].as_i64().context("incident id")?;
+    for i in 0..n {
+        let s = &walks[i % 2].start;
+        let body = json!({"id": format!("r{i}"), "callsign": format!("Unit {i}"), "grade": "mtw",
+            "start": {"x": s.x, "y": s.y, "z": s.z, "heading": s.heading, "level": s.level}});
+        let (status, reply) = client
+            .send(
+                reqwest::Method::POST,
+                &format!("/api/v1/incidents/{incident}/responders"),
+                Some(body.to_string()),
+            )
+            .await?;
+        anyhow::ensure!(status == 201, "creating responder r{i}: {status} {reply}");
+    }
+
+    // The commander's websocket: the snapshot first.
+    let url = format!(
+        "{}/api/v1/incidents/{incident}/live?token={commander}",
+        server.base.replace("http://", "ws://")
+    );
+    let (mut ws, _) = tokio_tungstenite::connect_async(url).await.context("websocket")?;
+    let first = tokio::time::timeout(Duration::from_secs(10), ws.next()).await;
+    anyhow::ensure!(
+        matches!(first, Ok(Some(Ok(Message::Text(_))))),
+        "no snapshot on the websocket"
+    );
+
+    let period = Duration::from_secs_f64(1.0 / args.speed);
+    let count = match args.sim_minutes {
+        Some(m) => (m * 60.0).ceil() as usize,
+        None => ((args.warmup + args.seconds) * args.speed).ceil() as usize + 1,
+    };
+    let start = Instant::now() + Duration::from_millis(500);
+    let measure_from = start + Duration::from_secs_f64(args.warmup);
+    let post_until = measure_from + Duration::from_secs_f64(args.seconds);
+    let in_flight: InFlight = Arc::default();
+    let latencies = Arc::new(Mutex::new(Vec::new()));
+    let counters = Arc::new(Mutex::new((0usize, 0usize))); // frames, resnapshots
+
+    let reader = {
+        let (in_flight, latencies, counters) = (in_flight.clone(), latencies.clone(), counters.clone());
+        tokio::spawn(async move {
+            while let Some(Ok(frame)) = ws.next().await {
+                let Message::Text(text) = frame else { continue };
+                let arrived = Instant::now();
+                let Ok(v) = serde_json::from_str::<Value>(&text) else { continue };
+                if v["type"] == "snapshot" {
+                    counters.lock().expect("counters").1 += 1;
+                    continue;
+                }
+                let r = &v["responder"];
+                let (Some(id), Some(seq)) = (r["id"].as_str(), r["seq"].as_u64()) else { continue };
+                let Some(i) = id.strip_prefix('r').and_then(|i| i.parse::<usize>().ok()) else { continue };
+                counters.lock().expect("counters").0 += 1;
+                if let Some(sent) = in_flight.lock().expect("in flight").remove(&(i, seq))
+                    && sent >= measure_from
+                {
+                    latencies.lock().expect("latencies").push((arrived - sent).as_secs_f64() * 1e3);
+                }
+            }
+        })
+    };
+
+    // The field units, each at its own phase within the first period.
+    let mut rng = rand::rngs::StdRng::seed_from_u64(args.seed ^ n as u64);
+    let cpu_before = server.cpu_seconds();
+    let load_before = load_average();
+    let mut units = Vec::new();
+    for (i, secret) in field.iter().enumerate() {
+        let phase = period.mul_f64(rng.random::<f64>());
+        let unit = Unit {
+            http: http.clone(),
+            url: format!(
+                "{}/api/v1/incidents/{incident}/responders/r{i}/messages",
+                server.base
+            ),
+            token: secret.clone(),
+            index: i,
+            messages: unit_messages(&walks, i, args.seed, count),
+            in_flight: in_flight.clone(),
+        };
+        let until = if args.sim_minutes.is_some() { None } else { Some(post_until) };
+        units.push(tokio::spawn(unit.post(start + phase, period, measure_from, until)));
+    }
+    let mut report = Report {
+        responders: n,
+        particles: args.particles,
+        speed: args.speed,
+        load_before,
+        ..Report::default()
+    };
+    let bound = tokio::time::sleep_until(post_until + Duration::from_secs_f64(args.drain_seconds));
+    tokio::pin!(bound);
+    for unit in units {
+        let outcome = tokio::select! {
+            outcome = unit => outcome?,
+            _ = &mut bound => anyhow::bail!("the field units did not finish within --seconds plus --drain-seconds"),
+        };
+        report.posts += outcome.posts;
+        report.post_errors += outcome.errors;
+        report.messages += outcome.messages;
+        report.rtt_ms.extend(outcome.rtt_ms);
+    }
+    let posted = Instant::now();
+    report.seconds = if args.sim_minutes.is_some() {
+        (posted - measure_from).as_secs_f64().max(1e-3)
+    } else {
+        args.seconds
+    };
+    // The frames still to come.
+    let drain_until = posted + Duration::from_secs_f64(args.drain_seconds);
+    while Instant::now() < drain_until && !in_flight.lock().expect("in flight").is_empty() {
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    report.server_cpu_s = server.cpu_seconds() - cpu_before;
+    (report.rss_mb, report.peak_rss_mb) = server.memory_mb();
+    report.load_after = load_average();
+    report.missing = in_flight
+        .lock()
+        .expect("in flight")
+        .values()
+        .filter(|&&sent| sent >= measure_from)
+        .count();
+    (report.update_ms, report.wait_ms) = tracker_timings(&http, &server.base).await;
+    reader.abort();
+    (report.frames, report.resnapshots) = *counters.lock().expect("counters");
+    report.latency_ms = std::mem::take(&mut *latencies.lock().expect("latencies"));
+    report.latency_ms.sort_by(f64::total_cmp);
+    report.rtt_ms.sort_by(f64::total_cmp);
+    drop(server);
+    Ok(report)
+}
+
+/// Mean filter update and gate wait, ms, from the server's Prometheus summaries.
+async fn tracker_timings(http: &reqwest::Client, base: &str) -> (Option<f64>, Option<f64>) {
+    let Ok(response) = http.get(format!("{base}/metrics")).send().await else {
+        return (None, None);
+    };
+    let text = response.text().await.unwrap_or_default();
+    let value = |name: &str| {
+        text.lines()
+            .find_map(|l| l.strip_prefix(name)?.trim().parse::<f64>().ok())
+    };
+    let mean = |metric: &str| {
+        let sum = value(&format!("{metric}_sum"))?;
+        let count = value(&format!("{metric}_count"))?;
+        (count > 0.0).then(|| 1e3 * sum / count)
+    };
+    (
+        mean("lantern_tracker_update_seconds"),
+        mean("lantern_tracker_wait_seconds"),
+    )
+}
+
+/// One simulated field unit.
+struct Unit {
+    http: reqwest::Client,
+    url: String,
+    token: String,
+    index: usize,
+    messages: Vec<footslam::NavShoeMessage>,
+    in_flight: InFlight,
+}
+
+#[derive(Default)]
+struct Outcome {
+    posts: usize,
+    errors: usize,
+    /// Messages acknowledged in the measured window.
+    messages: usize,
+    rtt_ms: Vec<f64>,
+}
+
+impl Unit {
+    /// Posts what is due once per period from `first` (a batch if a post fell behind, as a
+    /// store-and-forward unit does) until the messages run out or `until`.
+    async fn post(self, first: Instant, period: Duration, measure_from: Instant, until: Option<Instant>) -> Outcome {
+        let mut outcome = Outcome::default();
+        let mut sent = 0;
+        let mut next = first;
+        while sent < self.messages.len() {
+            tokio::time::sleep_until(next).await;
+            let now = Instant::now();
+            if until.is_some_and(|u| now >= u) {
+                break;
+            }
+            let due = ((now - first).as_secs_f64() / period.as_secs_f64()).floor() as usize + 1;
+            let batch = &self.messages[sent..due.min(self.messages.len())];
+            next += period;
+            if batch.is_empty() {
+                continue;
+            }
+            {
+                let mut in_flight = self.in_flight.lock().expect("in flight");
+                for m in batch {
+                    in_flight.insert((self.index, m.seq), now);
+                }
+            }
+            let body = if batch.len() == 1 {
+                serde_json::to_string(&batch[0])
+            } else {
+                serde_json::to_string(batch)
+            };
+            let response = self
+                .http
+                .post(&self.url)
+                .bearer_auth(&self.token)
+                .header("content-type", "application/json")
+                .body(body.unwrap_or_default())
+                .send()
+                .await;
+            let ok = matches!(&response, Ok(r) if r.status().is_success());
+            if now >= measure_from {
+                outcome.posts += 1;
+                outcome.rtt_ms.push(now.elapsed().as_secs_f64() * 1e3);
+            }
+            if ok {
+                if now >= measure_from {
+                    outcome.messages += batch.len();
+                }
+                sent += batch.len();
+            } else {
+                // Kept for the next post; their frames are not waited for.
+                outcome.errors += 1;
+                let mut in_flight = self.in_flight.lock().expect("in flight");
+                for m in batch {
+                    in_flight.remove(&(self.index, m.seq));
+                }
+            }
+        }
+        outcome
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::percentile;
+
+    #[test]
+    fn nearest_rank_percentiles() {
+        let v: Vec<f64> = (1..=100).map(f64::from).collect();
+        assert_eq!(percentile(&v, 50.0), 50.0);
+        assert_eq!(percentile(&v, 99.0), 99.0);
+        assert_eq!(percentile(&v, 100.0), 100.0);
+        assert_eq!(percentile(&[3.0], 99.0), 3.0);
+        assert!(percentile(&[], 50.0).is_nan());
+    }
+}
