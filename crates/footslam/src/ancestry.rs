@@ -2,7 +2,9 @@
 //! before it. Particles copied at resampling point to the same last pose, so the past they have in
 //! common is stored once. All nodes of one filter live in one [`HistoryStore`] addressed by plain
 //! indices; poses of lines that died out are found by marking back from the live particles
-//! ([`HistoryStore::collect`]) whenever the store has grown fourfold since the last collection.
+//! ([`HistoryStore::collect`]) whenever the store has grown threefold since the last collection.
+
+use crate::counts::grow_gently;
 
 /// One stored pose, compact (single precision is centimetre-exact within kilometres).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -18,7 +20,7 @@ const NONE: u32 = u32::MAX;
 /// The store is collected when it has grown to this many times what was live after the last
 /// collection: marking costs what is live, so collecting rarely keeps its share of the time small;
 /// the price is memory (at most this factor over what is live).
-const COLLECT_GROWTH: usize = 4;
+const COLLECT_GROWTH: usize = 3;
 /// The store is not collected before it holds this many poses.
 const MIN_COLLECT_AT: usize = 1 << 16;
 
@@ -77,6 +79,7 @@ impl HistoryStore {
                 i
             }
             None => {
+                grow_gently(&mut self.nodes);
                 self.nodes.push(node);
                 (self.nodes.len() - 1) as u32
             }
@@ -133,10 +136,9 @@ impl HistoryStore {
     fn compact(&mut self, histories: &mut [&mut History]) {
         // New places first: a reused slot may hold a pose that comes after one stored later.
         let mut new_index = vec![NONE; self.nodes.len()];
-        let mut next = 0u32;
-        for (old, _) in self.live.iter().enumerate().filter(|(_, l)| **l) {
-            new_index[old] = next;
-            next += 1;
+        let live = self.live.iter().enumerate().filter(|(_, l)| **l);
+        for (next, (old, _)) in live.enumerate() {
+            new_index[old] = next as u32;
         }
         let mut next = 0usize;
         for old in 0..self.nodes.len() {

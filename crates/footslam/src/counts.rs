@@ -12,7 +12,7 @@
 //! map gives both the original and the copy fresh tags, so from then on neither may change the
 //! nodes they have in common: the first write copies the root-to-tile path (a few hundred bytes),
 //! later writes on that path are in place. Nodes that no map reaches any more are found by
-//! marking from the live maps ([`MapStore::collect`]) whenever the store has grown fourfold since the last
+//! marking from the live maps ([`MapStore::collect`]) whenever the store has grown threefold since the last
 //! collection.
 
 use crate::hexgrid::{Face, PrismId};
@@ -31,7 +31,7 @@ const NO_KEY: u64 = u64::MAX;
 /// The store is collected when it has grown to this many times what was live after the last
 /// collection: marking costs what is live, so collecting rarely keeps its share of the time small;
 /// the price is memory (at most this factor over what is live).
-const COLLECT_GROWTH: usize = 4;
+const COLLECT_GROWTH: usize = 3;
 /// The store is not collected before it holds this many nodes.
 const MIN_COLLECT_AT: usize = 1 << 14;
 
@@ -205,6 +205,7 @@ impl MapStore {
                 i
             }
             None => {
+                grow_gently(&mut self.branches);
                 self.branches.push(branch);
                 (self.branches.len() - 1) as u32
             }
@@ -218,6 +219,7 @@ impl MapStore {
                 i
             }
             None => {
+                grow_gently(&mut self.tiles);
                 self.tiles.push(tile);
                 (self.tiles.len() - 1) as u32
             }
@@ -339,7 +341,11 @@ impl MapStore {
                 if std::mem::replace(&mut rewritten[branch as usize], true) {
                     continue;
                 }
-                for child in self.branches[branch as usize].children.iter_mut().filter(|c| **c != NONE) {
+                for child in self.branches[branch as usize]
+                    .children
+                    .iter_mut()
+                    .filter(|c| **c != NONE)
+                {
                     if level == 0 {
                         *child = new_tile[*child as usize];
                     } else {
@@ -364,6 +370,14 @@ impl MapStore {
             + (self.free_branches.capacity() + self.free_tiles.capacity()) * std::mem::size_of::<u32>()
             + self.live_branches.capacity()
             + self.live_tiles.capacity()
+    }
+}
+
+/// Makes room for one more item, growing by a quarter rather than doubling: a store is most of a
+/// filter's memory, and a hundred filters run side by side in the server.
+pub(crate) fn grow_gently<T>(items: &mut Vec<T>) {
+    if items.len() == items.capacity() {
+        items.reserve_exact((items.len() / 4).max(1024));
     }
 }
 
@@ -505,7 +519,9 @@ mod tests {
     fn morton_keys_interleave_bits_and_invert() {
         let by_loop = |a: u64, b: u64, c: u64| {
             (0..21).fold(0u64, |key, bit| {
-                key | ((a >> bit) & 1) << (3 * bit) | ((b >> bit) & 1) << (3 * bit + 1) | ((c >> bit) & 1) << (3 * bit + 2)
+                key | ((a >> bit) & 1) << (3 * bit)
+                    | ((b >> bit) & 1) << (3 * bit + 1)
+                    | ((c >> bit) & 1) << (3 * bit + 2)
             })
         };
         let mut x = 0x9E37_79B9_7F4A_7C15u64;
@@ -576,7 +592,15 @@ mod tests {
         let mut store = MapStore::new();
         let mut a = store.new_map();
         for q in 0..200 {
-            a.add(&mut store, PrismId { q, r: q / 3, layer: q % 5 }, Face((q % 8) as u8));
+            a.add(
+                &mut store,
+                PrismId {
+                    q,
+                    r: q / 3,
+                    layer: q % 5,
+                },
+                Face((q % 8) as u8),
+            );
         }
         let before = listed(&a, &store);
         // A hundred short-lived copies, each writing once and then dropped.
@@ -588,7 +612,11 @@ mod tests {
         kept.add(&mut store, PrismId { q: 7, r: 7, layer: 7 }, Face(3));
         let garbage_and_live = store.in_use();
         store.collect(&mut [&mut a, &mut kept]);
-        assert!(store.in_use() < garbage_and_live / 2, "{} of {garbage_and_live}", store.in_use());
+        assert!(
+            store.in_use() < garbage_and_live / 2,
+            "{} of {garbage_and_live}",
+            store.in_use()
+        );
         assert_eq!(listed(&a, &store), before);
         assert_eq!(kept.get(&store, PrismId { q: 7, r: 7, layer: 7 })[3], 1);
         // Freed nodes are reused and do not disturb the survivors.
@@ -613,16 +641,32 @@ mod tests {
         for m in 0..2_000 {
             let mut dead = store.new_map();
             for k in 0..8 {
-                dead.add(&mut store, PrismId { q: 4 * k, r: m, layer: 0 }, Face(0));
+                dead.add(
+                    &mut store,
+                    PrismId {
+                        q: 4 * k,
+                        r: m,
+                        layer: 0,
+                    },
+                    Face(0),
+                );
             }
         }
         let mut reader = store.share(&mut keep);
-        let probe = PrismId { q: 10, r: -10, layer: 2 };
+        let probe = PrismId {
+            q: 10,
+            r: -10,
+            layer: 2,
+        };
         assert_eq!(reader.get(&store, probe)[2], 1);
         let held = store.memory_bytes();
         store.collect(&mut [&mut keep, &mut reader]);
         assert!(store.free_tiles.is_empty(), "compaction leaves no free list");
-        assert!(store.memory_bytes() * 10 < held, "{} of {held} bytes kept", store.memory_bytes());
+        assert!(
+            store.memory_bytes() * 10 < held,
+            "{} of {held} bytes kept",
+            store.memory_bytes()
+        );
         assert_eq!(listed(&keep, &store), before);
         // The cached tile of `reader` was moved with the rest.
         assert_eq!(reader.get(&store, probe)[2], 1);

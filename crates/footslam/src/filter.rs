@@ -408,8 +408,9 @@ impl FootSlam {
             counters: Default::default(),
         };
         if let Some(best) = self.best() {
-            best.counts
-                .for_each(&self.maps, |id, c| self.unfold(id, |id| add_counts(&mut map, id, c, 1.0)));
+            best.counts.for_each(&self.maps, |id, c| {
+                self.unfold(id, |id| add_counts(&mut map, id, c, 1.0))
+            });
         }
         map
     }
@@ -421,8 +422,9 @@ impl FootSlam {
             counters: Default::default(),
         };
         for p in &self.particles {
-            p.counts
-                .for_each(&self.maps, |id, c| self.unfold(id, |id| add_counts(&mut map, id, c, p.weight)));
+            p.counts.for_each(&self.maps, |id, c| {
+                self.unfold(id, |id| add_counts(&mut map, id, c, p.weight))
+            });
         }
         map
     }

@@ -120,11 +120,14 @@ impl Particle {
     /// Appends the current pose (with building heading `heading`) to the history.
     pub fn record(&mut self, heading: f64, store: &mut HistoryStore) {
         let [x, y, z] = self.pos;
-        store.push(&mut self.history, Pose {
-            x: x as f32,
-            y: y as f32,
-            z: z as f32,
-            heading: heading as f32,
-        });
+        store.push(
+            &mut self.history,
+            Pose {
+                x: x as f32,
+                y: y as f32,
+                z: z as f32,
+                heading: heading as f32,
+            },
+        );
     }
 }
