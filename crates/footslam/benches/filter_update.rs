@@ -16,28 +16,10 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use footslam::synthetic::{Drift, corridor_and_loops};
-use footslam::{FilterConfig, FootSlam, MapSharing, NavShoeMessage, StartPose};
+use footslam::{FilterConfig, FootSlam, MapSharing, NavShoeMessage};
 
-fn start() -> StartPose {
-    StartPose {
-        x: 0.0,
-        y: 0.0,
-        z: 0.0,
-        heading: 0.0,
-        level: 0,
-        sigma_xy: 0.0,
-        sigma_heading: 0.0,
-    }
-}
-
-/// CPU time of this thread: one core's work, whatever else runs on the machine.
-fn thread_cpu_time() -> Duration {
-    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
-    // SAFETY: clock_gettime only writes the timespec we pass.
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    assert_eq!(rc, 0, "CLOCK_THREAD_CPUTIME_ID is not available");
-    Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
-}
+mod common;
+use common::{start, thread_cpu_time};
 
 /// A filter after `minutes` of the walk (with shared maps), switched to `sharing`.
 fn warm_up(messages: &[NavShoeMessage], particles: usize, minutes: usize, sharing: MapSharing) -> (FootSlam, usize) {

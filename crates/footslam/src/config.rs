@@ -93,6 +93,21 @@ pub struct StartPose {
     pub sigma_heading: f64,
 }
 
+impl StartPose {
+    /// A start pose known exactly (no start uncertainty).
+    pub fn exact(x: f64, y: f64, z: f64, heading: f64, level: i32) -> StartPose {
+        StartPose {
+            x,
+            y,
+            z,
+            heading,
+            level,
+            sigma_xy: 0.0,
+            sigma_heading: 0.0,
+        }
+    }
+}
+
 impl FilterConfig {
     /// Values the filter would replace by defaults, each named (for command-line tools).
     pub fn problems(&self) -> Vec<String> {

@@ -5,15 +5,7 @@ use super::*;
 use crate::synthetic::{Drift, corridor_and_loops};
 
 fn start() -> StartPose {
-    StartPose {
-        x: 0.0,
-        y: 0.0,
-        z: 0.0,
-        heading: 0.0,
-        level: 0,
-        sigma_xy: 0.0,
-        sigma_heading: 0.0,
-    }
+    StartPose::exact(0.0, 0.0, 0.0, 0.0, 0)
 }
 
 fn config(particles: usize, seed: u64) -> FilterConfig {

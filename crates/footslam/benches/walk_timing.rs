@@ -2,24 +2,17 @@
 //! the memory, and a fingerprint of every estimate (to check that a faster engine gives the same
 //! estimates bit for bit).
 //!
-//! Run: `cargo run --release -p footslam --example walk_timing -- [particles] [minutes]`
-
-use std::time::Duration;
+//! Run: `cargo bench -p footslam --bench walk_timing -- [particles] [minutes]` (default 10000 60).
 
 use footslam::synthetic::{Drift, corridor_and_loops};
-use footslam::{FilterConfig, FootSlam, StartPose};
+use footslam::{FilterConfig, FootSlam};
 
-/// CPU time of this thread (the machine is shared; wall time would measure the load).
-fn thread_cpu_time() -> Duration {
-    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
-    // SAFETY: clock_gettime only writes the timespec we pass.
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    assert_eq!(rc, 0, "CLOCK_THREAD_CPUTIME_ID is not available");
-    Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
-}
+mod common;
+use common::{start, thread_cpu_time};
 
 fn main() {
-    let mut args = std::env::args().skip(1);
+    // `cargo bench` passes `--bench`; the numbers are ours.
+    let mut args = std::env::args().skip(1).filter(|a| !a.starts_with("--"));
     let particles: usize = args.next().map_or(10_000, |a| a.parse().expect("particles: a number"));
     let minutes: usize = args.next().map_or(60, |a| a.parse().expect("minutes: a number"));
     let walk = corridor_and_loops(minutes * 60, Drift::consumer(), 1);
@@ -28,16 +21,7 @@ fn main() {
         seed: 1,
         ..FilterConfig::default()
     };
-    let start = StartPose {
-        x: 0.0,
-        y: 0.0,
-        z: 0.0,
-        heading: 0.0,
-        level: 0,
-        sigma_xy: 0.0,
-        sigma_heading: 0.0,
-    };
-    let mut slam = FootSlam::new(config, start, None);
+    let mut slam = FootSlam::new(config, start(), None);
     let mut fingerprint = 0u64;
     let mut window = thread_cpu_time();
     for (i, m) in walk.messages.iter().enumerate() {
