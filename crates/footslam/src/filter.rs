@@ -346,10 +346,16 @@ impl FootSlam {
         let weight = 1.0 / n as f64;
         let mut next = std::mem::take(&mut self.resampled);
         next.clear();
-        for &i in &parents {
+        for (k, &i) in parents.iter().enumerate() {
+            // Systematic resampling lists each parent's children together.
+            let only_child = (k == 0 || parents[k - 1] != i) && parents.get(k + 1) != Some(&i);
             let parent = &mut self.particles[i];
             let counts = if deep {
                 self.maps.deep_copy(&parent.counts)
+            } else if only_child {
+                // The parent is gone after this: its only child takes the map over as it is,
+                // still writable in place.
+                parent.counts
             } else {
                 self.maps.share(&mut parent.counts)
             };
