@@ -1,6 +1,9 @@
 // The level bar: show all levels, one level, or all up to a level (a cut-away). Listeners get
 // the set of visible level numbers and the height range they cover.
 
+// Metres of a level's top that the point-cloud cut-away leaves out (ceilings, the slab above).
+const CEILING_CUT = 0.5;
+
 export class LevelBar {
   constructor(nav) {
     this.nav = nav;
@@ -36,12 +39,13 @@ export class LevelBar {
     return new Set(this.levels.filter((l) => l.level <= this.level).map((l) => l.level));
   }
 
-  // [bottom, top] in metres of the visible levels, or null when all are shown.
+  // [bottom, top] in metres of the visible levels, or null when all are shown. The top stops
+  // CEILING_CUT below the next level's floor, so the ceiling and the slab above do not hide the rooms.
   heightRange() {
     if (this.mode === 'all') return null;
     const shown = this.levels.filter((l) => this.visible().has(l.level));
     if (shown.length === 0) return null;
-    return [Math.min(...shown.map((l) => l.elevation)) - 0.3, Math.max(...shown.map((l) => l.elevation + l.height))];
+    return [Math.min(...shown.map((l) => l.elevation)) - 0.3, Math.max(...shown.map((l) => l.elevation + l.height - CEILING_CUT))];
   }
 
   emit() {

@@ -119,7 +119,11 @@ export class View {
     requestAnimationFrame(this.loop);
     for (const step of this.beforeFrame) step(time);
     this.controls.update();
-    this.potreeRenderer.updateAndRender(this.potree, this.pointClouds, this.camera, this.renderer, this.scene);
+    // No cloud drawn (walls only, or none loaded): skip potree and its eye-dome pass, which would
+    // render the scene into its target and composite it for nothing (half the frame rate in software GL).
+    const clouds = this.pointClouds.filter((cloud) => cloud.visible);
+    if (clouds.length) this.potreeRenderer.updateAndRender(this.potree, clouds, this.camera, this.renderer, this.scene);
+    else this.renderer.render(this.scene, this.camera);
     this.labels.render(this.scene, this.camera);
     this.frames += 1;
     for (const step of this.afterFrame) step(time);

@@ -209,6 +209,11 @@ test('the level bar hides the other levels', async () => {
   await page.click('#levels button[data-mode="upto"][data-level="0"]');
   assert.equal((await marker('r1')).visible, true);
   assert.equal((await marker('r2')).visible, false);
+  // The cloud is cut 0.5 m under the first floor's slab (z = 3 m): the ground floor is seen open from above.
+  assert.deepEqual(await page.evaluate(() => window.lantern.levelBar.heightRange()), [-0.3, 2.5]);
+  await step();
+  await sleep(800);
+  await shot('cutaway');
   await page.click('#levels button[data-mode="all"]');
   assert.equal((await marker('r2')).visible, true);
 });
@@ -228,7 +233,7 @@ test('replay moves the markers back in time', async () => {
   assert.ok(Math.abs(end.x - live.x) < 0.5, `replay ends at x ${end.x}, live is ${live.x}`);
   await shot('replay');
   await page.click('#replay-toggle');
-  if (process.env.LANTERN_UPDATE_SCREENSHOT) copyFileSync(path.join(RESULTS, 'building.png'), path.join(ROOT, 'docs', 'screenshot.png'));
+  if (process.env.LANTERN_UPDATE_SCREENSHOT) copyFileSync(path.join(RESULTS, 'cutaway.png'), path.join(ROOT, 'docs', 'screenshot.png'));
 });
 
 test('signs in from ?token= in the address (the link `lantern demo` prints) and drops it', async () => {
