@@ -16,7 +16,9 @@
 //! - [`render`]: PNG pictures (the paper's Figures 5, 6 and 8).
 //!
 //! Counter scale: a prism's eight counters sum to [`PriorConfig::counter_total`] (100): a known
-//! plan at PMWF 0.1 adds 10 pseudo-counts per prism, a scan at PMWF 0.01 adds 1.
+//! plan at PMWF 0.1 adds 10 pseudo-counts per prism. A scan prior is weighted 0.1 too, not the
+//! paper's 0.01: at 0.01 its one pseudo-count per prism is outweighed by the uninformed Dirichlet
+//! prior and the scan column was worse than no prior (config/filter.toml, docs/footslam.md).
 
 pub mod angular;
 pub mod build;

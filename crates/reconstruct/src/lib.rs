@@ -13,7 +13,7 @@
 //! Then, per level, all on the grid: [`walls`] (wall cells, a PCA line per cell, region growing,
 //! one regression line per group, the paper's section 2.3), [`contour`] (merge fragments of one
 //! wall, intersect adjacent ends into closed contours), [`doors`] (door-wide gaps empty to door
-//! height, and operator doors), [`lintels`] (openings marked by the wall above them), [`stairs`] (operator polygons) and [`plan`] (the
+//! height, and operator doors), [`lintels`] (openings marked by the wall above them), [`stairs`] (treads rising to the next level, and operator polygons), [`rooms`] (closed contours) and [`plan`] (the
 //! [`floorplan::FloorPlan`]). [`quality`] compares a plan with a reference; [`render`] draws a
 //! level as a PNG. [`pca`] and [`segment`] are the geometry underneath.
 
@@ -27,6 +27,7 @@ pub mod pca;
 pub mod plan;
 pub mod quality;
 pub mod render;
+pub mod rooms;
 pub mod segment;
 pub mod stairs;
 pub mod walls;

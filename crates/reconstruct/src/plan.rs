@@ -7,7 +7,7 @@ use crate::grid::LevelGrid;
 use crate::levels::LevelSpan;
 use crate::operator::OperatorInput;
 use crate::segment::Segment;
-use crate::{Config, contour, lintels, stairs, walls};
+use crate::{Config, contour, lintels, rooms, stairs, walls};
 use floorplan::{Feature, FeatureKind, FloorPlan, Level, Point2};
 
 /// What was found on one level, kept for the picture and the report.
@@ -19,6 +19,8 @@ pub struct LevelResult {
     pub walls: Vec<[Point2; 2]>,
     /// Door lines, and whether the operator gave them.
     pub doors: Vec<([Point2; 2], bool)>,
+    /// Staircases found rising from this level to the next.
+    pub stairs: Vec<stairs::FoundStairs>,
 }
 
 pub struct Reconstruction {
@@ -108,6 +110,24 @@ pub fn build(
             elevation: grid.span.floor,
             height,
         });
+        // Stairs up to the next level found in the cloud, unless the operator drew them.
+        let found_stairs: Vec<stairs::FoundStairs> = match floors.get(k + 1) {
+            Some(next) => stairs::detect(&grid, next - grid.span.floor)
+                .into_iter()
+                .filter(|s| !operator_has_stairs(operator, level, centroid(&s.polygon)))
+                .collect(),
+            None => Vec::new(),
+        };
+        // The prior pipeline needs a walkable area: the convex hull of the walls found (a concave
+        // building gets its courtyards inside, where walls still block). First, so that pictures
+        // drawing features in order put it under the walls.
+        if let Some(polygon) = convex_hull(walls.iter().flatten().copied().collect()) {
+            plan.features.push(Feature {
+                id: Some(format!("L{level}-outline")),
+                level,
+                kind: FeatureKind::Outline { polygon },
+            });
+        }
         for (n, w) in walls.iter().enumerate() {
             let id = Some(format!("L{level}-wall-{n}"));
             plan.features.push(Feature {
@@ -119,21 +139,28 @@ pub fn build(
                 },
             });
         }
-        // The prior pipeline needs a walkable area: the convex hull of the walls found (a concave
-        // building gets its courtyards inside, where no prior harm is done: walls still block).
-        if let Some(polygon) = convex_hull(walls.iter().flatten().copied().collect()) {
-            plan.features.push(Feature {
-                id: Some(format!("L{level}-outline")),
-                level,
-                kind: FeatureKind::Outline { polygon },
-            });
-        }
         for (n, (d, _)) in doors.iter().enumerate() {
             let id = Some(format!("L{level}-door-{n}"));
             plan.features.push(Feature {
                 id,
                 level,
                 kind: FeatureKind::Door { line: d.to_vec() },
+            });
+        }
+        let door_lines: Vec<[Point2; 2]> = doors.iter().map(|d| d.0).collect();
+        let size = [grid.nx as f64 * grid.cell, grid.ny as f64 * grid.cell];
+        for (n, polygon) in rooms::rectangular_rooms(&walls, &door_lines, grid.origin, size, grid.cell)
+            .into_iter()
+            .enumerate()
+        {
+            plan.features.push(Feature {
+                id: Some(format!("L{level}-room-{n}")),
+                level,
+                kind: FeatureKind::Room {
+                    polygon,
+                    name: None,
+                    closed: false,
+                },
             });
         }
         results.push(LevelResult {
@@ -143,7 +170,26 @@ pub fn build(
             wall_cells,
             walls,
             doors,
+            stairs: found_stairs,
         });
+    }
+    // Stairs stacked in one stairwell share its footprint, so that each edge leads onto its level's
+    // floor rather than into the footprint of the stairs below (the scan finds each slightly apart).
+    stairs::align_stacked(&mut results.iter_mut().map(|r| &mut r.stairs).collect::<Vec<_>>());
+    for r in &results {
+        for (n, st) in r.stairs.iter().enumerate() {
+            plan.features.push(Feature {
+                id: Some(format!("L{}-stairs-{n}", r.level)),
+                level: r.level,
+                kind: FeatureKind::Stairs {
+                    polygon: st.polygon.clone(),
+                    from_level: r.level,
+                    to_level: r.level + 1,
+                    bottom_edge: st.bottom_edge,
+                    top_edge: st.top_edge,
+                },
+            });
+        }
     }
     let levels: Vec<i32> = plan.levels.iter().map(|l| l.level).collect();
     plan.features
@@ -160,6 +206,26 @@ pub fn build(
         warnings,
         points,
     }
+}
+
+/// Did the operator give stairs from `level` within 2 m of `p`?
+fn operator_has_stairs(operator: &OperatorInput, level: i32, p: Point2) -> bool {
+    operator.stairs.iter().any(|s| {
+        let c = centroid(&s.polygon);
+        s.from_level == level && (c[0] - p[0]).hypot(c[1] - p[1]) < 2.0
+    })
+}
+
+/// The mean of a ring's distinct points.
+fn centroid(ring: &[Point2]) -> Point2 {
+    let pts = if ring.len() > 1 && ring.first() == ring.last() {
+        &ring[..ring.len() - 1]
+    } else {
+        ring
+    };
+    let n = pts.len().max(1) as f64;
+    let s = pts.iter().fold([0.0; 2], |a, p| [a[0] + p[0], a[1] + p[1]]);
+    [s[0] / n, s[1] / n]
 }
 
 /// The convex hull of the points as a closed counter-clockwise ring (Andrew's monotone chain);

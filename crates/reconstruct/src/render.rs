@@ -1,5 +1,6 @@
 //! One picture per level: the cloud slice (cells shaded by point count, wall cells darker),
-//! the walls found (red) and the doors (green; operator doors blue), with a scale bar.
+//! the walls found (red), the doors (green; operator doors blue) and the stairs found (purple
+//! outline, bottom edge purple, top edge orange), with a scale bar.
 
 use crate::plan::LevelResult;
 use picture::{Bounds, Canvas, Color, PictureError};
@@ -38,6 +39,11 @@ pub fn level_png(level: &LevelResult, width_px: u32) -> Result<Vec<u8>, PictureE
     for w in &level.walls {
         c.polyline(w, Color::rgb(220, 30, 30), 3.0);
     }
+    for st in &level.stairs {
+        c.polyline(&st.polygon, Color::rgb(150, 60, 200), 2.0);
+        c.polyline(&st.bottom_edge, Color::rgb(150, 60, 200), 5.0);
+        c.polyline(&st.top_edge, Color::rgb(230, 140, 20), 5.0);
+    }
     for (d, operator) in &level.doors {
         let color = if *operator {
             Color::rgb(30, 80, 230)
@@ -47,12 +53,13 @@ pub fn level_png(level: &LevelResult, width_px: u32) -> Result<Vec<u8>, PictureE
         c.polyline(d, color, 5.0);
     }
     let title = format!(
-        "Level {}: floor {:.2} m, ceiling {:.2} m, {} walls, {} doors",
+        "Level {}: floor {:.2} m, ceiling {:.2} m, {} walls, {} doors, {} stairs up",
         level.level,
         level.span.floor,
         level.span.ceiling,
         level.walls.len(),
-        level.doors.len()
+        level.doors.len(),
+        level.stairs.len()
     );
     c.title(&title);
     c.scale_bar();

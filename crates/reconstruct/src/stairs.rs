@@ -3,8 +3,8 @@
 //!
 //! Found on the plan grid alone, in blocks of 3 x 3 cells (0.3 m at the default cell):
 //! 1. a block is a *tread* when its joint height profile is a narrow band (at most 0.4 m: a
-//!    tread and the riser under it) rather than a wall's full height; its height is the top of
-//!    the band;
+//!    tread and the riser under it) rather than a wall's full height; its height is the middle
+//!    of the band (a block often holds two treads);
 //! 2. treads are joined with their 8 neighbours when their heights differ by less than a tall
 //!    step; a group rising at least 1 m is a staircase (a desk or a cupboard top is flat);
 //! 3. per tread the local slope (a plane through the group's treads within 0.75 m); sloped
@@ -12,8 +12,8 @@
 //! 4. a plane through each flight; the bottom edge lies where the lowest flight's plane is half
 //!    a riser above the floor, the top edge where the highest flight's plane is half a riser
 //!    above the next floor (the plane runs through the tread heights: a step's middle);
-//! 5. the polygon is the rectangle, aligned with the lowest flight, around the group and both
-//!    edges; each edge lies on the side nearest to it (the prior links a stairs to its levels
+//! 5. the polygon is the rectangle, aligned with the lowest flight, around the group's points
+//!    and both edges; each edge lies on the side nearest to it (the prior links a stairs to its levels
 //!    across those edges).
 
 use crate::grid::LevelGrid;
@@ -45,6 +45,8 @@ struct Tread {
     bj: usize,
     p: [f64; 2],
     h: f64,
+    /// Bounds of its points, grid-relative: the corners of the block's points.
+    corners: [[f64; 2]; 4],
 }
 
 /// The staircases rising from the grid's level to the floor `storey` metres above it.
@@ -52,9 +54,9 @@ pub fn detect(grid: &LevelGrid, storey: f64) -> Vec<FoundStairs> {
     let (treads, raster, nbx) = tread_raster(grid);
     let mut out = Vec::new();
     for group in connected(&treads, &raster, nbx, |a, b| (a.h - b.h).abs() <= MAX_STEP) {
-        let (lo, hi) = group
-            .iter()
-            .fold((f64::MAX, f64::MIN), |(lo, hi), &k| (lo.min(treads[k].h), hi.max(treads[k].h)));
+        let (lo, hi) = group.iter().fold((f64::MAX, f64::MIN), |(lo, hi), &k| {
+            (lo.min(treads[k].h), hi.max(treads[k].h))
+        });
         if hi - lo < MIN_RISE.min(0.4 * storey) || group.len() < 8 {
             continue;
         }
@@ -72,11 +74,18 @@ fn tread_raster(grid: &LevelGrid) -> (Vec<Tread>, Vec<usize>, usize) {
     let mut raster = vec![usize::MAX; nbx * nby];
     for bj in 0..nby {
         for bi in 0..nbx {
-            let (mut bits, mut n) = (0u64, 0.0);
+            let (mut bits, mut n, mut b) = (0u64, 0.0, [f32::MAX, f32::MAX, f32::MIN, f32::MIN]);
             for j in 3 * bj..3 * bj + 3 {
                 for i in 3 * bi..3 * bi + 3 {
-                    bits |= grid.at(i, j).heights;
-                    n += grid.at(i, j).m.n;
+                    let c = grid.at(i, j);
+                    bits |= c.heights;
+                    n += c.m.n;
+                    b = [
+                        b[0].min(c.bbox[0]),
+                        b[1].min(c.bbox[1]),
+                        b[2].max(c.bbox[2]),
+                        b[3].max(c.bbox[3]),
+                    ];
                 }
             }
             if n < 3.0 || bits == 0 {
@@ -90,8 +99,15 @@ fn tread_raster(grid: &LevelGrid) -> (Vec<Tread>, Vec<usize>, usize) {
             treads.push(Tread {
                 bi,
                 bj,
-                p: [(3 * bi) as f64 * grid.cell + 1.5 * grid.cell, (3 * bj) as f64 * grid.cell + 1.5 * grid.cell],
-                h: (top as f64 + 0.5) * crate::grid::HEIGHT_BIN,
+                p: [
+                    (3 * bi) as f64 * grid.cell + 1.5 * grid.cell,
+                    (3 * bj) as f64 * grid.cell + 1.5 * grid.cell,
+                ],
+                h: (low + top + 1) as f64 / 2.0 * crate::grid::HEIGHT_BIN,
+                corners: {
+                    let b = b.map(f64::from);
+                    [[b[0], b[1]], [b[2], b[1]], [b[2], b[3]], [b[0], b[3]]]
+                },
             });
         }
     }
@@ -134,7 +150,9 @@ fn connected(
 fn neighbours(i: usize, j: usize, r: usize, nx: usize, ny: usize) -> impl Iterator<Item = (usize, usize)> {
     let (i0, j0) = (i.saturating_sub(r), j.saturating_sub(r));
     let (i1, j1) = ((i + r).min(nx.saturating_sub(1)), (j + r).min(ny.saturating_sub(1)));
-    (j0..=j1).flat_map(move |b| (i0..=i1).map(move |a| (a, b))).filter(move |&(a, b)| (a, b) != (i, j))
+    (j0..=j1)
+        .flat_map(move |b| (i0..=i1).map(move |a| (a, b)))
+        .filter(move |&(a, b)| (a, b) != (i, j))
 }
 
 /// Least-squares plane h = c + g . (p - p0) through the treads; None when degenerate.
@@ -143,7 +161,9 @@ fn plane(treads: &[Tread], members: impl Iterator<Item = usize> + Clone) -> Opti
     if n < 3.0 {
         return None;
     }
-    let p0 = members.clone().fold([0.0; 2], |s, k| [s[0] + treads[k].p[0] / n, s[1] + treads[k].p[1] / n]);
+    let p0 = members
+        .clone()
+        .fold([0.0; 2], |s, k| [s[0] + treads[k].p[0] / n, s[1] + treads[k].p[1] / n]);
     let h0 = members.clone().map(|k| treads[k].h).sum::<f64>() / n;
     let (mut sxx, mut sxy, mut syy, mut sxh, mut syh) = (0.0, 0.0, 0.0, 0.0, 0.0);
     for k in members {
@@ -175,15 +195,19 @@ impl Flight {
         [self.g[0] / self.slope(), self.g[1] / self.slope()]
     }
 
-    /// The edge across the flight where its plane is at height `h`.
-    fn edge_at(&self, treads: &[Tread], h: f64, half_block: f64) -> [[f64; 2]; 2] {
+    /// The edge across the flight, as wide as its treads' points, where its plane is at height `h`.
+    fn edge_at(&self, treads: &[Tread], h: f64) -> [[f64; 2]; 2] {
         let u = self.uphill();
         let v = [-u[1], u[0]];
         let t = (h - self.h0) / self.slope();
-        let (vmin, vmax) = self.members.iter().fold((f64::MAX, f64::MIN), |(a, b), &k| {
-            let s = (treads[k].p[0] - self.p0[0]) * v[0] + (treads[k].p[1] - self.p0[1]) * v[1];
-            (a.min(s - half_block), b.max(s + half_block))
-        });
+        let (vmin, vmax) =
+            self.members
+                .iter()
+                .flat_map(|&k| treads[k].corners)
+                .fold((f64::MAX, f64::MIN), |(a, b), p| {
+                    let s = (p[0] - self.p0[0]) * v[0] + (p[1] - self.p0[1]) * v[1];
+                    (a.min(s), b.max(s))
+                });
         let at = |s: f64| [self.p0[0] + t * u[0] + s * v[0], self.p0[1] + t * u[1] + s * v[1]];
         [at(vmin), at(vmax)]
     }
@@ -234,16 +258,17 @@ fn staircase(
         .filter_map(|members| {
             let (p0, g, h0) = plane(treads, members.iter().copied())?;
             let s = g[0].hypot(g[1]);
-            (SLOPE.0..=SLOPE.1).contains(&s).then_some(Flight { p0, g, h0, members })
+            (SLOPE.0..=SLOPE.1)
+                .contains(&s)
+                .then_some(Flight { p0, g, h0, members })
         })
         .collect();
     let lowest = |f: &&Flight| f.members.iter().map(|&k| treads[k].h).fold(f64::MAX, f64::min);
     let highest = |f: &&Flight| f.members.iter().map(|&k| treads[k].h).fold(f64::MIN, f64::max);
     let bottom = flights.iter().min_by(|a, b| lowest(a).total_cmp(&lowest(b)))?;
     let top = flights.iter().max_by(|a, b| highest(a).total_cmp(&highest(b)))?;
-    let half_block = 1.5 * grid.cell;
-    let mut bottom_edge = bottom.edge_at(treads, HALF_RISER, half_block);
-    let mut top_edge = top.edge_at(treads, storey + HALF_RISER, half_block);
+    let mut bottom_edge = bottom.edge_at(treads, HALF_RISER);
+    let mut top_edge = top.edge_at(treads, storey + HALF_RISER);
 
     // The rectangle in the bottom flight's frame around the group's blocks and both edges.
     let u = bottom.uphill();
@@ -254,17 +279,21 @@ fn staircase(
     let mut grow = |q: [f64; 2]| {
         (lo, hi) = ([lo[0].min(q[0]), lo[1].min(q[1])], [hi[0].max(q[0]), hi[1].max(q[1])]);
     };
-    for &k in group {
-        let c = frame(treads[k].p);
-        grow([c[0] - half_block, c[1] - half_block]);
-        grow([c[0] + half_block, c[1] + half_block]);
-    }
+    group
+        .iter()
+        .flat_map(|&k| treads[k].corners)
+        .for_each(|p| grow(frame(p)));
     bottom_edge.iter().chain(&top_edge).for_each(|&p| grow(frame(p)));
     // Each edge onto its nearest side of the rectangle.
     for edge in [&mut bottom_edge, &mut top_edge] {
         let (a, b) = (frame(edge[0]), frame(edge[1]));
         let mid = [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])];
-        let sides = [(mid[0] - lo[0]).abs(), (hi[0] - mid[0]).abs(), (mid[1] - lo[1]).abs(), (hi[1] - mid[1]).abs()];
+        let sides = [
+            (mid[0] - lo[0]).abs(),
+            (hi[0] - mid[0]).abs(),
+            (mid[1] - lo[1]).abs(),
+            (hi[1] - mid[1]).abs(),
+        ];
         let side = (0..4).min_by(|&x, &y| sides[x].total_cmp(&sides[y])).unwrap_or(0);
         let put = |q: [f64; 2]| match side {
             0 => [lo[0], q[1]],
@@ -281,6 +310,55 @@ fn staircase(
         bottom_edge: bottom_edge.map(to_plan),
         top_edge: top_edge.map(to_plan),
     })
+}
+
+/// `per_level[k]`: the stairs found rising from the k-th level. A stairs overlapping one of the
+/// level below (centres within 1 m) takes that one's polygon, its edges moved onto the nearest
+/// sides of it.
+pub fn align_stacked(per_level: &mut [&mut Vec<FoundStairs>]) {
+    for k in 1..per_level.len() {
+        let below: Vec<Vec<Point2>> = per_level[k - 1].iter().map(|s| s.polygon.clone()).collect();
+        for s in per_level[k].iter_mut() {
+            let c = ring_centre(&s.polygon);
+            let Some(footprint) = below.iter().find(|p| {
+                let d = ring_centre(p);
+                (d[0] - c[0]).hypot(d[1] - c[1]) < 1.0
+            }) else {
+                continue;
+            };
+            s.polygon = footprint.clone();
+            s.bottom_edge = onto_nearest_side(footprint, s.bottom_edge);
+            s.top_edge = onto_nearest_side(footprint, s.top_edge);
+        }
+    }
+}
+
+fn ring_centre(ring: &[Point2]) -> Point2 {
+    let pts = &ring[..ring.len().saturating_sub(1).max(1)];
+    let n = pts.len() as f64;
+    let s = pts.iter().fold([0.0; 2], |a, p| [a[0] + p[0], a[1] + p[1]]);
+    [s[0] / n, s[1] / n]
+}
+
+/// The edge projected onto the ring's side nearest to its midpoint (clamped to that side).
+fn onto_nearest_side(ring: &[Point2], edge: [Point2; 2]) -> [Point2; 2] {
+    let mid = [0.5 * (edge[0][0] + edge[1][0]), 0.5 * (edge[0][1] + edge[1][1])];
+    let project = |p: Point2, a: Point2, b: Point2| {
+        let d = [b[0] - a[0], b[1] - a[1]];
+        let len2 = (d[0] * d[0] + d[1] * d[1]).max(1e-12);
+        let t = (((p[0] - a[0]) * d[0] + (p[1] - a[1]) * d[1]) / len2).clamp(0.0, 1.0);
+        [a[0] + t * d[0], a[1] + t * d[1]]
+    };
+    let side = ring.windows(2).min_by(|x, y| {
+        let (px, py) = (project(mid, x[0], x[1]), project(mid, y[0], y[1]));
+        (px[0] - mid[0])
+            .hypot(px[1] - mid[1])
+            .total_cmp(&(py[0] - mid[0]).hypot(py[1] - mid[1]))
+    });
+    match side {
+        Some(w) => [project(edge[0], w[0], w[1]), project(edge[1], w[0], w[1])],
+        None => edge,
+    }
 }
 
 /// The operator's stairs as plan features; stairs naming a level the cloud lacks are warned.
@@ -313,4 +391,71 @@ pub fn operator_stairs(operator: &OperatorInput, levels: &[i32], warnings: &mut 
         });
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::levels::LevelSpan;
+    use pointcloud::Point;
+
+    /// A straight flight of 15 risers of 0.2 m and treads of 0.28 m from y = 2 (floor 0) to the
+    /// next floor at 3 m, 1.2 m wide, sampled every 2 cm with the points a level's grid gets (those
+    /// more than 0.15 m inside floor and ceiling), beside a desk top that is flat.
+    #[test]
+    fn a_straight_flight_gives_its_edges_and_a_desk_is_no_stairs() {
+        let span = LevelSpan {
+            floor: 0.0,
+            ceiling: 2.7,
+            ceiling_found: true,
+        };
+        let mut grid = LevelGrid::new(span, [0.0, 0.0], [8.0, 8.0], 0.1);
+        let mut add = |x: f64, y: f64, z: f64| {
+            if z > 0.15 && z < 2.55 {
+                grid.add(&Point::new(x, y, z));
+            }
+        };
+        let (rise, run, foot) = (0.2, 0.28, 2.0);
+        for k in 0..15 {
+            let (y0, z) = (foot + k as f64 * run, rise * (k + 1) as f64);
+            for xi in 0..=60 {
+                let x = 1.0 + xi as f64 * 0.02;
+                for yi in 0..14 {
+                    add(x, y0 + yi as f64 * 0.02, z); // tread
+                }
+                for zi in 0..10 {
+                    add(x, y0, z - rise + zi as f64 * 0.02); // riser
+                }
+            }
+        }
+        for xi in 0..80 {
+            for yi in 0..40 {
+                add(5.0 + xi as f64 * 0.02, 3.0 + yi as f64 * 0.02, 0.75); // desk top
+            }
+        }
+        let found = detect(&grid, 3.0);
+        assert_eq!(found.len(), 1, "{found:?}");
+        let s = &found[0];
+        let mid = |e: &[Point2; 2]| [0.5 * (e[0][0] + e[1][0]), 0.5 * (e[0][1] + e[1][1])];
+        let (b, t) = (mid(&s.bottom_edge), mid(&s.top_edge));
+        // Bottom edge at the first riser, top edge where the top tread (at the next floor) ends,
+        // each within a tread's run (the office scan: within 0.13 m and 0.25 m).
+        assert!(
+            (b[1] - foot).abs() < 0.25 && (b[0] - 1.6).abs() < 0.15,
+            "bottom edge {:?}",
+            s.bottom_edge
+        );
+        let top = foot + 15.0 * run;
+        assert!(
+            (t[1] - top).abs() < 0.25 && (t[0] - 1.6).abs() < 0.15,
+            "top edge {:?}",
+            s.top_edge
+        );
+        let xs: Vec<f64> = s.polygon.iter().map(|p| p[0]).collect();
+        let (x0, x1) = (
+            xs.iter().cloned().fold(f64::MAX, f64::min),
+            xs.iter().cloned().fold(f64::MIN, f64::max),
+        );
+        assert!((x0 - 1.0).abs() < 0.1 && (x1 - 2.2).abs() < 0.1, "polygon x {x0}..{x1}");
+    }
 }

@@ -2,12 +2,19 @@
 //! walls left out, 70 % of the offices scanned, cupboards and desks, 1.5 cm noise. Measured
 //! against the building's own plan.
 
+use floorplan::{FeatureKind, FloorPlan, Point2};
 use pointcloud::{Point, VecSource};
-use reconstruct::{Config, OperatorInput, quality, reconstruct};
+use reconstruct::{Config, OperatorInput, Reconstruction, quality, reconstruct};
 use sim::scan::{Scan, ScanConfig};
+use std::sync::OnceLock;
 
-#[test]
-fn office_scan_meets_the_targets() {
+/// The building, its scan and the reconstruction, computed once for all tests here.
+fn office() -> &'static (FloorPlan, Scan, Reconstruction) {
+    static ONCE: OnceLock<(FloorPlan, Scan, Reconstruction)> = OnceLock::new();
+    ONCE.get_or_init(reconstruct_office)
+}
+
+fn reconstruct_office() -> (FloorPlan, Scan, Reconstruction) {
     let plan = sim::building::office();
     let scan = Scan::new(
         &plan,
@@ -31,6 +38,13 @@ fn office_scan_meets_the_targets() {
         ..Config::default()
     };
     let rec = reconstruct(&mut src, &cfg, &OperatorInput::default(), &mut |_, _| {}).unwrap();
+    (plan, scan, rec)
+}
+
+#[test]
+fn office_scan_meets_the_targets() {
+    let (plan, scan, rec) = office();
+    let plan = plan.clone();
     eprintln!("levels {:?}", rec.levels.iter().map(|l| l.span).collect::<Vec<_>>());
     eprintln!("warnings {:?}", rec.warnings);
     assert_eq!(rec.levels.len(), 6, "six levels, basement to level 4");
@@ -120,4 +134,126 @@ fn print_missed_and_false_doors(rec: &floorplan::FloorPlan, reference: &floorpla
             eprintln!("false door level {level} at ({:.2}, {:.2})", p[0], p[1]);
         }
     }
+}
+
+/// from_level, to_level, polygon, bottom edge, top edge.
+type StairsRecord = (i32, i32, Vec<Point2>, [Point2; 2], [Point2; 2]);
+
+fn stairs_of(plan: &FloorPlan) -> Vec<StairsRecord> {
+    plan.features
+        .iter()
+        .filter_map(|f| match &f.kind {
+            FeatureKind::Stairs {
+                polygon,
+                from_level,
+                to_level,
+                bottom_edge,
+                top_edge,
+            } => Some((*from_level, *to_level, polygon.clone(), *bottom_edge, *top_edge)),
+            _ => None,
+        })
+        .collect()
+}
+
+fn mean(points: &[Point2]) -> Point2 {
+    let pts = &points[..points.len() - usize::from(points.len() > 1 && points.first() == points.last())];
+    let n = pts.len() as f64;
+    let s = pts.iter().fold([0.0; 2], |a, p| [a[0] + p[0], a[1] + p[1]]);
+    [s[0] / n, s[1] / n]
+}
+
+fn dist(a: Point2, b: Point2) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
+/// Both dog-leg staircases between every pair of levels, from the treads alone: the polygon's
+/// centre and the midpoints of the bottom and top edges within 0.3 m of the building's.
+#[test]
+fn both_staircases_are_found_between_every_pair_of_levels() {
+    let (plan, _, rec) = office();
+    let reference = stairs_of(plan);
+    let found = stairs_of(&rec.plan);
+    assert_eq!(reference.len(), 10, "two staircases, five flights of levels");
+    for (from, to, polygon, bottom, top) in &reference {
+        let candidates: Vec<_> = found.iter().filter(|s| s.0 == *from && s.1 == *to).collect();
+        assert_eq!(candidates.len(), 2, "level {from} -> {to}: {candidates:?}");
+        let best = candidates
+            .iter()
+            .min_by(|a, b| dist(mean(&a.2), mean(polygon)).total_cmp(&dist(mean(&b.2), mean(polygon))))
+            .unwrap();
+        let errors = [
+            dist(mean(&best.2), mean(polygon)),
+            dist(mean(&best.3), mean(bottom)),
+            dist(mean(&best.4), mean(top)),
+        ];
+        eprintln!(
+            "stairs {from} -> {to} at ({:.1}, {:.1}): centre {:.2} m, bottom edge {:.2} m, top edge {:.2} m off",
+            mean(polygon)[0],
+            mean(polygon)[1],
+            errors[0],
+            errors[1],
+            errors[2]
+        );
+        assert!(
+            errors.iter().all(|&e| e <= 0.3),
+            "stairs {from} -> {to}: errors {errors:?}: {best:?}"
+        );
+    }
+}
+
+/// Scanned offices come out as rooms: a reconstructed room whose centre lies in the office and
+/// whose area is within 10 % of it.
+#[test]
+fn scanned_offices_are_rooms() {
+    let (plan, scan, rec) = office();
+    let rooms: Vec<(i32, Vec<Point2>)> = rec
+        .plan
+        .features
+        .iter()
+        .filter_map(|f| match &f.kind {
+            FeatureKind::Room { polygon, .. } => Some((f.level, polygon.clone())),
+            _ => None,
+        })
+        .collect();
+    let (mut offices, mut found) = (0, 0);
+    for f in &plan.features {
+        let (FeatureKind::Room { polygon, name, .. }, Some(id)) = (&f.kind, &f.id) else {
+            continue;
+        };
+        if name.as_deref() != Some("Office") || !scan.scanned_rooms.contains(id) {
+            continue;
+        }
+        offices += 1;
+        let (lo, hi) = bounds(polygon);
+        let matched = rooms.iter().any(|(level, r)| {
+            let c = mean(r);
+            *level == f.level
+                && (lo[0]..=hi[0]).contains(&c[0])
+                && (lo[1]..=hi[1]).contains(&c[1])
+                && (area(r) / area(polygon) - 1.0).abs() <= 0.1
+        });
+        found += usize::from(matched);
+    }
+    eprintln!(
+        "rooms: {} written, {found} of {offices} scanned offices matched",
+        rooms.len()
+    );
+    assert!(offices > 50);
+    // Measured 37 of 85: the other offices merge with a neighbour whose partition was not found
+    // whole, or leak through a gap into a region that is not a rectangle (docs/reconstruction.md).
+    assert!(found as f64 >= 0.4 * offices as f64, "{found} of {offices}");
+}
+
+fn bounds(ring: &[Point2]) -> (Point2, Point2) {
+    let lo = ring.iter().fold([f64::MAX; 2], |m, p| [m[0].min(p[0]), m[1].min(p[1])]);
+    let hi = ring.iter().fold([f64::MIN; 2], |m, p| [m[0].max(p[0]), m[1].max(p[1])]);
+    (lo, hi)
+}
+
+fn area(ring: &[Point2]) -> f64 {
+    0.5 * ring
+        .windows(2)
+        .map(|w| w[0][0] * w[1][1] - w[1][0] * w[0][1])
+        .sum::<f64>()
+        .abs()
 }

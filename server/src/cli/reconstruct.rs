@@ -78,12 +78,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         std::fs::write(&png, reconstruct::render::level_png(level, 1200)?)
             .with_context(|| format!("writing {}", png.display()))?;
         println!(
-            "level {}: floor {:.2} m, ceiling {:.2} m, {} walls, {} doors -> {}",
+            "level {}: floor {:.2} m, ceiling {:.2} m, {} walls, {} doors, {} stairs up -> {}",
             level.level,
             level.span.floor,
             level.span.ceiling,
             level.walls.len(),
             level.doors.len(),
+            level.stairs.len(),
             png.display()
         );
         for w in &level.walls {
