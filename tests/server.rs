@@ -996,38 +996,99 @@ async fn stored_tokens_are_hashed_and_their_roles_allow_and_refuse() {
     let (_, operator) = stored_token(&server, json!({"name": "ops", "role": "operator"})).await;
 
     // The field unit posts for its own responder in its own incident only, and reads nothing.
-    assert_eq!(server.post(&messages_path(incident, "r2"), &field, m.clone()).await.0, 200);
-    assert_eq!(server.post(&messages_path(incident, "r1"), &field, m.clone()).await.0, 403);
+    assert_eq!(
+        server.post(&messages_path(incident, "r2"), &field, m.clone()).await.0,
+        200
+    );
+    assert_eq!(
+        server.post(&messages_path(incident, "r1"), &field, m.clone()).await.0,
+        403
+    );
     assert_eq!(server.post(&messages_path(other, "r2"), &field, m.clone()).await.0, 403);
-    assert_eq!(server.get(&format!("/api/v1/incidents/{incident}/positions"), &field).await.0, 403);
+    assert_eq!(
+        server
+            .get(&format!("/api/v1/incidents/{incident}/positions"), &field)
+            .await
+            .0,
+        403
+    );
     // The commander reads its incident, not the other one; it creates nothing.
-    assert_eq!(server.get(&format!("/api/v1/incidents/{incident}/positions"), &commander).await.0, 200);
-    let (status, refused) = server.get(&format!("/api/v1/incidents/{other}/positions"), &commander).await;
+    assert_eq!(
+        server
+            .get(&format!("/api/v1/incidents/{incident}/positions"), &commander)
+            .await
+            .0,
+        200
+    );
+    let (status, refused) = server
+        .get(&format!("/api/v1/incidents/{other}/positions"), &commander)
+        .await;
     assert_eq!(status, 403, "{refused}");
-    assert!(refused["message"].as_str().unwrap().contains("reads only incident"), "{refused}");
-    assert_eq!(server.post("/api/v1/tokens", &commander, json!({"name": "x", "role": "admin"})).await.0, 403);
+    assert!(
+        refused["message"].as_str().unwrap().contains("reads only incident"),
+        "{refused}"
+    );
+    assert_eq!(
+        server
+            .post("/api/v1/tokens", &commander, json!({"name": "x", "role": "admin"}))
+            .await
+            .0,
+        403
+    );
+    let (_, listed) = server.get("/api/v1/incidents", &commander).await;
+    assert_eq!(listed.as_array().map(|a| a.len()), Some(1), "{listed}");
+    assert_eq!(listed[0]["id"].as_i64(), Some(incident));
     // The operator creates incidents but manages no tokens.
     let body = json!({"name": "x", "start": {"x": 0, "y": 0, "z": 0}});
     assert_eq!(server.post("/api/v1/incidents", &operator, body).await.0, 201);
     assert_eq!(server.get("/api/v1/tokens", &operator).await.0, 403);
-    assert_eq!(server.post("/api/v1/tokens", &operator, json!({"name": "y", "role": "admin"})).await.0, 403);
+    assert_eq!(
+        server
+            .post("/api/v1/tokens", &operator, json!({"name": "y", "role": "admin"}))
+            .await
+            .0,
+        403
+    );
 
     // Bad input names the field; names are unique across config and database.
-    let (status, bad) = server.post("/api/v1/tokens", ADMIN, json!({"name": "z", "role": "chief"})).await;
+    let (status, bad) = server
+        .post("/api/v1/tokens", ADMIN, json!({"name": "z", "role": "chief"}))
+        .await;
     assert_eq!(status, 400);
     assert!(bad["message"].as_str().unwrap().contains("`role`"), "{bad}");
     let (status, bad) = server
-        .post("/api/v1/tokens", ADMIN, json!({"name": "z", "role": "operator", "responder": "r1"}))
+        .post(
+            "/api/v1/tokens",
+            ADMIN,
+            json!({"name": "z", "role": "operator", "responder": "r1"}),
+        )
         .await;
     assert_eq!(status, 400);
     assert!(bad["message"].as_str().unwrap().contains("`responder`"), "{bad}");
-    assert_eq!(server.post("/api/v1/tokens", ADMIN, json!({"name": "ops", "role": "admin"})).await.0, 409);
-    assert_eq!(server.post("/api/v1/tokens", ADMIN, json!({"name": "commander", "role": "admin"})).await.0, 409);
+    assert_eq!(
+        server
+            .post("/api/v1/tokens", ADMIN, json!({"name": "ops", "role": "admin"}))
+            .await
+            .0,
+        409
+    );
+    assert_eq!(
+        server
+            .post("/api/v1/tokens", ADMIN, json!({"name": "commander", "role": "admin"}))
+            .await
+            .0,
+        409
+    );
 
     // The list names every token, config and stored, and holds no secret.
     let (status, list) = server.get("/api/v1/tokens", ADMIN).await;
     assert_eq!(status, 200);
-    let names: Vec<&str> = list.as_array().unwrap().iter().map(|t| t["name"].as_str().unwrap()).collect();
+    let names: Vec<&str> = list
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t["name"].as_str().unwrap())
+        .collect();
     for name in ["admin", "operator", "commander", "field-r1", "unit-r2", "cmd-1", "ops"] {
         assert!(names.contains(&name), "{name} missing from {list}");
     }
@@ -1047,18 +1108,32 @@ async fn stored_tokens_are_hashed_and_their_roles_allow_and_refuse() {
 
     // Revoked: refused from the next request on, and after a restart; the others survive it.
     let (status, revoked) = server
-        .call(reqwest::Method::DELETE, &format!("/api/v1/tokens/{field_id}"), Some(ADMIN), None)
+        .call(
+            reqwest::Method::DELETE,
+            &format!("/api/v1/tokens/{field_id}"),
+            Some(ADMIN),
+            None,
+        )
         .await;
     assert_eq!(status, 200, "{revoked}");
-    assert_eq!(server.post(&messages_path(incident, "r2"), &field, m.clone()).await.0, 401);
     assert_eq!(
-        server.call(reqwest::Method::DELETE, "/api/v1/tokens/999", Some(ADMIN), None).await.0,
+        server.post(&messages_path(incident, "r2"), &field, m.clone()).await.0,
+        401
+    );
+    assert_eq!(
+        server
+            .call(reqwest::Method::DELETE, "/api/v1/tokens/999", Some(ADMIN), None)
+            .await
+            .0,
         404
     );
     let restarted = Server::start_in(server.kill9(), "");
     assert_eq!(restarted.post(&messages_path(incident, "r2"), &field, m).await.0, 401);
     assert_eq!(
-        restarted.get(&format!("/api/v1/incidents/{incident}/positions"), &commander).await.0,
+        restarted
+            .get(&format!("/api/v1/incidents/{incident}/positions"), &commander)
+            .await
+            .0,
         200
     );
 }
@@ -1088,7 +1163,11 @@ async fn a_first_admin_token_is_printed_once_when_none_is_configured() {
         let mut stdout = BufReader::new(child.stdout.take().expect("stdout"));
         let mut line = String::new();
         stdout.read_line(&mut line).expect("address line");
-        let base = line.trim().strip_prefix("lantern listening on ").expect("address").to_string();
+        let base = line
+            .trim()
+            .strip_prefix("lantern listening on ")
+            .expect("address")
+            .to_string();
         (child, stdout, base)
     };
     let (mut child, mut stdout, base) = start();
@@ -1120,7 +1199,12 @@ async fn a_first_admin_token_is_printed_once_when_none_is_configured() {
         .expect("list");
     assert_eq!(listed.status().as_u16(), 200);
     let list: Value = listed.json().await.expect("json");
-    let admins = list.as_array().unwrap().iter().filter(|t| t["name"] == "first-admin").count();
+    let admins = list
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|t| t["name"] == "first-admin")
+        .count();
     assert_eq!(admins, 1, "{list}");
     assert_eq!(list.as_array().unwrap().len(), 2, "{list}");
     child.kill().expect("kill");
@@ -1130,30 +1214,47 @@ async fn a_first_admin_token_is_printed_once_when_none_is_configured() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_point_cloud_without_a_plan_is_reconstructed_into_a_building_with_a_prior() {
     let server = Server::start("");
-    // A simulated scan (seeded) of the small hall: 12 x 6 m, one wall at x = 8 with a door.
-    let plan = floorplan::FloorPlan::from_geojson_str(&small_plan()).expect("plan");
-    let scan = sim::scan::Scan::new(
-        &plan,
-        sim::scan::ScanConfig {
-            points: 150_000,
-            seed: 5,
-            noise_m: 0.01,
-            room_coverage: 1.0,
-            clutter: false,
-        },
-    );
-    let mut ply = sim::scan::ply_header(scan.len()).into_bytes();
-    for p in scan.points() {
-        ply.extend_from_slice(&p.ply_record());
+    // A synthetic scan (seeded) of the small hall: floor and ceiling of 12 x 6 m, 2.7 m high,
+    // the outline walls, and the wall at x = 8 m with a door (y 2.5-3.5, 2 m high), 1 cm noise.
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+    let mut xyz = String::new();
+    let mut point = |x: f64, y: f64, z: f64, rng: &mut rand::rngs::StdRng| {
+        let mut n = || rng.random_range(-0.01..0.01);
+        xyz.push_str(&format!("{:.3} {:.3} {:.3}\n", x + n(), y + n(), z + n()));
+    };
+    for _ in 0..40_000 {
+        let (x, y) = (rng.random_range(0.0..12.0), rng.random_range(0.0..6.0));
+        point(x, y, 0.0, &mut rng);
+        let (x, y) = (rng.random_range(0.0..12.0), rng.random_range(0.0..6.0));
+        point(x, y, 2.7, &mut rng);
+    }
+    for _ in 0..60_000 {
+        let (z, s) = (rng.random_range(0.0..2.7), rng.random_range(0.0..36.0));
+        let (x, y) = match s {
+            s if s < 12.0 => (s, 0.0),
+            s if s < 24.0 => (s - 12.0, 6.0),
+            s if s < 30.0 => (0.0, s - 24.0),
+            s => (12.0, s - 30.0),
+        };
+        point(x, y, z, &mut rng);
+    }
+    let mut middle = 0;
+    while middle < 15_000 {
+        let (y, z) = (rng.random_range(0.0..6.0), rng.random_range(0.0..2.7));
+        if !(2.5..3.5).contains(&y) || z >= 2.0 {
+            point(8.0, y, z, &mut rng);
+            middle += 1;
+        }
     }
     let response = server
         .http
         .put(format!(
-            "{}/api/v1/buildings/scanned-hall/pointcloud?format=ply&name=Scanned%20Hall",
+            "{}/api/v1/buildings/scanned-hall/pointcloud?format=xyz&name=Scanned%20Hall",
             server.base
         ))
         .bearer_auth(OPERATOR)
-        .body(ply)
+        .body(xyz)
         .send()
         .await
         .expect("upload");
@@ -1163,9 +1264,16 @@ async fn a_point_cloud_without_a_plan_is_reconstructed_into_a_building_with_a_pr
     let job = wait_job(&server, reply["job"].as_i64().expect("job")).await;
     assert_eq!(job["state"], "done", "{job}");
     assert_eq!(job["progress"].as_f64(), Some(1.0), "{job}");
-    assert_eq!(job["result"]["points"].as_u64(), Some(150_000), "{job}");
+    assert_eq!(job["result"]["points"].as_u64(), Some(155_000), "{job}");
     assert_eq!(job["result"]["levels"].as_u64(), Some(1), "{job}");
-    assert!(job["result"]["walls"].as_u64().unwrap() >= 5, "outline and the middle wall: {job}");
+    assert!(
+        job["result"]["walls"].as_u64().unwrap() >= 5,
+        "outline and the middle wall: {job}"
+    );
+    assert!(
+        job["result"]["doors"].as_u64().unwrap() >= 1,
+        "the door in the middle wall: {job}"
+    );
     // The building exists with the reconstructed plan, its prior and its octree.
     let (status, building) = server.get("/api/v1/buildings/scanned-hall", COMMANDER).await;
     assert_eq!(status, 200, "{building}");
@@ -1183,9 +1291,15 @@ async fn a_point_cloud_without_a_plan_is_reconstructed_into_a_building_with_a_pr
         _ => false,
     });
     assert!(middle, "no wall near x = 8 m in {text}");
-    let (status, hexagons) = server.get("/api/v1/buildings/scanned-hall/prior/hexagons", COMMANDER).await;
+    let (status, hexagons) = server
+        .get("/api/v1/buildings/scanned-hall/prior/hexagons", COMMANDER)
+        .await;
     assert_eq!(status, 200);
-    assert!(hexagons["hexagons"].as_array().unwrap().len() > 50, "{}", hexagons["hexagons"].as_array().unwrap().len());
+    assert!(
+        hexagons["hexagons"].as_array().unwrap().len() > 50,
+        "{}",
+        hexagons["hexagons"].as_array().unwrap().len()
+    );
     // A bad axis is refused, naming the query field.
     let (status, value) = server
         .call(

@@ -195,9 +195,10 @@ impl Tokens {
     /// the config, creates one and returns it (its only appearance in clear).
     pub async fn load(&self, pool: &sqlx::SqlitePool) -> anyhow::Result<Option<String>> {
         use sqlx::Row;
-        let rows = sqlx::query("SELECT id, name, role, sha256, responder, incident FROM tokens WHERE revoked_at IS NULL")
-            .fetch_all(pool)
-            .await?;
+        let rows =
+            sqlx::query("SELECT id, name, role, sha256, responder, incident FROM tokens WHERE revoked_at IS NULL")
+                .fetch_all(pool)
+                .await?;
         for row in &rows {
             let role: String = row.get("role");
             let bytes: Vec<u8> = row.get("sha256");

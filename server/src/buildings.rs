@@ -305,12 +305,11 @@ pub async fn upload_pointcloud(
     }
     let scale = pointcloud::ReadOptions::scale_of_unit(q.units.as_deref().unwrap_or("m"))
         .map_err(|e| ApiError::bad_request(format!("query `units`: {e}")))?;
-    let up = q
-        .up
-        .as_deref()
-        .unwrap_or("z")
-        .parse::<pointcloud::UpAxis>()
-        .map_err(|e| ApiError::bad_request(format!("query `up`: {e}")))?;
+    let up =
+        q.up.as_deref()
+            .unwrap_or("z")
+            .parse::<pointcloud::UpAxis>()
+            .map_err(|e| ApiError::bad_request(format!("query `up`: {e}")))?;
     let reading = crate::pointcloud::Reading {
         format: format.clone(),
         scale,
@@ -330,10 +329,14 @@ pub async fn upload_pointcloud(
             .create("pointcloud", "waiting to reconstruct the building from its point cloud")
             .await?;
         let name = q.name.clone().unwrap_or_else(|| id.clone());
-        let work = crate::pointcloud::process_new_building(app.clone(), id.clone(), name, path, reading, potree_dir, job);
+        let work =
+            crate::pointcloud::process_new_building(app.clone(), id.clone(), name, path, reading, potree_dir, job);
         let start = "point cloud -> octree, reconstructed plan, prior";
         tokio::spawn(run_job(app.clone(), job, start, work));
-        return Ok((StatusCode::ACCEPTED, Json(json!({"job": job, "bytes": bytes, "reconstruct": true}))));
+        return Ok((
+            StatusCode::ACCEPTED,
+            Json(json!({"job": job, "bytes": bytes, "reconstruct": true})),
+        ));
     }
     sqlx::query(
         "INSERT OR REPLACE INTO assets (building, name, path, bytes, created_at) VALUES (?, 'upload', ?, ?, ?)",
@@ -350,7 +353,10 @@ pub async fn upload_pointcloud(
         .await?;
     let work = crate::pointcloud::process(app.clone(), id.clone(), path, reading, potree_dir, job);
     tokio::spawn(run_job(app.clone(), job, "processing the point cloud", work));
-    Ok((StatusCode::ACCEPTED, Json(json!({"job": job, "bytes": bytes, "reconstruct": false}))))
+    Ok((
+        StatusCode::ACCEPTED,
+        Json(json!({"job": job, "bytes": bytes, "reconstruct": false})),
+    ))
 }
 
 /// Writes the body to a temporary file chunk by chunk (never all in memory), then renames it.

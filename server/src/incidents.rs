@@ -123,7 +123,9 @@ pub async fn list(State(app): State<Arc<AppState>>, caller: Caller) -> ApiResult
     let rows = sqlx::query("SELECT * FROM incidents ORDER BY id")
         .fetch_all(&app.pool)
         .await?;
-    Ok(Json(rows.iter().map(incident_json).collect()))
+    // A commander bound to one incident sees only that one.
+    let visible = |r: &&sqlx::sqlite::SqliteRow| caller.require_reader_of(r.get("id")).is_ok();
+    Ok(Json(rows.iter().filter(visible).map(incident_json).collect()))
 }
 
 #[utoipa::path(get, path = "/api/v1/incidents/{incident}", tag = "incidents", params(("incident" = i64, Path)),

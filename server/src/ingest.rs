@@ -3,8 +3,9 @@
 //!
 //! Steps: check the token may post for this responder; parse and validate every message (the
 //! engine's field rules, naming the message and the field); commit the new ones to SQLite in one
-//! transaction (the primary key makes a repeated seq a duplicate, not an error); only then hand
-//! them, in seq order, to the responder's tracker and answer 200.
+//! transaction (the primary key makes a repeated seq a duplicate, not an error; posts arriving
+//! together share one transaction, `crate::commit`); only then hand them, in seq order, to the
+//! responder's tracker and answer 200.
 
 use std::sync::Arc;
 
@@ -70,11 +71,12 @@ pub async fn post_messages(
     let lock = app.ingest_lock(incident, &responder);
     let _held = lock.lock().await;
     let received_at = now_ms();
-    let (mut accepted, last_seq) = store(&app.pool, incident, &responder, &messages, received_at).await?;
+    let total = messages.len();
+    let (mut accepted, last_seq) = app.committer.store(incident, &responder, messages, received_at).await?;
     accepted.sort_by_key(|m| m.message.seq);
     let reply = IngestReply {
         accepted: accepted.len(),
-        duplicates: messages.len() - accepted.len(),
+        duplicates: total - accepted.len(),
         last_seq,
     };
     metrics::counter!("lantern_messages_total").increment(accepted.len() as u64);
@@ -144,16 +146,15 @@ pub fn validate(m: &NavShoeMessage) -> Result<(), InputError> {
     Ok(())
 }
 
-/// Inserts the messages; returns those that were new (a stored seq is ignored) and the highest
-/// seq stored for the responder.
-async fn store(
-    pool: &sqlx::SqlitePool,
+/// Inserts the messages in the caller's transaction (`crate::commit` commits it); returns those
+/// that were new (a stored seq is ignored) and the highest seq stored for the responder.
+pub async fn insert(
+    tx: &mut sqlx::SqliteConnection,
     incident: i64,
     responder: &str,
     messages: &[NavShoeMessage],
     received_at: i64,
-) -> ApiResult<(Vec<StoredMessage>, Option<u64>)> {
-    let mut tx = pool.begin().await?;
+) -> sqlx::Result<(Vec<StoredMessage>, Option<u64>)> {
     let mut new_seqs = std::collections::HashSet::new();
     // 10 values per row; SQLite allows 32766 bound values per statement.
     for chunk in messages.chunks(1000) {
@@ -184,7 +185,6 @@ async fn store(
         .await?
         .get::<Option<i64>, _>(0)
         .map(|s| s as u64);
-    tx.commit().await?;
     // A seq repeated inside one batch is stored once and fused once.
     let mut accepted: Vec<StoredMessage> = Vec::with_capacity(new_seqs.len());
     for m in messages {

@@ -6,7 +6,8 @@
 //! - [`db`]: the SQLite pool and the migrations in `migrations/`.
 //! - [`auth`]: bearer tokens -> roles (field, commander, operator, admin), per-token rate limits.
 //! - [`error`]: JSON problem-details bodies `{"error","message",...}` naming what is wrong.
-//! - [`ingest`]: POST messages (one or a batch): validated, committed, then queued to the tracker.
+//! - [`ingest`]: POST messages (one or a batch): validated, committed, then queued to the tracker;
+//!   [`commit`]: the group commit that shares one transaction among the posts arriving together.
 //! - [`tracker`]: one filter thread per responder, bounded queues, the batched estimate writer.
 //! - [`registry`]: incidents and responders as stored; trackers started with their priors, and
 //!   rebuilt at start by replaying stored messages.
@@ -25,6 +26,7 @@
 
 pub mod auth;
 pub mod buildings;
+pub mod commit;
 pub mod config;
 pub mod cot;
 pub mod db;
@@ -127,6 +129,7 @@ pub async fn serve(
     listener: TcpListener,
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> anyhow::Result<()> {
+    limit_malloc_arenas();
     let pool = db::open(&config.database).await?;
     // The estimate writer, fed by every tracker; bounded, so a slow disk slows the trackers.
     let (writer_tx, writer_rx) = mpsc::channel(8192);
@@ -176,6 +179,20 @@ pub async fn serve(
     pool.close().await;
     tracing::info!("stopped");
     Ok(())
+}
+
+/// glibc gives threads that allocate at once their own heap ("arena"), up to eight per core, and
+/// keeps each one's free memory: with ten responders the server held 1,070 MB resident against
+/// 831 MB with one heap per core (`docs/benchmarks.md`, "Server load"). Only
+/// `trackers.workers` filters run at a time, so one heap per core is enough.
+fn limit_malloc_arenas() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let arenas = i32::try_from(cores).unwrap_or(i32::MAX);
+        // SAFETY: mallopt only sets an allocator parameter; glibc takes it at any time.
+        let _ = unsafe { libc::mallopt(libc::M_ARENA_MAX, arenas) };
+    }
 }
 
 /// Resolves on Ctrl-C or SIGTERM.

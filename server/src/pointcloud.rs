@@ -10,6 +10,7 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
+use pointcloud::PointSource;
 use serde_json::{Value, json};
 
 use crate::db::now_ms;
@@ -57,7 +58,9 @@ async fn convert(
             ..Default::default()
         };
         potree::convert_source(&mut cloud, &out_dir, &potree_options, |p| {
-            progress_app.jobs.set_progress(job, span.0 + (span.1 - span.0) * p.fraction())
+            progress_app
+                .jobs
+                .set_progress(job, span.0 + (span.1 - span.0) * p.fraction())
         })
         .map_err(|e| format!("Potree conversion: {e}"))
     })
@@ -116,7 +119,16 @@ pub async fn process_new_building(
     out_dir: PathBuf,
     job: i64,
 ) -> Result<(String, Value), String> {
-    let summary = convert(&app, &building, upload.clone(), &reading, out_dir.clone(), job, (0.0, 0.4)).await?;
+    let summary = convert(
+        &app,
+        &building,
+        upload.clone(),
+        &reading,
+        out_dir.clone(),
+        job,
+        (0.0, 0.4),
+    )
+    .await?;
     let progress_app = app.clone();
     let (options, first_level, file) = (reading.options(), reading.first_level, upload.clone());
     let rec = tokio::task::spawn_blocking(move || {
@@ -169,7 +181,8 @@ pub async fn process_new_building(
     .await
     .map_err(|e| format!("recording the upload: {e}"))?;
     record_octree(&app, &building, &out_dir, &summary).await?;
-    let (_, prior) = crate::buildings::build_prior(app.clone(), building.clone(), plan.clone(), job, (0.8, 1.0)).await?;
+    let (_, prior) =
+        crate::buildings::build_prior(app.clone(), building.clone(), plan.clone(), job, (0.8, 1.0)).await?;
     Ok((
         format!(
             "{} points: octree of {} nodes; plan reconstructed ({} levels, {walls} walls, {doors} doors); prior built",

@@ -8,6 +8,7 @@ use metrics_exporter_prometheus::PrometheusHandle;
 use tokio::sync::mpsc;
 
 use crate::auth::Tokens;
+use crate::commit::Committer;
 use crate::config::Config;
 use crate::error::{ApiError, ApiResult};
 use crate::jobs::Jobs;
@@ -21,6 +22,8 @@ type IngestLocks = Mutex<HashMap<(i64, String), Arc<tokio::sync::Mutex<()>>>>;
 pub struct AppState {
     pub config: Config,
     pub pool: sqlx::SqlitePool,
+    /// Group commit of ingested messages.
+    pub committer: Committer,
     pub tokens: Tokens,
     pub hubs: Hubs,
     pub trackers: Trackers,
@@ -56,6 +59,7 @@ impl AppState {
             ingest_locks: Mutex::new(HashMap::new()),
             writer: Mutex::new(Some(writer)),
             ready: AtomicBool::new(false),
+            committer: Committer::start(pool.clone()),
             pool,
             config,
         })

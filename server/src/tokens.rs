@@ -31,10 +31,7 @@ struct NewToken {
 fn caller_of(new: NewToken) -> ApiResult<Caller> {
     let name_ok = !new.name.is_empty()
         && new.name.len() <= 64
-        && new
-            .name
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c));
+        && new.name.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c));
     if !name_ok {
         return Err(ApiError::bad_request(format!(
             "field `name` = `{}`: use 1-64 of [A-Za-z0-9._-]",
@@ -75,8 +72,7 @@ pub async fn create(
     body: axum::body::Bytes,
 ) -> ApiResult<(StatusCode, Json<Value>)> {
     caller.require_admin()?;
-    let new: NewToken =
-        serde_json::from_slice(&body).map_err(|e| ApiError::bad_request(format!("token: {e}")))?;
+    let new: NewToken = serde_json::from_slice(&body).map_err(|e| ApiError::bad_request(format!("token: {e}")))?;
     let token = caller_of(new)?;
     if app.tokens.is_configured_name(&token.name) {
         return Err(ApiError::conflict(format!(
@@ -117,9 +113,10 @@ pub async fn list(State(app): State<Arc<AppState>>, caller: Caller) -> ApiResult
                 "incident": c.incident, "source": "config", "created_at": null, "revoked_at": null})
         })
         .collect();
-    let rows = sqlx::query("SELECT id, name, role, responder, incident, created_at, revoked_at FROM tokens ORDER BY id")
-        .fetch_all(&app.pool)
-        .await?;
+    let rows =
+        sqlx::query("SELECT id, name, role, responder, incident, created_at, revoked_at FROM tokens ORDER BY id")
+            .fetch_all(&app.pool)
+            .await?;
     out.extend(rows.iter().map(|r| {
         json!({"id": r.get::<i64, _>("id"), "name": r.get::<String, _>("name"), "role": r.get::<String, _>("role"),
             "responder": r.get::<Option<String>, _>("responder"), "incident": r.get::<Option<i64>, _>("incident"),
@@ -132,19 +129,14 @@ pub async fn list(State(app): State<Arc<AppState>>, caller: Caller) -> ApiResult
 #[utoipa::path(delete, path = "/api/v1/tokens/{id}", tag = "tokens", params(("id" = i64, Path)),
     responses((status = 200, description = "`{\"id\",\"revoked_at\"}`; revoking twice keeps the first time"),
         (status = 403, description = "not an admin"), (status = 404, description = "no such stored token")))]
-pub async fn revoke(
-    State(app): State<Arc<AppState>>,
-    caller: Caller,
-    Path(id): Path<i64>,
-) -> ApiResult<Json<Value>> {
+pub async fn revoke(State(app): State<Arc<AppState>>, caller: Caller, Path(id): Path<i64>) -> ApiResult<Json<Value>> {
     caller.require_admin()?;
-    let row = sqlx::query(
-        "UPDATE tokens SET revoked_at = COALESCE(revoked_at, ?) WHERE id = ? RETURNING name, revoked_at",
-    )
-    .bind(now_ms())
-    .bind(id)
-    .fetch_optional(&app.pool)
-    .await?;
+    let row =
+        sqlx::query("UPDATE tokens SET revoked_at = COALESCE(revoked_at, ?) WHERE id = ? RETURNING name, revoked_at")
+            .bind(now_ms())
+            .bind(id)
+            .fetch_optional(&app.pool)
+            .await?;
     let row = row.ok_or_else(|| {
         ApiError::not_found(format!(
             "no stored token {id} (config tokens are revoked by editing the config)"

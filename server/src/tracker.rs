@@ -144,7 +144,9 @@ impl Trackers {
         });
         let name = format!("tracker-{}-{}", s.incident, s.responder);
         let key = (s.incident, s.responder.clone());
-        let thread = std::thread::Builder::new().name(name).spawn(move || run(s, gate, commands))?;
+        let thread = std::thread::Builder::new()
+            .name(name)
+            .spawn(move || run(s, gate, commands))?;
         self.running.lock().expect("trackers lock").insert(key, tracker.clone());
         self.threads.lock().expect("trackers lock").push(thread);
         Ok(tracker)
@@ -249,9 +251,10 @@ pub async fn write_estimates(pool: sqlx::SqlitePool, mut rows: mpsc::Receiver<Es
         tokio::pin!(gathering);
         // Gather until the interval is over, the batch is full or every sender is gone.
         while batch.len() < 4096 {
+            let room = 4096 - batch.len();
             tokio::select! {
                 _ = &mut gathering => break,
-                n = rows.recv_many(&mut batch, 4096 - batch.len()) => if n == 0 { break },
+                n = rows.recv_many(&mut batch, room) => if n == 0 { break },
             }
         }
         if let Err(e) = insert_estimates(&pool, &batch).await {

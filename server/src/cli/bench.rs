@@ -9,6 +9,10 @@
 //! warm-up, for `--seconds`, the run counts posts, frames and misses, then reads the server's
 //! resident memory and CPU time from `/proc` and its tracker timings from `/metrics`.
 //!
+//! `--preload-minutes M` first posts each responder's first M minutes as catch-up batches and
+//! waits until they are fused, so that the measured updates are those of filters carrying the
+//! map of an incident under way (an update costs more as the map grows).
+//!
 //! `--sweep 25,50,100` runs each N in turn (a fresh server each) and names the largest N whose
 //! p99 met `--target-ms`; it stops at the first N that misses. `--sim-minutes 60` instead posts
 //! 60 simulated minutes per responder (the walk, then standing at its end) as fast as `--speed`
@@ -64,6 +68,10 @@ pub struct LoadArgs {
     /// Post this many simulated minutes per responder and report the memory after all are fused.
     #[arg(long)]
     sim_minutes: Option<f64>,
+    /// Before the measurement, each responder's first minutes of walk are posted as catch-up
+    /// batches and fused, so that the filters carry the map of an incident under way.
+    #[arg(long, default_value_t = 0.0)]
+    preload_minutes: f64,
     /// Seconds to wait, after the last post, for the frames still to come.
     #[arg(long, default_value_t = 30.0)]
     drain_seconds: f64,
@@ -112,10 +120,7 @@ fn load(args: LoadArgs) -> anyhow::Result<()> {
     } else {
         args.sweep.clone()
     };
-    anyhow::ensure!(
-        counts.iter().all(|&n| n > 0),
-        "responder counts must be > 0"
-    );
+    anyhow::ensure!(counts.iter().all(|&n| n > 0), "responder counts must be > 0");
     let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
     println!("{}", Report::header());
     let mut best = None;
@@ -290,7 +295,7 @@ impl ServerProcess {
         let mut child = Process::new(&binary)
             .args(["serve", "--config"])
             .arg(&config_path)
-            .env("RUST_LOG", "warn")
+            .env("RUST_LOG", "warn,lantern::live=info")
             .stdout(Stdio::piped())
             .stderr(log)
             .spawn()
@@ -298,11 +303,12 @@ impl ServerProcess {
         let stdout = child.stdout.take().context("server stdout")?;
         let mut line = String::new();
         BufReader::new(stdout).read_line(&mut line)?;
-        let base = line
-            .trim()
-            .strip_prefix("lantern listening on ")
-            .map(str::to_string);
-        let server = ServerProcess { child, dir, base: base.clone().unwrap_or_default() };
+        let base = line.trim().strip_prefix("lantern listening on ").map(str::to_string);
+        let server = ServerProcess {
+            child,
+            dir,
+            base: base.clone().unwrap_or_default(),
+        };
         match base {
             Some(_) => Ok(server),
             None => {
@@ -343,9 +349,7 @@ impl ServerProcess {
 impl Drop for ServerProcess {
     fn drop(&mut self) {
         // SIGTERM lets it drain; after 30 s it is killed.
-        let _ = Process::new("kill")
-            .args(["-TERM", &self.pid().to_string()])
-            .status();
+        let _ = Process::new("kill").args(["-TERM", &self.pid().to_string()]).status();
         let deadline = std::time::Instant::now() + Duration::from_secs(30);
         while std::time::Instant::now() < deadline {
             if let Ok(Some(_)) = self.child.try_wait() {
@@ -448,6 +452,24 @@ async fn one_run(args: &LoadArgs, n: usize) -> anyhow::Result<Report> {
         anyhow::ensure!(status == 201, "creating responder r{i}: {status} {reply}");
     }
 
+    // The units' messages, made before the clock starts (a second of CPU for a hundred walks).
+    let period = Duration::from_secs_f64(1.0 / args.speed);
+    let count = match args.sim_minutes {
+        Some(m) => (m * 60.0).ceil() as usize,
+        None => ((args.warmup + args.seconds) * args.speed).ceil() as usize + 1,
+    };
+    let preload = (args.preload_minutes * 60.0).round() as usize;
+    let mut messages: Vec<Vec<footslam::NavShoeMessage>> = (0..n)
+        .map(|i| unit_messages(&walks, i, args.seed, preload + count))
+        .collect();
+
+    // The preload's frames are not measured: the websocket opens after it.
+    if preload > 0 {
+        preload_walks(&http, &server.base, incident, &field, &commander, &messages, preload).await?;
+        for m in &mut messages {
+            m.drain(..preload);
+        }
+    }
     // The commander's websocket: the snapshot first.
     let url = format!(
         "{}/api/v1/incidents/{incident}/live?token={commander}",
@@ -460,37 +482,50 @@ async fn one_run(args: &LoadArgs, n: usize) -> anyhow::Result<Report> {
         "no snapshot on the websocket"
     );
 
-    let period = Duration::from_secs_f64(1.0 / args.speed);
-    let count = match args.sim_minutes {
-        Some(m) => (m * 60.0).ceil() as usize,
-        None => ((args.warmup + args.seconds) * args.speed).ceil() as usize + 1,
-    };
     let start = Instant::now() + Duration::from_millis(500);
     let measure_from = start + Duration::from_secs_f64(args.warmup);
     let post_until = measure_from + Duration::from_secs_f64(args.seconds);
     let in_flight: InFlight = Arc::default();
     let latencies = Arc::new(Mutex::new(Vec::new()));
     let counters = Arc::new(Mutex::new((0usize, 0usize))); // frames, resnapshots
+    let closed: Arc<Mutex<Option<String>>> = Arc::default();
 
     let reader = {
         let (in_flight, latencies, counters) = (in_flight.clone(), latencies.clone(), counters.clone());
+        let closed = closed.clone();
         tokio::spawn(async move {
-            while let Some(Ok(frame)) = ws.next().await {
+            loop {
+                let frame = match ws.next().await {
+                    Some(Ok(frame)) => frame,
+                    end => {
+                        *closed.lock().expect("closed") = Some(format!("{end:?}"));
+                        break;
+                    }
+                };
                 let Message::Text(text) = frame else { continue };
                 let arrived = Instant::now();
-                let Ok(v) = serde_json::from_str::<Value>(&text) else { continue };
+                let Ok(v) = serde_json::from_str::<Value>(&text) else {
+                    continue;
+                };
                 if v["type"] == "snapshot" {
                     counters.lock().expect("counters").1 += 1;
                     continue;
                 }
                 let r = &v["responder"];
-                let (Some(id), Some(seq)) = (r["id"].as_str(), r["seq"].as_u64()) else { continue };
-                let Some(i) = id.strip_prefix('r').and_then(|i| i.parse::<usize>().ok()) else { continue };
+                let (Some(id), Some(seq)) = (r["id"].as_str(), r["seq"].as_u64()) else {
+                    continue;
+                };
+                let Some(i) = id.strip_prefix('r').and_then(|i| i.parse::<usize>().ok()) else {
+                    continue;
+                };
                 counters.lock().expect("counters").0 += 1;
                 if let Some(sent) = in_flight.lock().expect("in flight").remove(&(i, seq))
                     && sent >= measure_from
                 {
-                    latencies.lock().expect("latencies").push((arrived - sent).as_secs_f64() * 1e3);
+                    latencies
+                        .lock()
+                        .expect("latencies")
+                        .push((arrived - sent).as_secs_f64() * 1e3);
                 }
             }
         })
@@ -501,20 +536,21 @@ async fn one_run(args: &LoadArgs, n: usize) -> anyhow::Result<Report> {
     let cpu_before = server.cpu_seconds();
     let load_before = load_average();
     let mut units = Vec::new();
-    for (i, secret) in field.iter().enumerate() {
+    for ((i, secret), messages) in field.iter().enumerate().zip(messages) {
         let phase = period.mul_f64(rng.random::<f64>());
         let unit = Unit {
             http: http.clone(),
-            url: format!(
-                "{}/api/v1/incidents/{incident}/responders/r{i}/messages",
-                server.base
-            ),
+            url: format!("{}/api/v1/incidents/{incident}/responders/r{i}/messages", server.base),
             token: secret.clone(),
             index: i,
-            messages: unit_messages(&walks, i, args.seed, count),
+            messages,
             in_flight: in_flight.clone(),
         };
-        let until = if args.sim_minutes.is_some() { None } else { Some(post_until) };
+        let until = if args.sim_minutes.is_some() {
+            None
+        } else {
+            Some(post_until)
+        };
         units.push(tokio::spawn(unit.post(start + phase, period, measure_from, until)));
     }
     let mut report = Report {
@@ -559,11 +595,82 @@ async fn one_run(args: &LoadArgs, n: usize) -> anyhow::Result<Report> {
     (report.update_ms, report.wait_ms) = tracker_timings(&http, &server.base).await;
     reader.abort();
     (report.frames, report.resnapshots) = *counters.lock().expect("counters");
+    if let Some(end) = closed.lock().expect("closed").take() {
+        eprintln!("the websocket closed during the run: {end}");
+    }
+    if report.missing > 0 {
+        let log = std::fs::read_to_string(server.dir.join("server.log")).unwrap_or_default();
+        let tail: Vec<&str> = log.lines().rev().take(20).collect();
+        eprintln!("{} frames missing; the server's log ends:", report.missing);
+        for line in tail.iter().rev() {
+            eprintln!("  {line}");
+        }
+    }
     report.latency_ms = std::mem::take(&mut *latencies.lock().expect("latencies"));
     report.latency_ms.sort_by(f64::total_cmp);
     report.rtt_ms.sort_by(f64::total_cmp);
     drop(server);
     Ok(report)
+}
+
+/// Posts the first `preload` messages of every unit as catch-up batches (all units at once) and
+/// waits, up to an hour, until every responder has fused them.
+async fn preload_walks(
+    http: &reqwest::Client,
+    base: &str,
+    incident: i64,
+    field: &[String],
+    commander: &str,
+    messages: &[Vec<footslam::NavShoeMessage>],
+    preload: usize,
+) -> anyhow::Result<()> {
+    let mut posts = Vec::new();
+    for (i, (secret, m)) in field.iter().zip(messages).enumerate() {
+        let (http, url, secret) = (
+            http.clone(),
+            format!("{base}/api/v1/incidents/{incident}/responders/r{i}/messages"),
+            secret.clone(),
+        );
+        let batches: Vec<String> = m[..preload]
+            .chunks(600)
+            .map(|c| serde_json::to_string(c).unwrap_or_default())
+            .collect();
+        posts.push(tokio::spawn(async move {
+            for body in batches {
+                let r = http
+                    .post(&url)
+                    .bearer_auth(&secret)
+                    .header("content-type", "application/json")
+                    .body(body)
+                    .send()
+                    .await?;
+                anyhow::ensure!(r.status().is_success(), "preloading {url}: {}", r.status());
+            }
+            Ok(())
+        }));
+    }
+    for p in posts {
+        p.await??;
+    }
+    let last = preload as u64 - 1;
+    let deadline = Instant::now() + Duration::from_secs(3600);
+    loop {
+        let states: Value = http
+            .get(format!("{base}/api/v1/incidents/{incident}/positions"))
+            .bearer_auth(commander)
+            .send()
+            .await?
+            .json()
+            .await?;
+        let behind = states.as_array().map_or(usize::MAX, |a| {
+            a.iter().filter(|s| s["seq"].as_u64() != Some(last)).count()
+        });
+        if behind == 0 {
+            return Ok(());
+        }
+        anyhow::ensure!(Instant::now() < deadline, "the preload was not fused within an hour");
+        tokio::time::sleep(Duration::from_millis(500)).await;
+    }
 }
 
 /// Mean filter update and gate wait, ms, from the server's Prometheus summaries.

@@ -53,9 +53,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         sim::walks::short_walk(&plan).map_err(|e| anyhow::anyhow!("{e}"))?,
         sim::walks::long_walk(&plan).map_err(|e| anyhow::anyhow!("{e}"))?,
     ];
-    println!(
-        "| prior | sharing | responder (walk) | RT mean / max m | non-RT mean / max m |\n|---|---|---|---|---|"
-    );
+    println!("| prior | sharing | responder (walk) | RT mean / max m | non-RT mean / max m |\n|---|---|---|---|---|");
     let priors: &[bool] = if args.no_plan_only { &[false] } else { &[false, true] };
     for &with_plan in priors {
         for sharing in [false, true] {
@@ -103,7 +101,8 @@ async fn condition(
         upload_office(&client).await?;
     }
     let s = &walks[0].start;
-    let mut body = json!({"name": "map sharing", "start": {"x": s.x, "y": s.y, "z": s.z, "heading": s.heading, "level": s.level}});
+    let mut body =
+        json!({"name": "map sharing", "start": {"x": s.x, "y": s.y, "z": s.z, "heading": s.heading, "level": s.level}});
     if with_plan {
         body["building"] = json!("office");
     }

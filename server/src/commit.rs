@@ -1,0 +1,96 @@
+//! Group commit of ingested messages: one transaction, and so one sync of the disk, for all the
+//! posts that arrive while the previous commit is being synced.
+//!
+//! With synchronous = FULL each commit waits for the disk; SQLite takes one writer at a time.
+//! Committed one by one, a hundred posts a second queue behind each other's syncs, and on a
+//! busy disk (a sync of 20-100 ms) the queue never empties. Here the posts waiting are taken
+//! together: the acknowledgement of each still follows the commit that holds its messages.
+
+use footslam::NavShoeMessage;
+use tokio::sync::{mpsc, oneshot};
+
+use crate::error::{ApiError, ApiResult};
+use crate::tracker::StoredMessage;
+
+/// The new messages of one post, and the highest seq stored for its responder.
+pub type Stored = (Vec<StoredMessage>, Option<u64>);
+
+struct Request {
+    incident: i64,
+    responder: String,
+    messages: Vec<NavShoeMessage>,
+    received_at: i64,
+    reply: oneshot::Sender<Result<Stored, String>>,
+}
+
+/// The handle the ingest handlers send their messages through.
+pub struct Committer {
+    requests: mpsc::Sender<Request>,
+}
+
+/// Most posts in one transaction (a bound on the time one commit holds the write lock).
+const GROUP: usize = 256;
+
+impl Committer {
+    /// Starts the committing task (from within the runtime).
+    pub fn start(pool: sqlx::SqlitePool) -> Committer {
+        let (requests, rx) = mpsc::channel(4 * GROUP);
+        tokio::spawn(run(pool, rx));
+        Committer { requests }
+    }
+
+    /// Stores the messages; returns once they are committed.
+    pub async fn store(
+        &self,
+        incident: i64,
+        responder: &str,
+        messages: Vec<NavShoeMessage>,
+        received_at: i64,
+    ) -> ApiResult<Stored> {
+        let (reply, answer) = oneshot::channel();
+        let request = Request {
+            incident,
+            responder: responder.to_string(),
+            messages,
+            received_at,
+            reply,
+        };
+        let stopped = || ApiError::unavailable("the message store has stopped".into());
+        self.requests.send(request).await.map_err(|_| stopped())?;
+        answer
+            .await
+            .map_err(|_| stopped())?
+            .map_err(|e| ApiError::internal(format!("storing the messages: {e}")))
+    }
+}
+
+async fn run(pool: sqlx::SqlitePool, mut rx: mpsc::Receiver<Request>) {
+    let mut group = Vec::with_capacity(GROUP);
+    while rx.recv_many(&mut group, GROUP).await > 0 {
+        metrics::histogram!("lantern_commit_group_posts").record(group.len() as f64);
+        match commit(&pool, &group).await {
+            Ok(results) => {
+                for (request, stored) in group.drain(..).zip(results) {
+                    let _ = request.reply.send(Ok(stored));
+                }
+            }
+            // Nothing of the group is stored: every poster gets the error (and retries).
+            Err(e) => {
+                tracing::error!(posts = group.len(), "committing messages: {e}");
+                for request in group.drain(..) {
+                    let _ = request.reply.send(Err(e.to_string()));
+                }
+            }
+        }
+    }
+}
+
+async fn commit(pool: &sqlx::SqlitePool, group: &[Request]) -> sqlx::Result<Vec<Stored>> {
+    let mut tx = pool.begin().await?;
+    let mut results = Vec::with_capacity(group.len());
+    for r in group {
+        results.push(crate::ingest::insert(&mut tx, r.incident, &r.responder, &r.messages, r.received_at).await?);
+    }
+    tx.commit().await?;
+    Ok(results)
+}
