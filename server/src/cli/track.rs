@@ -235,13 +235,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let s = slam.stats();
     eprintln!(
-        "{} messages: {} fused, {} duplicates ignored, {} rejected, {} gaps; {} resamplings",
+        "{} messages: {} fused, {} duplicates ignored, {} rejected, {} gaps; {} resamplings; filter memory {:.1} MB",
         messages.len(),
         s.fused,
         s.duplicates,
         s.rejected,
         s.gaps,
-        s.resamplings
+        s.resamplings,
+        slam.memory_bytes() as f64 / 1e6
     );
     if let Some(e) = last {
         eprintln!(
