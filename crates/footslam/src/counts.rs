@@ -427,17 +427,31 @@ impl TransitionCounts {
 
     /// Adds one crossing to face `face` of prism `id` (saturating).
     pub fn add(&mut self, store: &mut MapStore, id: PrismId, face: Face) {
+        self.add_returning_previous(store, id, face);
+    }
+
+    /// Adds one crossing to face `face` of prism `id` (saturating) and returns the prism's
+    /// counters as they were before: what the weight of the crossing is computed from.
+    pub fn add_returning_previous(&mut self, store: &mut MapStore, id: PrismId, face: Face) -> FaceCounts {
         let (key, slot) = locate(id);
+        let tile = self.own_tile(store, key);
+        let counts = &mut store.tiles[tile as usize].counts[slot];
+        let previous = *counts;
+        counts[face.index()] = counts[face.index()].saturating_add(1);
+        previous
+    }
+
+    /// The tile at `key`, made this map's own if it is not yet (and remembered as the recent one).
+    fn own_tile(&mut self, store: &mut MapStore, key: u64) -> u32 {
         let (recent_key, recent_tile) = self.recent;
-        let tile = if recent_key == key && recent_tile != NONE && store.tiles[recent_tile as usize].owner == self.owner
-        {
+        let owned = recent_key == key && recent_tile != NONE && store.tiles[recent_tile as usize].owner == self.owner;
+        let tile = if owned {
             recent_tile
         } else {
             self.writable_path(store, key)
         };
         self.recent = (key, tile);
-        let c = &mut store.tiles[tile as usize].counts[slot][face.index()];
-        *c = c.saturating_add(1);
+        tile
     }
 
     /// Makes every node from the root to the tile at `key` this map's own (copying shared ones,

@@ -20,7 +20,7 @@ use crate::counts::MapStore;
 use crate::estimate::{weighted_mean, weighted_radius};
 use crate::hexgrid::{Crossing, HexGrid, PrismId};
 use crate::message::NavShoeMessage;
-use crate::particle::{HEADING_SIGMA_SECONDS, MotionNoise, Particle, Step};
+use crate::particle::{HEADING_SIGMA_SECONDS, MotionNoise, Particle, Step, StepNoise};
 use crate::prior_map::PriorMap;
 use crate::transition::PriorAlpha;
 use crate::validate::{check_against, check_fields};
@@ -252,9 +252,10 @@ impl FootSlam {
         }
         let mut total = 0.0;
         let fold = self.fold();
+        let noise = StepNoise::new(&step, &self.noise);
         for p in self.particles.iter_mut() {
             let from = p.pos;
-            p.propagate(&step, &self.noise, &mut self.rng);
+            p.propagate(&step, &noise, &mut self.rng);
             let log_factor = p.cross(&self.grid, from, &self.alpha, fold, &mut self.crossings, &mut self.maps);
             p.weight *= log_factor.exp();
             p.log_likelihood += log_factor;

@@ -41,6 +41,30 @@ pub struct MotionNoise {
     pub step_per_sqrt_m: f64,
 }
 
+/// The noise of one step, the same for every particle (so computed once per message).
+#[derive(Clone, Copy, Debug)]
+pub struct StepNoise {
+    /// Standard deviation of the heading-offset change, radians.
+    pub heading: f64,
+    /// Standard deviation of the horizontal position noise on each axis, metres.
+    pub blur: f64,
+}
+
+impl StepNoise {
+    pub fn new(step: &Step, noise: &MotionNoise) -> StepNoise {
+        let dt = step.dt.max(0.0);
+        // The offset drifts with time and with every turn (gyro scale-factor error).
+        let turn = step.dheading.abs();
+        let heading = (noise.heading_per_sqrt_s.powi(2) * dt + (noise.turn * turn).powi(2)).sqrt();
+        // Position noise grows with the distance walked (a standing foot does not jitter across
+        // faces); across a gap it also grows with the time nobody heard from the unit.
+        let distance = step.dx.hypot(step.dy);
+        let gap = if dt > GAP_SECONDS { dt } else { 0.0 };
+        let blur = noise.step_per_sqrt_m * (distance + gap).sqrt();
+        StepNoise { heading, blur }
+    }
+}
+
 /// A particle is plain data: its map and history are handles into the filter's stores, so copying
 /// a particle shares them (see [`MapStore::share`] for making the copy's map writable).
 #[derive(Clone, Copy)]
@@ -65,22 +89,13 @@ fn normal<R: Rng>(rng: &mut R) -> f64 {
 
 impl Particle {
     /// Moves by one NavShoe step with this particle's errors and fresh noise.
-    pub fn propagate<R: Rng>(&mut self, step: &Step, noise: &MotionNoise, rng: &mut R) {
-        let dt = step.dt.max(0.0);
-        let turn = step.dheading.abs();
-        // The offset drifts with time and with every turn (gyro scale-factor error).
-        let sigma = (noise.heading_per_sqrt_s.powi(2) * dt + (noise.turn * turn).powi(2)).sqrt();
-        self.offset += self.gyro_scale * step.dheading + sigma * normal(rng);
+    pub fn propagate<R: Rng>(&mut self, step: &Step, noise: &StepNoise, rng: &mut R) {
+        self.offset += self.gyro_scale * step.dheading + noise.heading * normal(rng);
         // The step as this particle believes it happened.
         let (sin, cos) = self.offset.sin_cos();
         let k = 1.0 + self.scale;
-        // Position noise grows with the distance walked (a standing foot does not jitter across
-        // faces); across a gap it also grows with the time nobody heard from the unit.
-        let distance = step.dx.hypot(step.dy);
-        let gap = if dt > GAP_SECONDS { dt } else { 0.0 };
-        let blur = noise.step_per_sqrt_m * (distance + gap).sqrt();
-        self.pos[0] += k * (cos * step.dx - sin * step.dy) + blur * normal(rng);
-        self.pos[1] += k * (sin * step.dx + cos * step.dy) + blur * normal(rng);
+        self.pos[0] += k * (cos * step.dx - sin * step.dy) + noise.blur * normal(rng);
+        self.pos[1] += k * (sin * step.dx + cos * step.dy) + noise.blur * normal(rng);
         self.pos[2] += step.dz;
     }
 
@@ -107,10 +122,10 @@ impl Particle {
         };
         let mut log_factor = 0.0;
         for c in scratch.iter() {
-            let counts = self.counts.get(maps, key(c.from));
+            // One counter per physical face, seen from both prisms; the weight comes from the
+            // counts as they were before this crossing.
+            let counts = self.counts.add_returning_previous(maps, key(c.from), c.face);
             log_factor += transition_factor(&counts, self.entered_by, &alpha.alpha(c.from), c.face).ln();
-            // One counter per physical face, seen from both prisms.
-            self.counts.add(maps, key(c.from), c.face);
             self.counts.add(maps, key(c.to), c.face.opposite());
             self.entered_by = Some(c.face.opposite());
         }
