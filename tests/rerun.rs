@@ -9,11 +9,10 @@ use std::process::{Command, Output};
 use lantern::rerun::{Recording, paths};
 
 fn lantern(args: &[&str]) -> Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_lantern"))
+    Command::new(env!("CARGO_BIN_EXE_lantern"))
         .args(args)
         .output()
-        .expect("lantern runs");
-    out
+        .expect("lantern runs")
 }
 
 fn ok(args: &[&str]) -> String {
@@ -152,9 +151,10 @@ fn track_recording_holds_every_entity_with_the_expected_counts() {
     assert_eq!(particles.temporal_rows, n.div_ceil(7));
     assert!(particles.instances["Points3D:positions"].iter().all(|&k| k == 300));
     assert!(particles.instances["Points3D:colors"].iter().all(|&k| k == 300));
-    // Learned hexagons every 50th, on the ground floor at least.
+    // Learned hexagons every 50th, on the ground floor at least; at the first message nothing is
+    // learned yet, so that one logs no level.
     let learned = rec.entity(&paths::learned(0)).unwrap();
-    assert_eq!(learned.temporal_rows, n.div_ceil(50));
+    assert_eq!(learned.temporal_rows, n.div_ceil(50) - 1);
     assert!(learned.instances["Points3D:positions"].last().copied().unwrap() > 20);
     // The prior and the plan: static, per level of the office (-1..4).
     for level in -1..=4 {
@@ -170,7 +170,8 @@ fn track_recording_holds_every_entity_with_the_expected_counts() {
             rec.entity(&paths::plan(level, "gtps"))
                 .unwrap()
                 .total("Points3D:positions"),
-            4
+            // Four per floor; level 0 also has the outdoor S1, A1 and A2.
+            if level == 0 { 7 } else { 4 }
         );
     }
     assert!(

@@ -6,7 +6,8 @@
 //! at 10,000 particles takes gigabytes and minutes); the baseline then deep-copies at every
 //! resampling from the same state, which is its steady state after the first resampling.
 //!
-//! Times are the thread's CPU time (`CLOCK_THREAD_CPUTIME_ID`): the figure for one core, even on a
+//! Each measured update is one of the 600 after the warm-up (the window restarts from a copy of the
+//! warmed-up filter when used up). Times are the thread's CPU time (`CLOCK_THREAD_CPUTIME_ID`): the figure for one core, even on a
 //! machine shared with other work.
 //!
 //! Run: `cargo bench -p footslam --bench filter_update`
@@ -42,6 +43,18 @@ fn warm_up(messages: &[NavShoeMessage], particles: usize, minutes: usize, sharin
     (slam, warm)
 }
 
+/// Updates are measured over the ten minutes after the warm-up, again from the warmed-up state
+/// whenever the window is used up, so that every measured update is "after N minutes".
+const WINDOW: usize = 600;
+
+/// The measured filter, the warmed-up state it restarts from, and where in the walk it is.
+struct Window {
+    slam: FootSlam,
+    warm: FootSlam,
+    at: usize,
+    next: usize,
+}
+
 fn bench_updates(c: &mut Criterion) {
     let mut group = c.benchmark_group("filter_update");
     group
@@ -49,24 +62,37 @@ fn bench_updates(c: &mut Criterion) {
         .warm_up_time(Duration::from_secs(1))
         .measurement_time(Duration::from_secs(8));
     for minutes in [10usize, 60] {
-        // Enough walk for the warm-up plus every measured update.
-        let walk = corridor_and_loops(minutes * 60 + 6000, Drift::consumer(), 1);
+        let walk = corridor_and_loops(minutes * 60 + WINDOW, Drift::consumer(), 1);
         for particles in [1_000usize, 10_000] {
             for sharing in [MapSharing::Shared, MapSharing::DeepCopy] {
                 // Warmed up on first use, so that a name filter skips the warm-up too.
-                let mut state: Option<(FootSlam, usize)> = None;
+                let mut state: Option<Window> = None;
                 let name = format!("{particles}p_{minutes}min_{sharing:?}");
                 group.bench_function(name, |b| {
-                    let (slam, next) =
-                        state.get_or_insert_with(|| warm_up(&walk.messages, particles, minutes, sharing));
-                    b.iter_custom(|iters| {
-                        let begin = thread_cpu_time();
-                        for _ in 0..iters {
-                            let m = &walk.messages[(*next).min(walk.messages.len() - 1)];
-                            black_box(slam.update(m).ok());
-                            *next += 1;
+                    let w = state.get_or_insert_with(|| {
+                        let (warm, at) = warm_up(&walk.messages, particles, minutes, sharing);
+                        Window {
+                            slam: warm.clone(),
+                            warm,
+                            at,
+                            next: at,
                         }
-                        thread_cpu_time() - begin
+                    });
+                    b.iter_custom(|iters| {
+                        let mut spent = Duration::ZERO;
+                        for _ in 0..iters {
+                            if w.next == w.at + WINDOW {
+                                // The window is used up: start it again (not timed).
+                                w.slam = w.warm.clone();
+                                w.next = w.at;
+                            }
+                            let m = &walk.messages[w.next];
+                            let begin = thread_cpu_time();
+                            black_box(w.slam.update(m).expect("synthetic messages are valid"));
+                            spent += thread_cpu_time() - begin;
+                            w.next += 1;
+                        }
+                        spent
                     })
                 });
             }

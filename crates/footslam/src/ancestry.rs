@@ -2,7 +2,7 @@
 //! before it. Particles copied at resampling point to the same last pose, so the past they have in
 //! common is stored once. All nodes of one filter live in one [`HistoryStore`] addressed by plain
 //! indices; poses of lines that died out are found by marking back from the live particles
-//! ([`HistoryStore::collect`]) whenever the store has grown threefold since the last collection.
+//! ([`HistoryStore::collect`]) whenever the store has grown eightfold since the last collection.
 
 use crate::counts::grow_gently;
 
@@ -19,8 +19,9 @@ pub struct Pose {
 const NONE: u32 = u32::MAX;
 /// The store is collected when it has grown to this many times what was live after the last
 /// collection: marking costs what is live, so collecting rarely keeps its share of the time small;
-/// the price is memory (at most this factor over what is live).
-const COLLECT_GROWTH: usize = 3;
+/// the price is memory (at most this factor over what is live; poses are small, so their store
+/// may grow further than the maps').
+const COLLECT_GROWTH: usize = 8;
 /// The store is not collected before it holds this many poses.
 const MIN_COLLECT_AT: usize = 1 << 16;
 
@@ -43,6 +44,7 @@ impl Default for History {
 }
 
 /// The poses of every particle of one filter.
+#[derive(Clone)]
 pub struct HistoryStore {
     nodes: Vec<Node>,
     free: Vec<u32>,

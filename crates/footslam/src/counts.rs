@@ -12,7 +12,7 @@
 //! map gives both the original and the copy fresh tags, so from then on neither may change the
 //! nodes they have in common: the first write copies the root-to-tile path (a few hundred bytes),
 //! later writes on that path are in place. Nodes that no map reaches any more are found by
-//! marking from the live maps ([`MapStore::collect`]) whenever the store has grown threefold since the last
+//! marking from the live maps ([`MapStore::collect`]) whenever the store has grown fourfold since the last
 //! collection.
 
 use crate::hexgrid::{Face, PrismId};
@@ -31,7 +31,7 @@ const NO_KEY: u64 = u64::MAX;
 /// The store is collected when it has grown to this many times what was live after the last
 /// collection: marking costs what is live, so collecting rarely keeps its share of the time small;
 /// the price is memory (at most this factor over what is live).
-const COLLECT_GROWTH: usize = 3;
+const COLLECT_GROWTH: usize = 4;
 /// The store is not collected before it holds this many nodes.
 const MIN_COLLECT_AT: usize = 1 << 14;
 
@@ -51,6 +51,7 @@ struct Tile {
 }
 
 /// The nodes of every map of one filter.
+#[derive(Clone)]
 pub struct MapStore {
     branches: Vec<Branch>,
     tiles: Vec<Tile>,

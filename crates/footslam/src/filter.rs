@@ -99,7 +99,9 @@ pub struct FilterStats {
     pub gaps: u64,
 }
 
-/// The filter: particles, each with a pose, odometry errors, counts and history.
+/// The filter: particles, each with a pose, odometry errors, counts and history. `Clone` copies
+/// the whole filter state (benchmarks restart from a warmed-up copy).
+#[derive(Clone)]
 pub struct FootSlam {
     config: FilterConfig,
     grid: HexGrid,

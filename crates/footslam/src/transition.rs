@@ -18,6 +18,7 @@ use crate::prior_map::PriorMap;
 const MIN_ALPHA_SHARE: f64 = 1e-3;
 
 /// Pseudo-counts alpha(H, e) = alpha0 + PMWF * C(H, e) for every prism, looked up fast.
+#[derive(Clone)]
 pub struct PriorAlpha {
     alpha0: f64,
     pmwf: f64,

@@ -15,11 +15,21 @@ pub struct RecordingArgs {
     #[arg(long, default_value_t = 1, value_name = "K")]
     pub rerun_every: u64,
     /// In the Rerun recording, the best particle's learned hexagons every M fused messages.
-    #[arg(long, default_value_t = 10, value_name = "M")]
+    #[arg(long, default_value_t = 120, value_name = "M")]
     pub rerun_map_every: u64,
 }
 
+impl RecordingArgs {
+    pub fn check(&self) -> anyhow::Result<()> {
+        anyhow::ensure!(self.rerun_every >= 1, "--rerun-every must be at least 1");
+        anyhow::ensure!(self.rerun_map_every >= 1, "--rerun-map-every must be at least 1");
+        Ok(())
+    }
+}
+
 /// What a run's recording starts with, besides the filter itself.
+#[cfg_attr(not(feature = "rerun"), allow(dead_code))]
+#[derive(Default)]
 pub struct Static<'a> {
     pub plan: Option<&'a floorplan::FloorPlan>,
     pub prior: Option<&'a PriorMap>,
@@ -45,12 +55,12 @@ pub fn open(
     known: Static,
 ) -> anyhow::Result<Option<Recorder>> {
     use lantern::rerun::{FilterRecorder, RecorderOptions, plan, truth};
+    args.check()?;
     let Some(path) = path else { return Ok(None) };
     let options = RecorderOptions {
         every: args.rerun_every,
         map_every: args.rerun_map_every,
     };
-    options.check()?;
     let recorder = FilterRecorder::new(lantern::rerun::save(path, name)?, start, config, options);
     if let Some(p) = known.plan {
         plan::log(recorder.stream(), p)?;
@@ -69,13 +79,14 @@ pub fn open(
 #[cfg(not(feature = "rerun"))]
 pub fn open(
     path: Option<&Path>,
-    _args: &RecordingArgs,
+    args: &RecordingArgs,
     _name: &str,
     _slam: &FootSlam,
     _start: &StartPose,
     _config: &FilterConfig,
     _known: Static,
 ) -> anyhow::Result<Option<Recorder>> {
+    args.check()?;
     anyhow::ensure!(
         path.is_none(),
         "--rerun needs a lantern built with the `rerun` feature (cargo build --release -p lantern --features rerun)"
@@ -176,16 +187,5 @@ impl EvalRun<'_> {
             slam.config(),
             known,
         )
-    }
-}
-
-impl Default for Static<'_> {
-    fn default() -> Self {
-        Static {
-            plan: None,
-            prior: None,
-            walk: None,
-            visits: &[],
-        }
     }
 }

@@ -27,16 +27,8 @@ impl Default for RecorderOptions {
     fn default() -> Self {
         RecorderOptions {
             every: 1,
-            map_every: 10,
+            map_every: 120,
         }
-    }
-}
-
-impl RecorderOptions {
-    pub fn check(&self) -> anyhow::Result<()> {
-        anyhow::ensure!(self.every >= 1, "--rerun-every must be at least 1");
-        anyhow::ensure!(self.map_every >= 1, "--rerun-map-every must be at least 1");
-        Ok(())
     }
 }
 
