@@ -1,6 +1,6 @@
 //! Runs the filter over the crate's synthetic walk and prints the thread CPU time per update in windows,
-//! the memory, and a fingerprint of every estimate (to check that a faster engine gives the same
-//! estimates bit for bit).
+//! the memory, and fingerprints of every real-time estimate and of the non-real-time path (to check
+//! that a faster engine gives the same numbers bit for bit).
 //!
 //! Run: `cargo bench -p footslam --bench walk_timing -- [particles] [minutes]` (default 10000 60).
 
@@ -40,9 +40,20 @@ fn main() {
             window = thread_cpu_time();
         }
     }
+    println!("estimates fingerprint {fingerprint:016x}");
     let path = slam.path();
     for p in &path {
         fingerprint = fingerprint.rotate_left(3) ^ p.x.to_bits() ^ p.y.to_bits();
     }
     println!("fingerprint {fingerprint:016x} ({} path points)", path.len());
+    let m = slam.memory();
+    println!(
+        "memory by part: maps {:.1} MB ({} branches, {} tiles in use), histories {:.1} MB ({} poses), particles {:.1} MB",
+        m.maps as f64 / 1e6,
+        m.map_nodes.branches,
+        m.map_nodes.tiles,
+        m.histories as f64 / 1e6,
+        m.poses,
+        m.particles as f64 / 1e6
+    );
 }

@@ -21,7 +21,7 @@ const NONE: u32 = u32::MAX;
 /// collection: marking costs what is live, so collecting rarely keeps its share of the time small;
 /// the price is memory (at most this factor over what is live; poses are small, so their store
 /// may grow further than the maps').
-const COLLECT_GROWTH: usize = 8;
+const COLLECT_GROWTH: usize = 2;
 /// The store is not collected before it holds this many poses.
 const MIN_COLLECT_AT: usize = 1 << 16;
 
@@ -160,6 +160,11 @@ impl HistoryStore {
         }
         self.free = Vec::new();
         self.live = Vec::new();
+    }
+
+    /// Poses in use (live, or dead and not yet collected).
+    pub fn poses_in_use(&self) -> usize {
+        self.nodes.len() - self.free.len()
     }
 
     /// Heap bytes held by the store, unreachable poses not yet collected included.

@@ -51,6 +51,11 @@ pub struct FilterConfig {
     /// walking a corridor on one floor is evidence for the same corridor on the others (the
     /// paper's "same areas of different floors"). The prior map is never folded.
     pub floors_alike: bool,
+    /// Each particle keeps one pose every this many messages (1: every message); the
+    /// non-real-time path between kept poses is rebuilt from the NavShoe's steps and the
+    /// particle's own errors (docs/footslam.md, "Memory"). The poses of diverging lines are
+    /// most of a filter's memory otherwise.
+    pub history_every: u32,
 }
 
 impl Default for FilterConfig {
@@ -72,6 +77,7 @@ impl Default for FilterConfig {
             sigma_step: 0.03,
             converged_radius: 2.0,
             floors_alike: true,
+            history_every: 8,
         }
     }
 }

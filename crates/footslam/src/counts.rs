@@ -17,8 +17,10 @@
 
 use crate::hexgrid::{Face, PrismId};
 
-/// Counters of one prism, one per face.
-pub type FaceCounts = [u16; Face::COUNT];
+/// Counters of one prism, one per face. One byte each: a tile is copied at every first write
+/// after resampling, and its size is most of a filter's memory. A counter that would pass 255
+/// halves all eight of its prism (see [`TransitionCounts::add`]).
+pub type FaceCounts = [u8; Face::COUNT];
 
 const TILE_SIDE: i32 = 4;
 const TILE_PRISMS: usize = (TILE_SIDE * TILE_SIDE) as usize;
@@ -31,7 +33,7 @@ const NO_KEY: u64 = u64::MAX;
 /// The store is collected when it has grown to this many times what was live after the last
 /// collection: marking costs what is live, so collecting rarely keeps its share of the time small;
 /// the price is memory (at most this factor over what is live).
-const COLLECT_GROWTH: usize = 4;
+const COLLECT_GROWTH: usize = 2;
 /// The store is not collected before it holds this many nodes.
 const MIN_COLLECT_AT: usize = 1 << 14;
 
@@ -48,6 +50,15 @@ struct Branch {
 struct Tile {
     counts: [FaceCounts; TILE_PRISMS],
     owner: Owner,
+}
+
+/// How many nodes a [`MapStore`] has in use (live, or dead and not yet collected), and their sizes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct NodeCounts {
+    pub branches: usize,
+    pub tiles: usize,
+    pub branch_bytes: usize,
+    pub tile_bytes: usize,
 }
 
 /// The nodes of every map of one filter.
@@ -364,6 +375,17 @@ impl MapStore {
         self.live_tiles = Vec::new();
     }
 
+    /// Nodes in use now (live or not yet collected) and nodes live at the last collection, as
+    /// (branches, tiles) each: what [`Self::memory_bytes`] is made of.
+    pub fn node_counts(&self) -> NodeCounts {
+        NodeCounts {
+            branches: self.branches.len() - self.free_branches.len(),
+            tiles: self.tiles.len() - self.free_tiles.len(),
+            branch_bytes: std::mem::size_of::<Branch>(),
+            tile_bytes: std::mem::size_of::<Tile>(),
+        }
+    }
+
     /// Heap bytes held by the store, unreachable nodes not yet collected included.
     pub fn memory_bytes(&self) -> usize {
         self.branches.capacity() * std::mem::size_of::<Branch>()
@@ -426,19 +448,27 @@ impl TransitionCounts {
         }
     }
 
-    /// Adds one crossing to face `face` of prism `id` (saturating).
+    /// Adds one crossing to face `face` of prism `id`. A counter at 255 first halves all eight
+    /// counters of the prism (rounding up, so no crossed face falls back to zero): the
+    /// predictive probabilities stay what they were (their pseudo-counts aside), and a prism
+    /// crossed hundreds of times by one particle is certain either way.
     pub fn add(&mut self, store: &mut MapStore, id: PrismId, face: Face) {
         self.add_returning_previous(store, id, face);
     }
 
-    /// Adds one crossing to face `face` of prism `id` (saturating) and returns the prism's
+    /// Adds one crossing to face `face` of prism `id` (as [`Self::add`]) and returns the prism's
     /// counters as they were before: what the weight of the crossing is computed from.
     pub fn add_returning_previous(&mut self, store: &mut MapStore, id: PrismId, face: Face) -> FaceCounts {
         let (key, slot) = locate(id);
         let tile = self.own_tile(store, key);
         let counts = &mut store.tiles[tile as usize].counts[slot];
         let previous = *counts;
-        counts[face.index()] = counts[face.index()].saturating_add(1);
+        if counts[face.index()] == u8::MAX {
+            for n in counts.iter_mut() {
+                *n = n.div_ceil(2);
+            }
+        }
+        counts[face.index()] += 1;
         previous
     }
 
@@ -582,6 +612,24 @@ mod tests {
         assert_eq!(a.get(&store, PrismId { q: 1, r: 0, layer: 0 }), [0; 8]);
         assert_eq!(listed(&a, &store), vec![(ids[1], 3), (ids[0], 1), (ids[2], 3)]);
         assert_eq!(listed(&b, &store), vec![(ids[1], 2), (ids[0], 1), (ids[2], 3)]);
+    }
+
+    #[test]
+    fn a_counter_at_255_halves_its_prism_and_keeps_the_proportions() {
+        let mut store = MapStore::new();
+        let mut map = store.new_map();
+        let id = PrismId { q: 3, r: -2, layer: 1 };
+        for _ in 0..255 {
+            map.add(&mut store, id, Face(0));
+        }
+        for _ in 0..85 {
+            map.add(&mut store, id, Face(3));
+        }
+        map.add(&mut store, id, Face(7));
+        assert_eq!(map.get(&store, id), [255, 0, 0, 85, 0, 0, 0, 1]);
+        let before = map.add_returning_previous(&mut store, id, Face(0));
+        assert_eq!(before, [255, 0, 0, 85, 0, 0, 0, 1]);
+        assert_eq!(map.get(&store, id), [129, 0, 0, 43, 0, 0, 0, 1]);
     }
 
     #[test]

@@ -16,11 +16,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::ancestry::HistoryStore;
 use crate::config::{FilterConfig, MapSharing, StartPose};
-use crate::counts::MapStore;
+use crate::counts::{FaceCounts, MapStore};
 use crate::estimate::{weighted_mean, weighted_radius};
 use crate::hexgrid::{Crossing, HexGrid, PrismId};
 use crate::message::NavShoeMessage;
 use crate::particle::{HEADING_SIGMA_SECONDS, MotionNoise, Particle, Step, StepNoise};
+use crate::path::{Input, LineErrors, Rebuilt, rebuild, wrap_angle};
 use crate::prior_map::PriorMap;
 use crate::transition::PriorAlpha;
 use crate::validate::{check_against, check_fields};
@@ -89,6 +90,18 @@ pub enum InputError {
 /// it the position noise grows with the elapsed time too (the heading noise always does).
 pub const GAP_SECONDS: f64 = 10.0;
 
+/// Heap bytes of one filter by part (see [`FootSlam::memory`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FilterMemory {
+    pub particles: usize,
+    /// The map store: every particle's transition counts.
+    pub maps: usize,
+    pub map_nodes: crate::counts::NodeCounts,
+    /// The history store: every particle's past poses.
+    pub histories: usize,
+    pub poses: usize,
+}
+
 /// Counters of what the filter did, for summaries.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct FilterStats {
@@ -116,15 +129,12 @@ pub struct FootSlam {
     histories: HistoryStore,
     rng: Xoshiro256PlusPlus,
     last: Option<NavShoeMessage>,
-    /// (seq, t) of every fused message, index-aligned with each particle's history.
-    stamps: Vec<(u64, f64)>,
+    /// Every fused message, in order: the non-real-time path is rebuilt from them between the
+    /// poses the particles keep (one every `history_every` messages).
+    inputs: Vec<Input>,
     crossings: Vec<Crossing>,
     radius_scratch: Vec<(f64, f64)>,
     stats: FilterStats,
-}
-
-fn wrap_angle(a: f64) -> f64 {
-    (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
 }
 
 fn normal(rng: &mut Xoshiro256PlusPlus) -> f64 {
@@ -153,6 +163,7 @@ impl FootSlam {
         config.hexagon_radius = positive_or(config.hexagon_radius, defaults.hexagon_radius);
         config.floor_height = positive_or(config.floor_height, defaults.floor_height);
         config.layers_per_floor = config.layers_per_floor.max(1);
+        config.history_every = config.history_every.max(1);
         config.alpha0 = positive_or(config.alpha0, defaults.alpha0);
         let layer_height = config.floor_height / config.layers_per_floor as f64;
         let grid = prior.as_ref().and_then(|p| p.grid).unwrap_or(HexGrid::new(
@@ -176,7 +187,7 @@ impl FootSlam {
             maps: MapStore::new(),
             histories: HistoryStore::new(),
             last: None,
-            stamps: Vec::new(),
+            inputs: Vec::new(),
             crossings: Vec::with_capacity(16),
             radius_scratch: Vec::new(),
             stats: FilterStats::default(),
@@ -201,7 +212,7 @@ impl FootSlam {
             None => self.anchor(m),
             Some(last) => self.advance(&last, m),
         }
-        self.stamps.push((m.seq, m.t));
+        self.inputs.push(Input::from(m));
         self.last = Some(m.clone());
         self.stats.fused += 1;
         let estimate = self.estimate(m);
@@ -255,13 +266,17 @@ impl FootSlam {
         let mut total = 0.0;
         let fold = self.fold();
         let noise = StepNoise::new(&step, &self.noise);
+        // The message about to be fused is number `inputs.len()`.
+        let keep = self.inputs.len().is_multiple_of(self.config.history_every as usize);
         for p in self.particles.iter_mut() {
             let from = p.pos;
             p.propagate(&step, &noise, &mut self.rng);
             let log_factor = p.cross(&self.grid, from, &self.alpha, fold, &mut self.crossings, &mut self.maps);
             p.weight *= log_factor.exp();
             p.log_likelihood += log_factor;
-            p.record(wrap_angle(m.heading + p.offset), &mut self.histories);
+            if keep {
+                p.record(wrap_angle(m.heading + p.offset), &mut self.histories);
+            }
             total += p.weight;
         }
         let n = self.particles.len() as f64;
@@ -390,21 +405,35 @@ impl FootSlam {
             .max_by(|a, b| a.log_likelihood.total_cmp(&b.log_likelihood))
     }
 
-    /// Non-real-time path: the best particle's full history, one point per fused message.
+    /// Non-real-time path: the best particle's whole line, one point per fused message (rebuilt
+    /// between its kept poses, see [`crate::path`]).
     pub fn path(&self) -> Vec<PathPoint> {
-        let Some(best) = self.best() else { return Vec::new() };
-        self.histories
-            .poses(&best.history)
+        let (Some(best), Some(m)) = (self.best(), self.last.as_ref()) else {
+            return Vec::new();
+        };
+        let last = Rebuilt {
+            x: best.pos[0],
+            y: best.pos[1],
+            z: best.pos[2],
+            heading: wrap_angle(m.heading + best.offset),
+        };
+        let errors = LineErrors {
+            scale: best.scale,
+            gyro_scale: best.gyro_scale,
+        };
+        let kept = self.histories.poses(&best.history);
+        let every = self.config.history_every as usize;
+        rebuild(&kept, every, last, &self.inputs, errors, &self.noise)
             .iter()
-            .zip(&self.stamps)
-            .map(|(pose, &(seq, t))| PathPoint {
-                seq,
-                t,
-                x: pose.x as f64,
-                y: pose.y as f64,
-                z: pose.z as f64,
-                level: self.level_of(pose.z as f64),
-                heading: pose.heading as f64,
+            .zip(&self.inputs)
+            .map(|(pose, input)| PathPoint {
+                seq: input.seq,
+                t: input.t,
+                x: pose.x,
+                y: pose.y,
+                z: pose.z,
+                level: self.level_of(pose.z),
+                heading: pose.heading,
             })
             .collect()
     }
@@ -459,7 +488,18 @@ impl FootSlam {
         (self.particles.capacity() + self.resampled.capacity()) * std::mem::size_of::<Particle>()
             + self.maps.memory_bytes()
             + self.histories.memory_bytes()
-            + self.stamps.capacity() * std::mem::size_of::<(u64, f64)>()
+            + self.inputs.capacity() * std::mem::size_of::<Input>()
+    }
+
+    /// What [`Self::memory_bytes`] is made of.
+    pub fn memory(&self) -> FilterMemory {
+        FilterMemory {
+            particles: (self.particles.capacity() + self.resampled.capacity()) * std::mem::size_of::<Particle>(),
+            maps: self.maps.memory_bytes(),
+            map_nodes: self.maps.node_counts(),
+            histories: self.histories.memory_bytes(),
+            poses: self.histories.poses_in_use(),
+        }
     }
 
     /// Switches how maps are copied at the next resamplings (benchmarks warm up shared, then
@@ -481,7 +521,7 @@ impl FootSlam {
     }
 }
 
-fn add_counts(map: &mut PriorMap, id: PrismId, counts: &[u16; 8], weight: f64) {
+fn add_counts(map: &mut PriorMap, id: PrismId, counts: &FaceCounts, weight: f64) {
     let entry = map.counters.entry(id).or_insert([0.0; 8]);
     for (e, n) in entry.iter_mut().zip(counts) {
         *e += (weight * *n as f64) as f32;

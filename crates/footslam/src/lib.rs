@@ -10,9 +10,10 @@
 //! - [`profile`]: per sensor grade and prior kind, the parameters of the paper's Table 4.
 //! - [`filter`]: the particle filter itself and its outputs (real-time estimate, non-real-time path).
 //! - [`particle`]: one particle: motion model (odometry errors) and map weighting of its crossings.
+//! - [`path`]: the non-real-time path rebuilt between the poses each particle keeps.
 //! - [`transition`]: the Dirichlet weight of one crossing, with prior pseudo-counts.
 //! - [`counts`]: a particle's transition counts, a persistent copy-on-write trie of tiles.
-//! - [`ancestry`]: each particle's history as an ancestry tree of shared chunks.
+//! - [`ancestry`]: each particle's kept poses as an ancestry tree (shared past stored once).
 //! - [`estimate`]: weighted mean, circular heading and the 95 % radius of the cloud.
 //! - [`validate`]: checks on incoming messages (bad input never panics).
 //! - [`synthetic`]: a small drifting walk for this crate's own tests and benchmarks.
@@ -28,6 +29,7 @@ pub mod filter;
 pub mod hexgrid;
 pub mod message;
 pub mod particle;
+pub mod path;
 pub mod prior_map;
 pub mod profile;
 pub mod synthetic;
@@ -35,7 +37,7 @@ pub mod transition;
 pub mod validate;
 
 pub use config::{FilterConfig, MapSharing, StartPose};
-pub use filter::{Estimate, FilterStats, FootSlam, InputError, ParticleView, PathPoint};
+pub use filter::{Estimate, FilterMemory, FilterStats, FootSlam, InputError, ParticleView, PathPoint};
 pub use hexgrid::{Crossing, Face, HexGrid, PrismId};
 pub use message::{NavShoeMessage, Stairs};
 pub use prior_map::PriorMap;

@@ -85,7 +85,7 @@ mod tests {
     fn unknown_prism_is_neutral_and_revisits_are_rewarded() {
         let alpha = [0.5; 8];
         // Fresh prism, entered through face 3 (counted): leaving through 0 is neutral.
-        let mut counts = [0u16; 8];
+        let mut counts = [0u8; 8];
         counts[3] = 1;
         let f = transition_factor(&counts, Some(Face(3)), &alpha, Face(0));
         assert!((f - 1.0).abs() < 1e-12);

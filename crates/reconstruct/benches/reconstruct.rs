@@ -3,7 +3,7 @@
 //! File reading and the 10 M / 50 M runs: docs/benchmarks.md, "Reconstruction".
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use pointcloud::{Point, VecSource};
+use pointcloud::VecSource;
 use reconstruct::{Config, OperatorInput, reconstruct};
 use sim::scan::{Scan, ScanConfig};
 
@@ -16,15 +16,7 @@ fn bench(c: &mut Criterion) {
             ..ScanConfig::default()
         },
     );
-    let points: Vec<Point> = scan
-        .points()
-        .map(|p| Point {
-            x: p.x,
-            y: p.y,
-            z: p.z,
-            rgb: Some([p.r, p.g, p.b]),
-        })
-        .collect();
+    let points = scan.cloud();
     let cfg = Config {
         first_level: -1,
         ..Config::default()

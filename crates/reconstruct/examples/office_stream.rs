@@ -27,12 +27,7 @@ fn start(points: u64) -> Receiver<Vec<Point>> {
         );
         let mut chunk = Vec::with_capacity(65_536);
         for p in scan.points() {
-            chunk.push(Point {
-                x: p.x,
-                y: p.y,
-                z: p.z,
-                rgb: Some([p.r, p.g, p.b]),
-            });
+            chunk.push(Point::from(p));
             if chunk.len() == 65_536 && tx.send(std::mem::take(&mut chunk)).is_err() {
                 return;
             }

@@ -3,6 +3,7 @@
 //! the building's four corners (the paper's Table 1) and doors found, missed and false.
 //! Levels are matched by floor elevation (within 1 m).
 
+use crate::segment::distance_to_segment;
 use floorplan::{FeatureKind, FloorPlan, Point2};
 use serde::Serialize;
 
@@ -145,17 +146,6 @@ fn features(plan: &FloorPlan, level: i32) -> LevelFeatures {
     out
 }
 
-fn dist_to_segment(p: Point2, s: &[Point2; 2]) -> f64 {
-    let (d, q) = ([s[1][0] - s[0][0], s[1][1] - s[0][1]], [p[0] - s[0][0], p[1] - s[0][1]]);
-    let len2 = d[0] * d[0] + d[1] * d[1];
-    let t = if len2 > 0.0 {
-        ((q[0] * d[0] + q[1] * d[1]) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (q[0] - t * d[0]).hypot(q[1] - t * d[1])
-}
-
 /// Points every 5 cm along the walls, each with its wall's glass flag.
 fn samples(walls: &[([Point2; 2], bool)]) -> Vec<(Point2, bool)> {
     let mut out = Vec::new();
@@ -176,7 +166,7 @@ fn samples(walls: &[([Point2; 2], bool)]) -> Vec<(Point2, bool)> {
 fn nearest(p: Point2, walls: &[([Point2; 2], bool)]) -> f64 {
     walls
         .iter()
-        .map(|(s, _)| dist_to_segment(p, s))
+        .map(|(s, _)| distance_to_segment(p, s))
         .fold(f64::INFINITY, f64::min)
 }
 

@@ -5,6 +5,7 @@
 //! frame of the level's walls), as that rectangle grown back to the wall lines: tracing the
 //! outline of other shapes is left undone (docs/reconstruction.md).
 
+use crate::segment::distance_to_segment;
 use floorplan::Point2;
 
 /// Walls are thickened by this much either side, metres.
@@ -45,7 +46,7 @@ pub fn rectangular_rooms(
         );
         for j in j0..=j1 {
             for i in i0..=i1 {
-                if distance(centre(i, j), s) <= reach {
+                if distance_to_segment(centre(i, j), s) <= reach {
                     blocked[j * nx + i] = true;
                 }
             }
@@ -107,17 +108,6 @@ fn frame(walls: &[[Point2; 2]]) -> ([f64; 2], [f64; 2]) {
     }
     let a = s.atan2(c) / 4.0;
     ([a.cos(), a.sin()], [-a.sin(), a.cos()])
-}
-
-fn distance(p: Point2, s: &[Point2; 2]) -> f64 {
-    let (d, q) = ([s[1][0] - s[0][0], s[1][1] - s[0][1]], [p[0] - s[0][0], p[1] - s[0][1]]);
-    let len2 = d[0] * d[0] + d[1] * d[1];
-    let t = if len2 > 0.0 {
-        ((q[0] * d[0] + q[1] * d[1]) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (q[0] - t * d[0]).hypot(q[1] - t * d[1])
 }
 
 #[cfg(test)]

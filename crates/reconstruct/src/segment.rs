@@ -26,6 +26,18 @@ pub fn sub(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
     [a[0] - b[0], a[1] - b[1]]
 }
 
+/// Distance from `p` to the segment `s` (to its nearer end beyond the ends).
+pub fn distance_to_segment(p: [f64; 2], s: &[[f64; 2]; 2]) -> f64 {
+    let (d, q) = ([s[1][0] - s[0][0], s[1][1] - s[0][1]], [p[0] - s[0][0], p[1] - s[0][1]]);
+    let len2 = d[0] * d[0] + d[1] * d[1];
+    let t = if len2 > 0.0 {
+        ((q[0] * d[0] + q[1] * d[1]) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (q[0] - t * d[0]).hypot(q[1] - t * d[1])
+}
+
 impl Segment {
     /// The segment on `line` spanning the projections of `points`.
     pub fn fit(m: Moments, line: Line, points: impl IntoIterator<Item = [f64; 2]>) -> Segment {

@@ -3,7 +3,7 @@
 //! against the building's own plan.
 
 use floorplan::{FeatureKind, FloorPlan, Point2};
-use pointcloud::{Point, VecSource};
+use pointcloud::VecSource;
 use reconstruct::{Config, OperatorInput, Reconstruction, quality, reconstruct};
 use sim::scan::{Scan, ScanConfig};
 use std::sync::OnceLock;
@@ -23,15 +23,7 @@ fn reconstruct_office() -> (FloorPlan, Scan, Reconstruction) {
             ..ScanConfig::default()
         },
     );
-    let points: Vec<Point> = scan
-        .points()
-        .map(|p| Point {
-            x: p.x,
-            y: p.y,
-            z: p.z,
-            rgb: Some([p.r, p.g, p.b]),
-        })
-        .collect();
+    let points = scan.cloud();
     let mut src = VecSource::new("office", points);
     let cfg = Config {
         first_level: -1,

@@ -3,23 +3,28 @@
 //! lie below it. Read as it is, the pipeline says so; read with `--up -z` it finds the room.
 
 use pointcloud::{ReadOptions, UpAxis, open};
-use reconstruct::{Config, OperatorInput, reconstruct};
+use reconstruct::{Config, OperatorInput, Reconstruction, reconstruct};
 use std::path::Path;
 
 fn path() -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/pointclouds/dardavesis_430_db.ply")
 }
 
-#[test]
-fn read_as_it_is_the_scan_is_reported_upside_down() {
-    let mut cloud = open(path(), &ReadOptions::default()).unwrap();
-    let rec = reconstruct(
+/// The scan read with `options`, reconstructed with the default configuration.
+fn reconstruct_read_with(options: &ReadOptions) -> Reconstruction {
+    let mut cloud = open(path(), options).unwrap();
+    reconstruct(
         &mut cloud,
         &Config::default(),
         &OperatorInput::default(),
         &mut |_, _| {},
     )
-    .unwrap();
+    .unwrap()
+}
+
+#[test]
+fn read_as_it_is_the_scan_is_reported_upside_down() {
+    let rec = reconstruct_read_with(&ReadOptions::default());
     assert!(
         rec.warnings
             .iter()
@@ -31,21 +36,10 @@ fn read_as_it_is_the_scan_is_reported_upside_down() {
 
 #[test]
 fn the_rooms_walls_are_found() {
-    let mut cloud = open(
-        path(),
-        &ReadOptions {
-            up: UpAxis::NegZ,
-            ..ReadOptions::default()
-        },
-    )
-    .unwrap();
-    let rec = reconstruct(
-        &mut cloud,
-        &Config::default(),
-        &OperatorInput::default(),
-        &mut |_, _| {},
-    )
-    .unwrap();
+    let rec = reconstruct_read_with(&ReadOptions {
+        up: UpAxis::NegZ,
+        ..ReadOptions::default()
+    });
     for l in &rec.levels {
         eprintln!(
             "level {} floor {:.2} ceiling {:.2} found {}",

@@ -298,24 +298,11 @@ mod accuracy_tests {
     use crate::building::office;
     use crate::sensor::SensorModel;
     use crate::walks::{long_walk, short_walk};
-    use footslam::{FilterConfig, FootSlam, StartPose};
-
-    fn start_of(walk: &TrueWalk) -> StartPose {
-        let s = &walk.start;
-        StartPose {
-            x: s.x,
-            y: s.y,
-            z: s.z,
-            heading: s.heading,
-            level: s.level,
-            sigma_xy: 0.0,
-            sigma_heading: 0.0,
-        }
-    }
+    use footslam::{FilterConfig, FootSlam};
 
     /// (real-time, non-real-time) accuracy of one run.
     fn run(walk: &TrueWalk, messages: &[NavShoeMessage], config: FilterConfig) -> (Accuracy, Accuracy) {
-        let mut slam = FootSlam::new(config, start_of(walk), None);
+        let mut slam = FootSlam::new(config, walk.start.exact(), None);
         let realtime: Vec<Fix> = messages
             .iter()
             .filter_map(|m| slam.update(m).ok())

@@ -8,7 +8,8 @@
 //! - `sensor`: NavShoe output models (`mtw`, `mti600`) giving once-per-second drifting messages;
 //! - `drift`: measuring a message stream's drift against the truth (% of distance, deg/min);
 //! - `files`: walk files and ground-truth files (JSON Lines) to and from strings;
-//! - `scan`: synthetic point clouds of the building (streamed), and their PLY encoding;
+//! - `scan`: synthetic point clouds of the building (streamed, or in memory as `pointcloud` points),
+//!   and their PLY encoding;
 //! - `render`: PNG pictures of the levels with the walks, and of drifted paths;
 //! - `evaluate`: accuracy evaluation at GTPs (owned by the engine).
 

@@ -205,6 +205,23 @@ impl Scan {
             })
         })
     }
+
+    /// All the points in memory as point-cloud points, colour kept (for a
+    /// `pointcloud::VecSource`); `points()` streams them instead.
+    pub fn cloud(&self) -> Vec<pointcloud::Point> {
+        self.points().map(pointcloud::Point::from).collect()
+    }
+}
+
+impl From<ScanPoint> for pointcloud::Point {
+    fn from(p: ScanPoint) -> Self {
+        pointcloud::Point {
+            x: p.x,
+            y: p.y,
+            z: p.z,
+            rgb: Some([p.r, p.g, p.b]),
+        }
+    }
 }
 
 /// Points per surface proportional to area, summing exactly to `total` (largest remainders).

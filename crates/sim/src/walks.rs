@@ -48,6 +48,19 @@ pub struct StartPose {
 }
 
 impl StartPose {
+    /// The filter's start pose: this pose, known exactly (no spread in position or heading).
+    pub fn exact(&self) -> footslam::StartPose {
+        footslam::StartPose {
+            x: self.x,
+            y: self.y,
+            z: self.z,
+            heading: self.heading,
+            level: self.level,
+            sigma_xy: 0.0,
+            sigma_heading: 0.0,
+        }
+    }
+
     /// A point of the unit's own frame (aligned at this start pose) in the building frame.
     pub fn to_building(&self, x: f64, y: f64) -> [f64; 2] {
         let (c, s) = (self.heading.cos(), self.heading.sin());

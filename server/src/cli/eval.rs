@@ -167,16 +167,7 @@ fn evaluate_walk(
         grade: "mti600",
         messages: SensorModel::mti600(6).messages(walk),
     });
-    let s = &walk.start;
-    let start = StartPose {
-        x: s.x,
-        y: s.y,
-        z: s.z,
-        heading: s.heading,
-        level: s.level,
-        sigma_xy: 0.0,
-        sigma_heading: 0.0,
-    };
+    let start = walk.start.exact();
     let bars = MultiProgress::new();
     let runner = Runner {
         args,

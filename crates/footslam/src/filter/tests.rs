@@ -95,6 +95,45 @@ fn the_map_removes_most_of_the_drift_on_repeated_loops() {
 }
 
 #[test]
+fn a_path_rebuilt_from_every_eighth_pose_stays_within_centimetres_of_the_full_history() {
+    let walk = corridor_and_loops(600, Drift::consumer(), 4);
+    let every = |history_every| FilterConfig {
+        history_every,
+        ..config(1000, 9)
+    };
+    let (mut full, mut sparse) = (
+        FootSlam::new(every(1), start(), None),
+        FootSlam::new(every(8), start(), None),
+    );
+    assert_eq!(
+        run(&mut full, &walk.messages),
+        run(&mut sparse, &walk.messages),
+        "keeping fewer poses must not change the real-time estimates"
+    );
+    let (a, b) = (full.path(), sparse.path());
+    assert_eq!(a.len(), walk.messages.len());
+    assert_eq!(b.len(), a.len());
+    let gaps: Vec<f64> = a.iter().zip(&b).map(|(p, q)| (p.x - q.x).hypot(p.y - q.y)).collect();
+    for (i, (p, q)) in a.iter().zip(&b).enumerate() {
+        assert_eq!((p.seq, p.level), (q.seq, q.level));
+        assert!((p.z - q.z).abs() < 1e-4, "z at {i}: {} vs {}", p.z, q.z);
+        if i % 8 == 0 || i + 1 == a.len() {
+            assert!(gaps[i] < 1e-4, "kept pose {i} is {} m off", gaps[i]);
+        }
+    }
+    let mean = gaps.iter().sum::<f64>() / gaps.len() as f64;
+    let max = gaps.iter().copied().fold(0.0, f64::max);
+    eprintln!("rebuilt path vs full history: mean {mean:.3} m, max {max:.3} m");
+    assert!(mean < 0.08 && max < 0.3, "mean {mean:.3} m, max {max:.3} m");
+    assert!(
+        sparse.memory().histories * 4 < full.memory().histories,
+        "{} vs {} bytes",
+        sparse.memory().histories,
+        full.memory().histories
+    );
+}
+
+#[test]
 fn learned_map_is_a_usable_prior() {
     let walk = corridor_and_loops(300, Drift::consumer(), 2);
     let mut slam = FootSlam::new(config(200, 1), start(), None);

@@ -274,40 +274,30 @@ fn stairs(polygon: &[Point2], bottom: &[Point2; 2], top: &[Point2; 2], z0: f64, 
     let run = (FLIGHT_HEAD - FLIGHT_FOOT) / STEPS as f64;
     let xs = |e: &[Point2; 2]| (e[0][0].min(e[1][0]), e[0][0].max(e[1][0]));
     let (b, t) = (xs(bottom), xs(top));
+    // One step across `x`: its riser at `y` up to `z`, then its tread `tread` at `z`.
+    let mut step = |x: (f64, f64), y: f64, z: f64, tread: Vec<Point2>| {
+        out.push(Surface::Vertical {
+            a: [x.0, y],
+            b: [x.1, y],
+            z0: z - rise,
+            z1: z,
+            color: STAIR,
+        });
+        out.push(Surface::Horizontal {
+            ring: tread,
+            holes: vec![],
+            z,
+            color: STAIR,
+        });
+    };
     for k in 0..STEPS {
         let kf = k as f64;
         // First flight: rising northwards from the foot.
-        let y = FLIGHT_FOOT + kf * run;
-        let z = z0 + (kf + 1.0) * rise;
-        out.push(Surface::Vertical {
-            a: [b.0, y],
-            b: [b.1, y],
-            z0: z - rise,
-            z1: z,
-            color: STAIR,
-        });
-        out.push(Surface::Horizontal {
-            ring: rect([b.0, y], [b.1, y + run]),
-            holes: vec![],
-            z,
-            color: STAIR,
-        });
+        let (y, z) = (FLIGHT_FOOT + kf * run, z0 + (kf + 1.0) * rise);
+        step(b, y, z, rect([b.0, y], [b.1, y + run]));
         // Second flight: rising southwards from the half landing.
-        let y = FLIGHT_HEAD - kf * run;
-        let z = half + (kf + 1.0) * rise;
-        out.push(Surface::Vertical {
-            a: [t.0, y],
-            b: [t.1, y],
-            z0: z - rise,
-            z1: z,
-            color: STAIR,
-        });
-        out.push(Surface::Horizontal {
-            ring: rect([t.0, y - run], [t.1, y]),
-            holes: vec![],
-            z,
-            color: STAIR,
-        });
+        let (y, z) = (FLIGHT_HEAD - kf * run, half + (kf + 1.0) * rise);
+        step(t, y, z, rect([t.0, y - run], [t.1, y]));
     }
     let landing = rect([b.0.min(t.0), FLIGHT_HEAD], [b.1.max(t.1), hi[1]]);
     out.push(Surface::Horizontal {

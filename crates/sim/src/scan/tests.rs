@@ -171,21 +171,35 @@ fn noise_stairs_and_clutter() {
     assert!(desks > 200, "{desks}");
 }
 
+/// A point with distinct coordinates and channels.
+const POINT: ScanPoint = ScanPoint {
+    x: 1.5,
+    y: -2.0,
+    z: 0.25,
+    r: 1,
+    g: 2,
+    b: 255,
+};
+
 #[test]
 fn ply_encoding() {
     let h = ply_header(3);
     assert!(h.starts_with("ply\nformat binary_little_endian 1.0\n") && h.contains("element vertex 3\n"));
     assert!(h.ends_with("property uchar blue\nend_header\n"));
-    let rec = ScanPoint {
-        x: 1.5,
-        y: -2.0,
-        z: 0.25,
-        r: 1,
-        g: 2,
-        b: 255,
-    }
-    .ply_record();
+    let rec = POINT.ply_record();
     assert_eq!(&rec[0..4], &1.5f32.to_le_bytes());
     assert_eq!(&rec[4..8], &(-2.0f32).to_le_bytes());
     assert_eq!(&rec[12..], &[1, 2, 255]);
+}
+
+#[test]
+fn cloud_is_the_streamed_points_with_their_colour() {
+    let p = pointcloud::Point::from(POINT);
+    assert_eq!((p.x, p.y, p.z, p.rgb), (1.5, -2.0, 0.25, Some([1, 2, 255])));
+    let scan = Scan::new(&office(), cfg(5_000, 0.015));
+    let cloud = scan.cloud();
+    assert_eq!(cloud.len(), 5_000);
+    for (c, s) in cloud.iter().zip(scan.points()) {
+        assert_eq!((c.x, c.y, c.z, c.rgb), (s.x, s.y, s.z, Some([s.r, s.g, s.b])));
+    }
 }

@@ -212,3 +212,11 @@ fn the_wall_check_sees_a_wall() {
     assert!(hits([12.0, 8.0], [12.0, 5.0]));
     assert!(!hits([14.0, 8.0], [14.0, 5.0]), "through the door of L1-S02");
 }
+
+#[test]
+fn the_exact_start_pose_has_no_spread() {
+    let (_, w) = walks();
+    let (s, f) = (&w[0].start, w[0].start.exact());
+    assert_eq!((f.x, f.y, f.z, f.heading, f.level), (20.0, -18.0, 0.0, s.heading, 0));
+    assert_eq!((f.sigma_xy, f.sigma_heading), (0.0, 0.0));
+}

@@ -10,7 +10,7 @@ use std::time::Instant;
 use anyhow::Context;
 use floorplan::{FeatureKind, FloorPlan};
 use footslam::PriorMap;
-use pointcloud::{Point, VecSource};
+use pointcloud::VecSource;
 use reconstruct::quality::{self, LevelQuality};
 use serde::Serialize;
 use sim::scan::{Scan, ScanConfig};
@@ -44,15 +44,7 @@ pub fn build(building: &FloorPlan, out: &Path) -> anyhow::Result<ScanPrior> {
     let started = Instant::now();
     let config = ScanConfig::default();
     let scan = Scan::new(building, config.clone());
-    let points: Vec<Point> = scan
-        .points()
-        .map(|p| Point {
-            x: p.x,
-            y: p.y,
-            z: p.z,
-            rgb: Some([p.r, p.g, p.b]),
-        })
-        .collect();
+    let points = scan.cloud();
     let mut source = VecSource::new("synthetic scan of the simulated office", points);
     let cfg = reconstruct::Config {
         first_level: building.levels.iter().map(|l| l.level).min().unwrap_or(0),
