@@ -162,6 +162,20 @@ impl HistoryStore {
         self.live = Vec::new();
     }
 
+    /// Poses that `histories` reach (what a collection would keep), without collecting.
+    pub fn reachable(&self, histories: impl Iterator<Item = History>) -> usize {
+        let mut seen = vec![false; self.nodes.len()];
+        let mut count = 0;
+        for history in histories {
+            let mut next = history.last;
+            while next != NONE && !std::mem::replace(&mut seen[next as usize], true) {
+                count += 1;
+                next = self.nodes[next as usize].before;
+            }
+        }
+        count
+    }
+
     /// Poses in use (live, or dead and not yet collected).
     pub fn poses_in_use(&self) -> usize {
         self.nodes.len() - self.free.len()

@@ -72,7 +72,7 @@ impl Default for FilterConfig {
             resample_threshold: 0.5,
             seed: 1,
             map_sharing: MapSharing::Shared,
-            sigma_turn: 0.02,
+            sigma_turn: 0.01,
             sigma_gyro_scale: 0.01,
             sigma_step: 0.03,
             converged_radius: 2.0,

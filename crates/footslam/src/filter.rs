@@ -271,9 +271,11 @@ impl FootSlam {
         for p in self.particles.iter_mut() {
             let from = p.pos;
             p.propagate(&step, &noise, &mut self.rng);
-            let log_factor = p.cross(&self.grid, from, &self.alpha, fold, &mut self.crossings, &mut self.maps);
-            p.weight *= log_factor.exp();
-            p.log_likelihood += log_factor;
+            let factor = p.cross(&self.grid, from, &self.alpha, fold, &mut self.crossings, &mut self.maps);
+            if factor != 1.0 {
+                p.weight *= factor;
+                p.log_likelihood += factor.ln();
+            }
             if keep {
                 p.record(wrap_angle(m.heading + p.offset), &mut self.histories);
             }
@@ -489,6 +491,12 @@ impl FootSlam {
             + self.maps.memory_bytes()
             + self.histories.memory_bytes()
             + self.inputs.capacity() * std::mem::size_of::<Input>()
+    }
+
+    /// Poses the particles' lines reach (what the history store must keep), counted by a walk
+    /// over them: for diagnostics and tests, not for every message.
+    pub fn live_poses(&self) -> usize {
+        self.histories.reachable(self.particles.iter().map(|p| p.history))
     }
 
     /// What [`Self::memory_bytes`] is made of.

@@ -100,7 +100,7 @@ impl Particle {
     }
 
     /// Traces the segment from `from` to the current position through the grid, counts every
-    /// crossing and returns the log of the product of the weight factors.
+    /// crossing and returns the product of the weight factors.
     pub fn cross(
         &mut self,
         grid: &HexGrid,
@@ -120,16 +120,18 @@ impl Particle {
             },
             None => id,
         };
-        let mut log_factor = 0.0;
+        // A product, not a sum of logs: one logarithm per particle and message instead of one per
+        // crossing (a step crosses a handful of faces, each factor at most 8: no underflow).
+        let mut factor = 1.0;
         for c in scratch.iter() {
             // One counter per physical face, seen from both prisms; the weight comes from the
             // counts as they were before this crossing.
             let counts = self.counts.add_returning_previous(maps, key(c.from), c.face);
-            log_factor += transition_factor(&counts, self.entered_by, &alpha.alpha(c.from), c.face).ln();
+            factor *= transition_factor(&counts, self.entered_by, &alpha.alpha(c.from), c.face);
             self.counts.add(maps, key(c.to), c.face.opposite());
             self.entered_by = Some(c.face.opposite());
         }
-        log_factor
+        factor
     }
 
     /// Appends the current pose (with building heading `heading`) to the history.

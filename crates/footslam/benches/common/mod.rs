@@ -5,6 +5,7 @@ use std::time::Duration;
 use footslam::StartPose;
 
 /// The synthetic walk starts at the origin heading +x, exactly known.
+#[allow(dead_code)] // paper_walk starts where the simulator's walk does
 pub fn start() -> StartPose {
     StartPose::exact(0.0, 0.0, 0.0, 0.0, 0)
 }

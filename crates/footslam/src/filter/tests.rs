@@ -125,12 +125,9 @@ fn a_path_rebuilt_from_every_eighth_pose_stays_within_centimetres_of_the_full_hi
     let max = gaps.iter().copied().fold(0.0, f64::max);
     eprintln!("rebuilt path vs full history: mean {mean:.3} m, max {max:.3} m");
     assert!(mean < 0.08 && max < 0.3, "mean {mean:.3} m, max {max:.3} m");
-    assert!(
-        sparse.memory().histories * 4 < full.memory().histories,
-        "{} vs {} bytes",
-        sparse.memory().histories,
-        full.memory().histories
-    );
+    let (kept, all) = (sparse.live_poses(), full.live_poses());
+    eprintln!("live poses: {kept} keeping one in 8, {all} keeping all");
+    assert!(kept * 4 < all, "{kept} live poses against {all}");
 }
 
 #[test]
