@@ -8,6 +8,8 @@ use std::process::{Command, Output};
 
 use lantern::rerun::{Recording, paths};
 
+mod common;
+
 fn lantern(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_lantern"))
         .args(args)
@@ -215,33 +217,17 @@ fn track_refuses_a_recording_it_cannot_write() {
     let walk = dir.join("walk.jsonl");
     std::fs::write(&walk, "{\"seq\":0,\"t\":0,\"x\":0,\"y\":0,\"z\":0,\"heading\":0}\n").unwrap();
     let missing = dir.join("no/such/folder/out.rrd");
-    let out = lantern(&[
-        "track",
-        "--walk",
-        s(&walk),
-        "--start",
-        "0,0,0,0",
-        "--out",
-        s(&dir.join("t.jsonl")),
-        "--rerun",
-        s(&missing),
-    ]);
+    let (walk, estimates) = (s(&walk).to_string(), dir.join("t.jsonl"));
+    let track = |rerun: &[&str]| {
+        let mut args = vec!["track", "--walk", &walk, "--start", "0,0,0,0", "--out", s(&estimates)];
+        args.extend_from_slice(rerun);
+        lantern(&args)
+    };
+    let out = track(&["--rerun", s(&missing)]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("does not exist"), "{err}");
-    let out = lantern(&[
-        "track",
-        "--walk",
-        s(&walk),
-        "--start",
-        "0,0,0,0",
-        "--out",
-        s(&dir.join("t.jsonl")),
-        "--rerun",
-        s(&dir.join("x.rrd")),
-        "--rerun-every",
-        "0",
-    ]);
+    let out = track(&["--rerun", s(&dir.join("x.rrd")), "--rerun-every", "0"]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--rerun-every must be at least 1"));
     let _ = std::fs::remove_dir_all(&dir);
@@ -452,82 +438,30 @@ fn export_recording_holds_every_responder_input_and_event() {
 /// client connect (the HTTP/2 preface) when an operator asks, and not before.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn server_streams_a_responder_filter_to_the_configured_viewer_on_request() {
-    use std::io::{BufRead, BufReader};
+    use common::{COMMANDER, FIELD_R1, OPERATOR};
     use tokio::io::AsyncReadExt;
 
     let viewer = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let viewer_port = viewer.local_addr().unwrap().port();
-    let dir = tmp("live");
-    let config = dir.join("server.toml");
-    std::fs::write(
-        &config,
-        format!(
-            r#"listen = "127.0.0.1:0"
-database = "{db}"
-data_dir = "{assets}"
-web_dir = "{web}"
-rerun_address = "rerun+http://127.0.0.1:{viewer_port}/proxy"
-
-[[tokens]]
-name = "operator"
-role = "operator"
-token = "t-op"
-
-[[tokens]]
-name = "commander"
-role = "commander"
-token = "t-cmd"
-
-[[tokens]]
-name = "admin"
-role = "admin"
-token = "t-admin"
-
-[[tokens]]
-name = "field"
-role = "field"
-token = "t-field"
-
-[filter]
-particles = 200
-"#,
-            db = dir.join("lantern.db").display(),
-            assets = dir.join("assets").display(),
-            web = dir.join("web").display(),
-        ),
-    )
-    .unwrap();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_lantern"))
-        .args(["serve", "--config", s(&config)])
-        .env("RUST_LOG", "warn")
-        .stdout(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let base = line
-        .trim()
-        .strip_prefix("lantern listening on ")
-        .expect("address line")
-        .to_string();
-    let http = reqwest::Client::new();
-    let call = |method: reqwest::Method, path: &str, token: &str, body: Option<serde_json::Value>| {
-        let mut r = http.request(method, format!("{base}{path}")).bearer_auth(token);
-        if let Some(b) = body {
-            r = r.json(&b);
-        }
-        async move {
-            let response = r.send().await.unwrap();
-            let status = response.status().as_u16();
-            (status, response.json::<serde_json::Value>().await.unwrap_or_default())
-        }
-    };
+    let server = common::Server::start(&format!(
+        "rerun_address = \"rerun+http://127.0.0.1:{viewer_port}/proxy\""
+    ));
+    async fn call(
+        server: &common::Server,
+        method: reqwest::Method,
+        path: &str,
+        token: &str,
+        body: Option<serde_json::Value>,
+    ) -> (u16, serde_json::Value) {
+        server
+            .call(method, path, Some(token), body.map(|b| b.to_string()))
+            .await
+    }
     let (status, incident) = call(
+        &server,
         reqwest::Method::POST,
         "/api/v1/incidents",
-        "t-op",
+        OPERATOR,
         Some(serde_json::json!({"name": "drill", "start": {"x": 0.0, "y": 0.0, "z": 0.0}})),
     )
     .await;
@@ -535,9 +469,10 @@ particles = 200
     let id = incident["id"].as_i64().unwrap();
     let responders = format!("/api/v1/incidents/{id}/responders");
     let (status, _) = call(
+        &server,
         reqwest::Method::POST,
         &responders,
-        "t-op",
+        OPERATOR,
         Some(serde_json::json!({"id": "r1", "callsign": "Alpha"})),
     )
     .await;
@@ -550,7 +485,7 @@ particles = 200
     };
     let post = format!("{responders}/r1/messages");
     assert_eq!(
-        call(reqwest::Method::POST, &post, "t-field", Some(messages(0, 5)))
+        call(&server, reqwest::Method::POST, &post, FIELD_R1, Some(messages(0, 5)))
             .await
             .0,
         200
@@ -560,15 +495,15 @@ particles = 200
     assert!(early.is_err(), "connected before being asked");
     let rerun = format!("{responders}/r1/rerun");
     assert_eq!(
-        call(reqwest::Method::POST, &rerun, "t-cmd", None).await.0,
+        call(&server, reqwest::Method::POST, &rerun, COMMANDER, None).await.0,
         403,
         "a commander may not"
     );
-    let (status, reply) = call(reqwest::Method::POST, &rerun, "t-op", None).await;
+    let (status, reply) = call(&server, reqwest::Method::POST, &rerun, OPERATOR, None).await;
     assert_eq!(status, 202, "{reply}");
     assert_eq!(reply["address"], format!("rerun+http://127.0.0.1:{viewer_port}/proxy"));
     assert_eq!(
-        call(reqwest::Method::POST, &post, "t-field", Some(messages(5, 10)))
+        call(&server, reqwest::Method::POST, &post, FIELD_R1, Some(messages(5, 10)))
             .await
             .0,
         200
@@ -584,15 +519,12 @@ particles = 200
         .unwrap();
     assert_eq!(&preface, b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n", "a gRPC (HTTP/2) client");
     // Stopping is acknowledged, and the filter keeps fusing.
-    let (status, reply) = call(reqwest::Method::DELETE, &rerun, "t-op", None).await;
+    let (status, reply) = call(&server, reqwest::Method::DELETE, &rerun, OPERATOR, None).await;
     assert_eq!((status, reply["streaming"].as_bool()), (200, Some(false)));
     assert_eq!(
-        call(reqwest::Method::POST, &post, "t-field", Some(messages(10, 12)))
+        call(&server, reqwest::Method::POST, &post, FIELD_R1, Some(messages(10, 12)))
             .await
             .0,
         200
     );
-    let _ = child.kill();
-    let _ = child.wait();
-    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -3,213 +3,17 @@
 //! rate limits, the live stream (snapshot, updates, a slow client re-snapshotted), exports, jobs,
 //! TAK push and the OpenAPI document.
 
-use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+mod common;
+
+use std::io::BufRead;
+use std::path::Path;
 use std::time::{Duration, Instant};
 
 use futures_util::StreamExt;
 use serde_json::{Value, json};
 use tokio_tungstenite::tungstenite::Message;
 
-const ADMIN: &str = "t-admin";
-const OPERATOR: &str = "t-operator";
-const COMMANDER: &str = "t-commander";
-const FIELD_R1: &str = "t-field-r1";
-
-/// A running `lantern serve` and its data folder.
-struct Server {
-    child: Child,
-    base: String,
-    dir: PathBuf,
-    http: reqwest::Client,
-    /// Set when the folder is handed to a restarted server; otherwise removed on drop.
-    keep_dir: bool,
-}
-
-fn config_text(dir: &Path, extra: &str) -> String {
-    format!(
-        r#"
-listen = "127.0.0.1:0"
-database = "{db}"
-data_dir = "{assets}"
-web_dir = "{web}"
-{extra}
-
-[[tokens]]
-name = "admin"
-role = "admin"
-token = "{ADMIN}"
-
-[[tokens]]
-name = "operator"
-role = "operator"
-token = "{OPERATOR}"
-
-[[tokens]]
-name = "commander"
-role = "commander"
-sha256 = "{commander_sha}"
-
-[[tokens]]
-name = "field-r1"
-role = "field"
-token = "{FIELD_R1}"
-responder = "r1"
-
-[filter]
-particles = 64
-"#,
-        db = dir.join("lantern.db").display(),
-        assets = dir.join("assets").display(),
-        web = dir.join("web").display(),
-        commander_sha = sha256_hex(COMMANDER),
-    )
-}
-
-fn sha256_hex(s: &str) -> String {
-    lantern::auth::digest(s).iter().map(|b| format!("{b:02x}")).collect()
-}
-
-impl Server {
-    /// Starts the binary on a fresh folder; `extra` is TOML appended to the config's top level
-    /// (tables must come last in it).
-    fn start(extra: &str) -> Server {
-        let dir = tempfile::tempdir().expect("temp dir").keep();
-        Server::start_in(dir, extra)
-    }
-
-    fn start_in(dir: PathBuf, extra: &str) -> Server {
-        let config = dir.join("server.toml");
-        std::fs::write(&config, config_text(&dir, extra)).expect("config");
-        let mut child = Command::new(env!("CARGO_BIN_EXE_lantern"))
-            .args(["serve", "--config"])
-            .arg(&config)
-            .env("RUST_LOG", "warn")
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .expect("start lantern serve");
-        let stdout = child.stdout.take().expect("stdout");
-        let mut line = String::new();
-        BufReader::new(stdout)
-            .read_line(&mut line)
-            .expect("read the address line");
-        let base = line
-            .trim()
-            .strip_prefix("lantern listening on ")
-            .unwrap_or_else(|| panic!("unexpected first line {line:?}"))
-            .to_string();
-        Server {
-            child,
-            base,
-            dir,
-            http: reqwest::Client::new(),
-            keep_dir: false,
-        }
-    }
-
-    /// SIGKILL: no drain, no flush.
-    fn kill9(mut self) -> PathBuf {
-        self.child.kill().expect("kill -9");
-        self.child.wait().expect("reap");
-        self.keep_dir = true;
-        self.dir.clone()
-    }
-
-    async fn call(
-        &self,
-        method: reqwest::Method,
-        path: &str,
-        token: Option<&str>,
-        body: Option<String>,
-    ) -> (u16, Value) {
-        let mut request = self.http.request(method, format!("{}{path}", self.base));
-        if let Some(t) = token {
-            request = request.bearer_auth(t);
-        }
-        if let Some(b) = body {
-            request = request.header("content-type", "application/json").body(b);
-        }
-        let response = request.send().await.expect("request");
-        let status = response.status().as_u16();
-        let text = response.text().await.expect("body");
-        (status, serde_json::from_str(&text).unwrap_or(Value::String(text)))
-    }
-
-    async fn get(&self, path: &str, token: &str) -> (u16, Value) {
-        self.call(reqwest::Method::GET, path, Some(token), None).await
-    }
-
-    async fn post(&self, path: &str, token: &str, body: Value) -> (u16, Value) {
-        self.call(reqwest::Method::POST, path, Some(token), Some(body.to_string()))
-            .await
-    }
-
-    async fn text(&self, path: &str, token: &str) -> (u16, String) {
-        let response = self
-            .http
-            .get(format!("{}{path}", self.base))
-            .bearer_auth(token)
-            .send()
-            .await
-            .expect("request");
-        (response.status().as_u16(), response.text().await.expect("body"))
-    }
-
-    /// An incident (no building) with responders r1 and r2 at the origin.
-    async fn incident(&self, georef: Option<Value>) -> i64 {
-        let mut body = json!({"name": "test", "start": {"x": 0.0, "y": 0.0, "z": 0.0, "heading": 0.0, "level": 0}});
-        if let Some(g) = georef {
-            body["georef"] = g;
-        }
-        let (status, created) = self.post("/api/v1/incidents", OPERATOR, body).await;
-        assert_eq!(status, 201, "{created}");
-        let id = created["id"].as_i64().expect("id");
-        for r in ["r1", "r2"] {
-            let (status, reply) = self
-                .post(
-                    &format!("/api/v1/incidents/{id}/responders"),
-                    OPERATOR,
-                    json!({"id": r, "callsign": format!("Unit {r}"), "team": "Cyan"}),
-                )
-                .await;
-            assert_eq!(status, 201, "{reply}");
-        }
-        id
-    }
-
-    /// Waits until the responder's live state has fused `seq`.
-    async fn wait_fused(&self, incident: i64, responder: &str, seq: u64) -> Value {
-        let deadline = Instant::now() + Duration::from_secs(60);
-        loop {
-            let (_, states) = self
-                .get(&format!("/api/v1/incidents/{incident}/positions"), COMMANDER)
-                .await;
-            let state = states
-                .as_array()
-                .and_then(|a| a.iter().find(|s| s["id"] == responder).cloned());
-            if let Some(s) = state.filter(|s| s["seq"].as_u64() == Some(seq)) {
-                return s;
-            }
-            assert!(
-                Instant::now() < deadline,
-                "responder {responder} never fused seq {seq}: {states}"
-            );
-            tokio::time::sleep(Duration::from_millis(50)).await;
-        }
-    }
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-        if !self.keep_dir {
-            let _ = std::fs::remove_dir_all(&self.dir);
-        }
-    }
-}
+use common::{ADMIN, COMMANDER, FIELD_R1, OPERATOR, Server};
 
 /// A unit walking east at 1 m/s along y = 0, then turning north: one message per second.
 fn walk(n: u64) -> Vec<Value> {
@@ -581,6 +385,105 @@ async fn a_client_that_stops_reading_is_dropped_to_a_fresh_snapshot() {
     assert!(metrics.contains("lantern_live_resnapshots_total"), "{metrics}");
 }
 
+/// What a client that reads every frame as it comes saw of responder r1.
+#[derive(Debug, Default)]
+struct Followed {
+    frames: usize,
+    snapshots: usize,
+    /// r1's seq in the frame where it first reached the awaited one.
+    reached: Option<u64>,
+    /// Frames whose r1 seq was lower than one seen before (stale after a snapshot).
+    backwards: usize,
+    /// How the socket ended, if it did before the awaited seq.
+    closed: Option<String>,
+}
+
+/// Reads frames, taking `per_frame` over each (a viewer parsing and drawing), until r1's seq
+/// reaches `seq`, the socket ends, or 120 s pass.
+async fn follow_until(
+    mut ws: impl StreamExt<Item = Result<Message, tokio_tungstenite::tungstenite::Error>> + Unpin,
+    seq: u64,
+    per_frame: Duration,
+) -> Followed {
+    let mut seen = Followed::default();
+    let mut last: Option<u64> = None;
+    let deadline = tokio::time::Instant::now() + Duration::from_secs(120);
+    loop {
+        let frame = match tokio::time::timeout_at(deadline, ws.next()).await {
+            Ok(Some(Ok(frame))) => frame,
+            Ok(end) => {
+                seen.closed = Some(format!("{end:?}"));
+                return seen;
+            }
+            Err(_) => {
+                seen.closed = Some("no frame with the last seq within 120 s".into());
+                return seen;
+            }
+        };
+        let Message::Text(text) = frame else { continue };
+        let v: Value = serde_json::from_str(&text).expect("JSON frame");
+        seen.frames += 1;
+        tokio::time::sleep(per_frame).await;
+        let r1 = match v["type"].as_str() {
+            Some("snapshot") => {
+                seen.snapshots += 1;
+                v["responders"]
+                    .as_array()
+                    .and_then(|a| a.iter().find(|r| r["id"] == "r1"))
+                    .and_then(|r| r["seq"].as_u64())
+            }
+            _ => (v["responder"]["id"] == "r1")
+                .then(|| v["responder"]["seq"].as_u64())
+                .flatten(),
+        };
+        if let Some(s) = r1 {
+            if last.is_some_and(|l| s < l) {
+                seen.backwards += 1;
+            }
+            last = Some(last.map_or(s, |l| l.max(s)));
+            if s == seq {
+                seen.reached = Some(s);
+                return seen;
+            }
+        }
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_reading_client_is_never_dropped_by_a_catch_up_burst() {
+    // A channel of 256 updates and 5 s per frame (the defaults); trails of 600 points make each
+    // update about 50 kB, so that the burst (about 100 updates a second from the 64-particle
+    // filter of a debug build, 30 MB in all) fills the socket buffers of a client that reads
+    // one frame per 40 ms, and then the channel.
+    let server = Server::start("[live]\ntrail = 600");
+    let incident = server.incident(None).await;
+    let mut ws = connect_live(&server, incident).await;
+    assert_eq!(next_json(&mut ws).await["type"], "snapshot");
+    let reader = tokio::spawn(follow_until(ws, 599, Duration::from_millis(40)));
+    // A unit back from a radio gap posts ten minutes in one batch.
+    let (status, reply) = server
+        .post(&messages_path(incident, "r1"), FIELD_R1, Value::Array(walk(600)))
+        .await;
+    assert_eq!(status, 200, "{reply}");
+    assert_eq!(reply["accepted"], 600);
+    let seen = reader.await.expect("reader");
+    eprintln!("the reading client saw {seen:?}");
+    assert_eq!(seen.closed, None, "the reading client was dropped: {seen:?}");
+    assert_eq!(seen.reached, Some(599), "{seen:?}");
+    assert_eq!(
+        seen.backwards, 0,
+        "updates older than what the client had seen came after a snapshot: {seen:?}"
+    );
+    // Once behind, it was sent the newest state of r1 each time, not every update in turn.
+    assert!(seen.frames < 600, "{seen:?}");
+    let (_, metrics) = server.text("/metrics", COMMANDER).await;
+    let dropped = metrics
+        .lines()
+        .find_map(|l| l.strip_prefix("lantern_live_dropped_total "))
+        .unwrap_or("0");
+    assert_eq!(dropped, "0", "{metrics}");
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn exports_geojson_csv_and_cot() {
     let server = Server::start("");
@@ -676,6 +579,11 @@ async fn exports_geojson_csv_and_cot() {
 fn small_plan() -> String {
     use floorplan::{Feature, FeatureKind, FloorPlan, GeoReference, Level};
     let ring = |x0: f64, y0: f64, x1: f64, y1: f64| vec![[x0, y0], [x1, y0], [x1, y1], [x0, y1], [x0, y0]];
+    let on_ground = |id: &str, kind| Feature {
+        id: Some(id.into()),
+        level: 0,
+        kind,
+    };
     let plan = FloorPlan {
         name: "Small Hall".into(),
         georef: Some(GeoReference {
@@ -691,54 +599,48 @@ fn small_plan() -> String {
             height: 3.0,
         }],
         features: vec![
-            Feature {
-                id: Some("outline".into()),
-                level: 0,
-                kind: FeatureKind::Outline {
+            on_ground(
+                "outline",
+                FeatureKind::Outline {
                     polygon: ring(0.0, 0.0, 12.0, 6.0),
                 },
-            },
-            Feature {
-                id: Some("hall".into()),
-                level: 0,
-                kind: FeatureKind::Room {
+            ),
+            on_ground(
+                "hall",
+                FeatureKind::Room {
                     polygon: ring(0.0, 0.0, 8.0, 6.0),
                     name: Some("Hall".into()),
                     closed: false,
                 },
-            },
-            Feature {
-                id: Some("office".into()),
-                level: 0,
-                kind: FeatureKind::Room {
+            ),
+            on_ground(
+                "office",
+                FeatureKind::Room {
                     polygon: ring(8.0, 0.0, 12.0, 6.0),
                     name: Some("Office".into()),
                     closed: false,
                 },
-            },
-            Feature {
-                id: Some("wall".into()),
-                level: 0,
-                kind: FeatureKind::Wall {
+            ),
+            on_ground(
+                "wall",
+                FeatureKind::Wall {
                     line: vec![[8.0, 0.0], [8.0, 6.0]],
                     material: None,
                 },
-            },
-            Feature {
-                id: Some("door".into()),
-                level: 0,
-                kind: FeatureKind::Door {
+            ),
+            on_ground(
+                "door",
+                FeatureKind::Door {
                     line: vec![[8.0, 2.5], [8.0, 3.5]],
                 },
-            },
-            Feature {
-                id: Some("S1".into()),
-                level: 0,
-                kind: FeatureKind::Gtp {
+            ),
+            on_ground(
+                "S1",
+                FeatureKind::Gtp {
                     name: "S1".into(),
                     point: [1.0, 3.0],
                 },
-            },
+            ),
         ],
     };
     plan.to_geojson_string()
@@ -1151,25 +1053,7 @@ async fn a_first_admin_token_is_printed_once_when_none_is_configured() {
         ),
     )
     .expect("config");
-    let start = || {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_lantern"))
-            .args(["serve", "--config"])
-            .arg(&config)
-            .env("RUST_LOG", "warn")
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .expect("start lantern serve");
-        let mut stdout = BufReader::new(child.stdout.take().expect("stdout"));
-        let mut line = String::new();
-        stdout.read_line(&mut line).expect("address line");
-        let base = line
-            .trim()
-            .strip_prefix("lantern listening on ")
-            .expect("address")
-            .to_string();
-        (child, stdout, base)
-    };
+    let start = || common::spawn(&config);
     let (mut child, mut stdout, base) = start();
     let mut line = String::new();
     stdout.read_line(&mut line).expect("token line");

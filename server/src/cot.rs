@@ -3,6 +3,8 @@
 
 use floorplan::GeoReference;
 
+use crate::live::Fix;
+
 /// WGS-84 ellipsoid.
 const A: f64 = 6_378_137.0;
 const E2: f64 = 6.694_379_990_14e-3;
@@ -36,12 +38,8 @@ pub struct Report<'a> {
     pub responder: &'a str,
     pub callsign: &'a str,
     pub team: &'a str,
-    pub x: f64,
-    pub y: f64,
-    pub z: f64,
-    pub level: i32,
-    pub heading: f64,
-    pub radius95: f64,
+    /// The position (its `t` and `converged` are not reported).
+    pub fix: &'a Fix,
     /// Unix ms of the fix.
     pub at: i64,
 }
@@ -62,8 +60,9 @@ fn escape(s: &str) -> String {
 
 /// The `<event>` element (no XML declaration), valid for `stale_s` seconds.
 pub fn event(g: &GeoReference, r: &Report, stale_s: f64) -> String {
-    let (lat, lon, hae) = to_wgs84(g, r.x, r.y, r.z);
-    let ce = r.radius95 / R95_PER_SIGMA;
+    let f = r.fix;
+    let (lat, lon, hae) = to_wgs84(g, f.x, f.y, f.z);
+    let ce = f.radius95 / R95_PER_SIGMA;
     let time = iso(r.at);
     let stale = iso(r.at + (stale_s * 1000.0) as i64);
     let uid = escape(&format!("lantern-incident{}-{}", r.incident, r.responder));
@@ -86,14 +85,14 @@ pub fn event(g: &GeoReference, r: &Report, stale_s: f64) -> String {
         ce = ce,
         callsign = escape(r.callsign),
         group = escape(group),
-        course = course_deg(g, r.heading),
+        course = course_deg(g, f.heading),
         incident = r.incident,
         responder = escape(r.responder),
-        level = r.level,
-        x = r.x,
-        y = r.y,
-        z = r.z,
-        r95 = r.radius95,
+        level = f.level,
+        x = f.x,
+        y = f.y,
+        z = f.z,
+        r95 = f.radius95,
     )
 }
 
@@ -138,12 +137,16 @@ mod tests {
             responder: "r3",
             callsign: "Engine 7 / <Miller>",
             team: "",
-            x: 0.0,
-            y: 0.0,
-            z: 0.0,
-            level: 0,
-            heading: 0.0,
-            radius95: 2.447746830680816,
+            fix: &Fix {
+                t: 0.0,
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+                level: 0,
+                heading: 0.0,
+                radius95: 2.447746830680816,
+                converged: true,
+            },
             at: 1_797_156_000_000,
         };
         let xml = event(&origin(), &r, 30.0);

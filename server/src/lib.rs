@@ -47,7 +47,6 @@ pub mod tokens;
 pub mod tracker;
 
 use std::future::Future;
-use std::net::SocketAddr;
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
 
@@ -157,12 +156,13 @@ pub async fn serve(
     tracing::info!(replayed, "stored messages handed to the trackers");
 
     let (stop_tx, stop_rx) = watch::channel(false);
+    let memory_log = tokio::spawn(observe::log_memory(app.clone(), stop_rx.clone()));
     let tak = config
         .tak
         .clone()
         .map(|t| tokio::spawn(tak::push(app.clone(), t, stop_rx)));
 
-    let service = router(app.clone()).into_make_service_with_connect_info::<SocketAddr>();
+    let service = router(app.clone()).into_make_service_with_connect_info::<live::Peer>();
     axum::serve(listener, service).with_graceful_shutdown(shutdown).await?;
 
     // Shutdown: no more requests; stop pushing, drain the trackers, flush the estimates.
@@ -171,6 +171,7 @@ pub async fn serve(
     if let Some(t) = tak {
         let _ = t.await;
     }
+    let _ = memory_log.await;
     let draining = app.clone();
     tokio::task::spawn_blocking(move || draining.trackers.drain()).await?;
     app.close_writer();

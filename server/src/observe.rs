@@ -45,11 +45,57 @@ pub async fn ready(State(app): State<Arc<AppState>>) -> Response {
 }
 
 pub async fn metrics(State(app): State<Arc<AppState>>) -> Response {
+    record_memory(&app);
     (
         [(header::CONTENT_TYPE, "text/plain; version=0.0.4")],
         app.metrics.render(),
     )
         .into_response()
+}
+
+/// The process's resident memory, bytes (`/proc/self/statm`; `None` where there is none).
+pub fn resident_bytes() -> Option<u64> {
+    let statm = std::fs::read_to_string("/proc/self/statm").ok()?;
+    let pages: u64 = statm.split_whitespace().nth(1)?.parse().ok()?;
+    #[cfg(unix)]
+    // SAFETY: sysconf only reads a constant of the system.
+    let page = u64::try_from(unsafe { libc::sysconf(libc::_SC_PAGESIZE) }).ok()?;
+    #[cfg(not(unix))]
+    let page = 4096;
+    Some(pages * page)
+}
+
+/// Sets the memory gauges: `lantern_filter_bytes` (the filters' own count, also set by every
+/// tracker after an update) and `lantern_resident_bytes` (what the process holds); returns both.
+pub fn record_memory(app: &AppState) -> (usize, Option<u64>) {
+    let filters = app.trackers.filter_bytes();
+    metrics::gauge!("lantern_filter_bytes").set(filters as f64);
+    let resident = resident_bytes();
+    if let Some(r) = resident {
+        metrics::gauge!("lantern_resident_bytes").set(r as f64);
+    }
+    (filters, resident)
+}
+
+/// Logs the memory gauges once a minute while filters run, until `stop` turns true.
+pub async fn log_memory(app: Arc<AppState>, mut stop: tokio::sync::watch::Receiver<bool>) {
+    let mut every = tokio::time::interval(std::time::Duration::from_secs(60));
+    every.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    loop {
+        tokio::select! {
+            _ = every.tick() => {}
+            _ = stop.changed() => return,
+        }
+        let (filters, resident) = record_memory(&app);
+        if filters > 0 {
+            let mb = |b: f64| (b / 1048576.0).round();
+            tracing::info!(
+                filter_mb = mb(filters as f64),
+                resident_mb = resident.map(|r| mb(r as f64)),
+                "memory: the filters' own count and the process's resident set"
+            );
+        }
+    }
 }
 
 #[derive(OpenApi)]

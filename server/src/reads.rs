@@ -12,12 +12,13 @@ use axum::response::{IntoResponse, Response};
 use floorplan::GeoReference;
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
+use sqlx::sqlite::SqliteRow;
 use sqlx::{Row, SqlitePool};
 
 use crate::auth::Caller;
 use crate::cot;
 use crate::error::{ApiError, ApiResult};
-use crate::live::ResponderState;
+use crate::live::{Fix, ResponderState};
 use crate::registry;
 use crate::state::AppState;
 
@@ -29,14 +30,22 @@ pub struct TrackPoint {
     pub seq: u64,
     /// Unix ms (server clock) the message was received.
     pub at: i64,
-    pub t: f64,
-    pub x: f64,
-    pub y: f64,
-    pub z: f64,
-    pub level: i32,
-    pub heading: f64,
-    pub radius95: f64,
-    pub converged: bool,
+    #[serde(flatten)]
+    pub fix: Fix,
+}
+
+/// The fix of a row of `estimates`.
+fn fix_of(r: &SqliteRow) -> Fix {
+    Fix {
+        t: r.get("t"),
+        x: r.get("x"),
+        y: r.get("y"),
+        z: r.get("z"),
+        level: r.get("level"),
+        heading: r.get("heading"),
+        radius95: r.get("radius95"),
+        converged: r.get("converged"),
+    }
 }
 
 /// Stored estimates of an incident with `from <= at <= to` (unix ms), by responder then seq.
@@ -59,14 +68,7 @@ pub async fn tracks(
             responder: r.get("responder"),
             seq: r.get::<i64, _>("seq") as u64,
             at: r.get("at"),
-            t: r.get("t"),
-            x: r.get("x"),
-            y: r.get("y"),
-            z: r.get("z"),
-            level: r.get("level"),
-            heading: r.get("heading"),
-            radius95: r.get("radius95"),
-            converged: r.get("converged"),
+            fix: fix_of(r),
         })
         .collect())
 }
@@ -96,10 +98,10 @@ pub async fn georef(pool: &SqlitePool, incident: i64) -> sqlx::Result<Option<Geo
 pub fn geojson(incident: i64, points: Vec<TrackPoint>, georef: Option<&GeoReference>) -> Value {
     let coordinate = |p: &TrackPoint| match georef {
         Some(g) => {
-            let (lat, lon, hae) = cot::to_wgs84(g, p.x, p.y, p.z);
+            let (lat, lon, hae) = cot::to_wgs84(g, p.fix.x, p.fix.y, p.fix.z);
             json!([lon, lat, hae])
         }
-        None => json!([p.x, p.y, p.z]),
+        None => json!([p.fix.x, p.fix.y, p.fix.z]),
     };
     let features: Vec<Value> = by_responder(points)
         .into_iter()
@@ -113,8 +115,8 @@ pub fn geojson(incident: i64, points: Vec<TrackPoint>, georef: Option<&GeoRefere
                     "responder": responder,
                     "seq": points.iter().map(|p| p.seq).collect::<Vec<_>>(),
                     "at": points.iter().map(|p| p.at).collect::<Vec<_>>(),
-                    "level": points.iter().map(|p| p.level).collect::<Vec<_>>(),
-                    "radius95": points.iter().map(|p| p.radius95).collect::<Vec<_>>(),
+                    "level": points.iter().map(|p| p.fix.level).collect::<Vec<_>>(),
+                    "radius95": points.iter().map(|p| p.fix.radius95).collect::<Vec<_>>(),
                     "last": last,
                 }
             })
@@ -148,14 +150,14 @@ pub fn csv(points: &[TrackPoint]) -> anyhow::Result<Vec<u8>> {
             p.responder.clone(),
             p.seq.to_string(),
             p.at.to_string(),
-            format!("{:.3}", p.t),
-            format!("{:.3}", p.x),
-            format!("{:.3}", p.y),
-            format!("{:.3}", p.z),
-            p.level.to_string(),
-            format!("{:.4}", p.heading),
-            format!("{:.3}", p.radius95),
-            u8::from(p.converged).to_string(),
+            format!("{:.3}", p.fix.t),
+            format!("{:.3}", p.fix.x),
+            format!("{:.3}", p.fix.y),
+            format!("{:.3}", p.fix.z),
+            p.fix.level.to_string(),
+            format!("{:.4}", p.fix.heading),
+            format!("{:.3}", p.fix.radius95),
+            u8::from(p.fix.converged).to_string(),
         ])?;
     }
     Ok(w.into_inner()?)
@@ -181,12 +183,7 @@ pub async fn cot_events(pool: &SqlitePool, incident: i64, stale_s: f64) -> anyho
             responder: r.get("responder"),
             callsign: r.get("callsign"),
             team: r.get("team"),
-            x: r.get("x"),
-            y: r.get("y"),
-            z: r.get("z"),
-            level: r.get("level"),
-            heading: r.get("heading"),
-            radius95: r.get("radius95"),
+            fix: &fix_of(r),
             at: r.get("at"),
         };
         out.push_str(&cot::event(&g, &report, stale_s));
@@ -258,12 +255,7 @@ pub async fn export_geojson(
     caller: Caller,
     Path(incident): Path<i64>,
 ) -> ApiResult<Response> {
-    caller.require_reader_of(incident)?;
-    registry::incident_exists(&app, incident).await?;
-    let points = tracks(&app.pool, incident, None, None).await?;
-    let g = georef(&app.pool, incident).await?;
-    let body = geojson(incident, points, g.as_ref()).to_string();
-    Ok(([(header::CONTENT_TYPE, "application/geo+json")], body).into_response())
+    export(&app, &caller, incident, Export::Geojson).await
 }
 
 #[utoipa::path(get, path = "/api/v1/incidents/{incident}/export.csv", tag = "exports", params(("incident" = i64, Path)),
@@ -273,11 +265,7 @@ pub async fn export_csv(
     caller: Caller,
     Path(incident): Path<i64>,
 ) -> ApiResult<Response> {
-    caller.require_reader_of(incident)?;
-    registry::incident_exists(&app, incident).await?;
-    let points = tracks(&app.pool, incident, None, None).await?;
-    let body = csv(&points).map_err(|e| ApiError::internal(e.to_string()))?;
-    Ok(([(header::CONTENT_TYPE, "text/csv")], body).into_response())
+    export(&app, &caller, incident, Export::Csv).await
 }
 
 #[utoipa::path(get, path = "/api/v1/incidents/{incident}/cot", tag = "exports", params(("incident" = i64, Path)),
@@ -287,11 +275,40 @@ pub async fn export_cot(
     caller: Caller,
     Path(incident): Path<i64>,
 ) -> ApiResult<Response> {
+    export(&app, &caller, incident, Export::Cot).await
+}
+
+/// The formats of the export endpoints.
+enum Export {
+    Geojson,
+    Csv,
+    Cot,
+}
+
+/// One export of an incident the caller may read, with its content type.
+async fn export(app: &AppState, caller: &Caller, incident: i64, format: Export) -> ApiResult<Response> {
     caller.require_reader_of(incident)?;
-    registry::incident_exists(&app, incident).await?;
-    let stale = app.config.tak.as_ref().map_or(30.0, |t| t.stale_s);
-    let body = cot_events(&app.pool, incident, stale)
-        .await
-        .map_err(|e| ApiError::unprocessable(e.to_string()))?;
-    Ok(([(header::CONTENT_TYPE, "application/xml")], body).into_response())
+    registry::incident_exists(app, incident).await?;
+    let (content_type, body) = match format {
+        Export::Geojson => {
+            let points = tracks(&app.pool, incident, None, None).await?;
+            let g = georef(&app.pool, incident).await?;
+            (
+                "application/geo+json",
+                geojson(incident, points, g.as_ref()).to_string().into_bytes(),
+            )
+        }
+        Export::Csv => {
+            let points = tracks(&app.pool, incident, None, None).await?;
+            ("text/csv", csv(&points).map_err(|e| ApiError::internal(e.to_string()))?)
+        }
+        Export::Cot => {
+            let stale = app.config.tak.as_ref().map_or(30.0, |t| t.stale_s);
+            let body = cot_events(&app.pool, incident, stale)
+                .await
+                .map_err(|e| ApiError::unprocessable(e.to_string()))?;
+            ("application/xml", body.into_bytes())
+        }
+    };
+    Ok(([(header::CONTENT_TYPE, content_type)], body).into_response())
 }

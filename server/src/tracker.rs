@@ -12,6 +12,7 @@
 //! each update runs alone on its core and finishes after the ones that came before it.
 
 use std::collections::HashMap;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -98,6 +99,8 @@ pub struct Trackers {
     running: Mutex<HashMap<(i64, String), Arc<Tracker>>>,
     threads: Mutex<Vec<JoinHandle<()>>>,
     gate: Arc<Semaphore>,
+    /// The sum of every running filter's `FootSlam::memory_bytes()` (gauge `lantern_filter_bytes`).
+    filter_bytes: Arc<AtomicUsize>,
 }
 
 impl Trackers {
@@ -109,7 +112,13 @@ impl Trackers {
             running: Mutex::default(),
             threads: Mutex::default(),
             gate: Arc::new(Semaphore::new(workers)),
+            filter_bytes: Arc::default(),
         }
+    }
+
+    /// The memory the running filters hold by their own count, bytes (as of their last update).
+    pub fn filter_bytes(&self) -> usize {
+        self.filter_bytes.load(Ordering::Relaxed)
     }
 
     pub fn get(&self, incident: i64, responder: &str) -> Option<Arc<Tracker>> {
@@ -137,6 +146,10 @@ impl Trackers {
             permits: self.gate.clone(),
             runtime: tokio::runtime::Handle::try_current()?,
         };
+        let memory = FilterMemory {
+            total: self.filter_bytes.clone(),
+            own: 0,
+        };
         let (queue, commands) = mpsc::channel(s.queue);
         let tracker = Arc::new(Tracker {
             queue,
@@ -146,7 +159,7 @@ impl Trackers {
         let key = (s.incident, s.responder.clone());
         let thread = std::thread::Builder::new()
             .name(name)
-            .spawn(move || run(s, gate, commands))?;
+            .spawn(move || run(s, gate, memory, commands))?;
         self.running.lock().expect("trackers lock").insert(key, tracker.clone());
         self.threads.lock().expect("trackers lock").push(thread);
         Ok(tracker)
@@ -178,8 +191,34 @@ impl Gate {
     }
 }
 
+/// One filter's share of [`Trackers::filter_bytes`]: what it added last, taken back at exit.
+struct FilterMemory {
+    total: Arc<AtomicUsize>,
+    own: usize,
+}
+
+impl FilterMemory {
+    /// Replaces this filter's share with `bytes` and sets the gauge to the new sum.
+    fn set(&mut self, bytes: usize) {
+        let total = if bytes >= self.own {
+            self.total.fetch_add(bytes - self.own, Ordering::Relaxed) + (bytes - self.own)
+        } else {
+            self.total.fetch_sub(self.own - bytes, Ordering::Relaxed) - (self.own - bytes)
+        };
+        self.own = bytes;
+        metrics::gauge!("lantern_filter_bytes").set(total as f64);
+    }
+}
+
+impl Drop for FilterMemory {
+    fn drop(&mut self) {
+        self.set(0);
+    }
+}
+
 /// The tracker thread: fuse messages in queue order, answer path and map requests.
-fn run(mut s: Spawn, gate: Gate, mut commands: mpsc::Receiver<Command>) {
+fn run(mut s: Spawn, gate: Gate, mut memory: FilterMemory, mut commands: mpsc::Receiver<Command>) {
+    memory.set(s.slam.memory_bytes());
     let mut last_seq: Option<u64> = None;
     let latency = metrics::histogram!("lantern_tracker_update_seconds");
     let waiting = metrics::histogram!("lantern_tracker_wait_seconds");
@@ -223,6 +262,7 @@ fn run(mut s: Spawn, gate: Gate, mut commands: mpsc::Receiver<Command>) {
                         }
                     }
                 }
+                memory.set(s.slam.memory_bytes());
             }
             Command::Path(reply) => {
                 let _permit = gate.enter();
@@ -289,4 +329,29 @@ async fn insert_estimates(pool: &sqlx::SqlitePool, batch: &[EstimateRow]) -> sql
         query.build().execute(&mut *tx).await?;
     }
     tx.commit().await
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_filters_shares_add_up_and_are_taken_back_at_exit() {
+        let total = Arc::new(AtomicUsize::new(0));
+        let share = || FilterMemory {
+            total: total.clone(),
+            own: 0,
+        };
+        let (mut a, mut b) = (share(), share());
+        a.set(100 << 20);
+        b.set(50 << 20);
+        assert_eq!(total.load(Ordering::Relaxed), 150 << 20);
+        // A compaction shrinks one filter.
+        a.set(30 << 20);
+        assert_eq!(total.load(Ordering::Relaxed), 80 << 20);
+        drop(b);
+        assert_eq!(total.load(Ordering::Relaxed), 30 << 20);
+        drop(a);
+        assert_eq!(total.load(Ordering::Relaxed), 0);
+    }
 }

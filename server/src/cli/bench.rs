@@ -167,6 +167,8 @@ struct Report {
     rtt_ms: Vec<f64>,
     rss_mb: f64,
     peak_rss_mb: f64,
+    /// The sum of the filters' own `memory_bytes()`, MB (`lantern_filter_bytes`).
+    filter_mb: Option<f64>,
     server_cpu_s: f64,
     update_ms: Option<f64>,
     wait_ms: Option<f64>,
@@ -185,7 +187,7 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
 
 impl Report {
     fn header() -> &'static str {
-        "    N particles   msg/s  p50 ms  p90 ms  p99 ms  max ms  post p50/p99 ms  update/wait ms  missing  RSS MB (peak)  CPU %  load"
+        "    N particles   msg/s  p50 ms  p90 ms  p99 ms  max ms  post p50/p99 ms  update/wait ms  missing  filter MB  RSS MB (peak)  CPU %  load"
     }
 
     fn p(&self, p: f64) -> f64 {
@@ -199,7 +201,7 @@ impl Report {
     fn line(&self) -> String {
         let ms = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.1}"));
         format!(
-            "{:5} {:9} {:7.1} {:7.1} {:7.1} {:7.1} {:7.1} {:>16} {:>15} {:8} {:7.0} ({:.0})  {:5.0}  {} -> {}",
+            "{:5} {:9} {:7.1} {:7.1} {:7.1} {:7.1} {:7.1} {:>16} {:>15} {:8} {:>9} {:7.0} ({:.0})  {:5.0}  {} -> {}",
             self.responders,
             self.particles,
             self.messages as f64 / self.seconds,
@@ -214,6 +216,7 @@ impl Report {
             ),
             format!("{}/{}", ms(self.update_ms), ms(self.wait_ms)),
             self.missing,
+            self.filter_mb.map_or("-".to_string(), |v| format!("{v:.0}")),
             self.rss_mb,
             self.peak_rss_mb,
             100.0 * self.server_cpu_s / self.seconds,
@@ -230,7 +233,7 @@ impl Report {
             "p50_ms": self.p(50.0), "p90_ms": self.p(90.0), "p99_ms": self.p(99.0), "max_ms": self.p(100.0),
             "post_p50_ms": percentile(&self.rtt_ms, 50.0), "post_p99_ms": percentile(&self.rtt_ms, 99.0),
             "update_mean_ms": self.update_ms, "wait_mean_ms": self.wait_ms,
-            "rss_mb": self.rss_mb, "peak_rss_mb": self.peak_rss_mb, "server_cpu_s": self.server_cpu_s,
+            "filter_mb": self.filter_mb, "rss_mb": self.rss_mb, "peak_rss_mb": self.peak_rss_mb, "server_cpu_s": self.server_cpu_s,
             "load_before": self.load_before, "load_after": self.load_after})
     }
 }
@@ -295,7 +298,7 @@ impl ServerProcess {
         let mut child = Process::new(&binary)
             .args(["serve", "--config"])
             .arg(&config_path)
-            .env("RUST_LOG", "warn,lantern::live=info")
+            .env("RUST_LOG", "warn,lantern::live=info,lantern::observe=info")
             .stdout(Stdio::piped())
             .stderr(log)
             .spawn()
@@ -430,26 +433,11 @@ async fn one_run(args: &LoadArgs, n: usize) -> anyhow::Result<Report> {
         sim::walks::short_walk(&plan).map_err(|e| anyhow::anyhow!("{e}"))?,
         sim::walks::long_walk(&plan).map_err(|e| anyhow::anyhow!("{e}"))?,
     ];
-    let s = &walks[0].start;
-    let body = json!({"name": format!("load {n}"), "building": "office",
-        "start": {"x": s.x, "y": s.y, "z": s.z, "heading": s.heading, "level": s.level}});
-    let (status, created) = client
-        .send(reqwest::Method::POST, "/api/v1/incidents", Some(body.to_string()))
-        .await?;
-    anyhow::ensure!(status == 201, "creating the incident: {status} {created}");
-    let incident = created["id"].as_i64().context("incident id")?;
+    let body = json!({"name": format!("load {n}"), "building": "office"});
+    let incident = client.create_incident(body, &walks[0].start).await?;
     for i in 0..n {
-        let s = &walks[i % 2].start;
-        let body = json!({"id": format!("r{i}"), "callsign": format!("Unit {i}"), "grade": "mtw",
-            "start": {"x": s.x, "y": s.y, "z": s.z, "heading": s.heading, "level": s.level}});
-        let (status, reply) = client
-            .send(
-                reqwest::Method::POST,
-                &format!("/api/v1/incidents/{incident}/responders"),
-                Some(body.to_string()),
-            )
-            .await?;
-        anyhow::ensure!(status == 201, "creating responder r{i}: {status} {reply}");
+        let body = json!({"id": format!("r{i}"), "callsign": format!("Unit {i}")});
+        client.create_responder(incident, body, &walks[i % 2].start).await?;
     }
 
     // The units' messages, made before the clock starts (a second of CPU for a hundred walks).
@@ -463,14 +451,8 @@ async fn one_run(args: &LoadArgs, n: usize) -> anyhow::Result<Report> {
         .map(|i| unit_messages(&walks, i, args.seed, preload + count))
         .collect();
 
-    // The preload's frames are not measured: the websocket opens after it.
-    if preload > 0 {
-        preload_walks(&http, &server.base, incident, &field, &commander, &messages, preload).await?;
-        for m in &mut messages {
-            m.drain(..preload);
-        }
-    }
-    // The commander's websocket: the snapshot first.
+    // The commander's websocket, open through the preload (its catch-up bursts are what a
+    // commander sees after a radio gap): the snapshot first.
     let url = format!(
         "{}/api/v1/incidents/{incident}/live?token={commander}",
         server.base.replace("http://", "ws://")
@@ -482,9 +464,8 @@ async fn one_run(args: &LoadArgs, n: usize) -> anyhow::Result<Report> {
         "no snapshot on the websocket"
     );
 
-    let start = Instant::now() + Duration::from_millis(500);
-    let measure_from = start + Duration::from_secs_f64(args.warmup);
-    let post_until = measure_from + Duration::from_secs_f64(args.seconds);
+    // Set once the preload is fused: the frames before it are counted, not timed.
+    let measured_from: Arc<std::sync::OnceLock<Instant>> = Arc::default();
     let in_flight: InFlight = Arc::default();
     let latencies = Arc::new(Mutex::new(Vec::new()));
     let counters = Arc::new(Mutex::new((0usize, 0usize))); // frames, resnapshots
@@ -492,7 +473,7 @@ async fn one_run(args: &LoadArgs, n: usize) -> anyhow::Result<Report> {
 
     let reader = {
         let (in_flight, latencies, counters) = (in_flight.clone(), latencies.clone(), counters.clone());
-        let closed = closed.clone();
+        let (closed, measured_from) = (closed.clone(), measured_from.clone());
         tokio::spawn(async move {
             loop {
                 let frame = match ws.next().await {
@@ -520,7 +501,7 @@ async fn one_run(args: &LoadArgs, n: usize) -> anyhow::Result<Report> {
                 };
                 counters.lock().expect("counters").0 += 1;
                 if let Some(sent) = in_flight.lock().expect("in flight").remove(&(i, seq))
-                    && sent >= measure_from
+                    && measured_from.get().is_some_and(|&from| sent >= from)
                 {
                     latencies
                         .lock()
@@ -530,6 +511,20 @@ async fn one_run(args: &LoadArgs, n: usize) -> anyhow::Result<Report> {
             }
         })
     };
+
+    if preload > 0 {
+        preload_walks(&http, &server.base, incident, &field, &commander, &messages, preload).await?;
+        for m in &mut messages {
+            m.drain(..preload);
+        }
+        if let Some(end) = closed.lock().expect("closed").as_ref() {
+            eprintln!("the websocket closed during the preload: {end}");
+        }
+    }
+    let start = Instant::now() + Duration::from_millis(500);
+    let measure_from = start + Duration::from_secs_f64(args.warmup);
+    let post_until = measure_from + Duration::from_secs_f64(args.seconds);
+    let _ = measured_from.set(measure_from);
 
     // The field units, each at its own phase within the first period.
     let mut rng = rand::rngs::StdRng::seed_from_u64(args.seed ^ n as u64);
@@ -592,11 +587,15 @@ async fn one_run(args: &LoadArgs, n: usize) -> anyhow::Result<Report> {
         .values()
         .filter(|&&sent| sent >= measure_from)
         .count();
-    (report.update_ms, report.wait_ms) = tracker_timings(&http, &server.base).await;
+    (report.update_ms, report.wait_ms, report.filter_mb) = server_metrics(&http, &server.base).await;
     reader.abort();
     (report.frames, report.resnapshots) = *counters.lock().expect("counters");
-    if let Some(end) = closed.lock().expect("closed").take() {
-        eprintln!("the websocket closed during the run: {end}");
+    match closed.lock().expect("closed").take() {
+        Some(end) => eprintln!("the websocket closed during the run: {end}"),
+        None => eprintln!(
+            "the websocket stayed open: {} updates, {} snapshots",
+            report.frames, report.resnapshots
+        ),
     }
     if report.missing > 0 {
         let log = std::fs::read_to_string(server.dir.join("server.log")).unwrap_or_default();
@@ -673,10 +672,11 @@ async fn preload_walks(
     }
 }
 
-/// Mean filter update and gate wait, ms, from the server's Prometheus summaries.
-async fn tracker_timings(http: &reqwest::Client, base: &str) -> (Option<f64>, Option<f64>) {
+/// Mean filter update and gate wait, ms, from the server's Prometheus summaries, and the sum of
+/// the filters' own memory, MB.
+async fn server_metrics(http: &reqwest::Client, base: &str) -> (Option<f64>, Option<f64>, Option<f64>) {
     let Ok(response) = http.get(format!("{base}/metrics")).send().await else {
-        return (None, None);
+        return (None, None, None);
     };
     let text = response.text().await.unwrap_or_default();
     let value = |name: &str| {
@@ -691,6 +691,7 @@ async fn tracker_timings(http: &reqwest::Client, base: &str) -> (Option<f64>, Op
     (
         mean("lantern_tracker_update_seconds"),
         mean("lantern_tracker_wait_seconds"),
+        value("lantern_filter_bytes").map(|b| b / 1048576.0),
     )
 }
 

@@ -125,6 +125,41 @@ impl Client {
         let value = response.json::<Value>().await.unwrap_or(Value::Null);
         Ok((status, value))
     }
+
+    /// Creates an incident (`body` without its start) that starts at `start`; returns its id.
+    pub async fn create_incident(&self, mut body: Value, start: &sim::walks::StartPose) -> anyhow::Result<i64> {
+        body["start"] = start_json(start);
+        let (status, created) = self
+            .send(reqwest::Method::POST, "/api/v1/incidents", Some(body.to_string()))
+            .await?;
+        anyhow::ensure!(status == 201, "creating the incident: {status} {created}");
+        created["id"].as_i64().context("incident id")
+    }
+
+    /// Adds a responder with an MTw sensor (`body` with its id, without grade and start) at `start`.
+    pub async fn create_responder(
+        &self,
+        incident: i64,
+        mut body: Value,
+        start: &sim::walks::StartPose,
+    ) -> anyhow::Result<()> {
+        body["grade"] = json!("mtw");
+        body["start"] = start_json(start);
+        let (status, reply) = self
+            .send(
+                reqwest::Method::POST,
+                &format!("/api/v1/incidents/{incident}/responders"),
+                Some(body.to_string()),
+            )
+            .await?;
+        anyhow::ensure!(status == 201, "creating responder {}: {status} {reply}", body["id"]);
+        Ok(())
+    }
+}
+
+/// A start pose as the API takes it.
+fn start_json(s: &sim::walks::StartPose) -> Value {
+    json!({"x": s.x, "y": s.y, "z": s.z, "heading": s.heading, "level": s.level})
 }
 
 /// The office building (once per data dir) and a fresh incident in it.
@@ -132,13 +167,8 @@ async fn setup(client: &Client, args: &Args) -> anyhow::Result<i64> {
     upload_office(client).await?;
     let plan = sim::building::office();
     let start = sim::walks::short_walk(&plan).map_err(|e| anyhow::anyhow!("{e}"))?.start;
-    let body = json!({"name": format!("Demo ({} responders)", args.responders), "building": "office",
-        "start": {"x": start.x, "y": start.y, "z": start.z, "heading": start.heading, "level": start.level}});
-    let (status, created) = client
-        .send(reqwest::Method::POST, "/api/v1/incidents", Some(body.to_string()))
-        .await?;
-    anyhow::ensure!(status == 201, "creating the incident: {status} {created}");
-    created["id"].as_i64().context("incident id")
+    let body = json!({"name": format!("Demo ({} responders)", args.responders), "building": "office"});
+    client.create_incident(body, &start).await
 }
 
 /// Uploads the simulated office as building `office` (unless it is there) and waits for its prior.
@@ -191,17 +221,9 @@ async fn start_walkers(
     for i in 0..args.responders {
         let walk = &walks[i % 2];
         let id = format!("r{}", i + 1);
-        let s = &walk.start;
-        let body = json!({"id": id, "callsign": format!("Demo {} ({})", i + 1, walk.name), "team": if i % 2 == 0 { "Cyan" } else { "Red" },
-            "grade": "mtw", "start": {"x": s.x, "y": s.y, "z": s.z, "heading": s.heading, "level": s.level}});
-        let (status, reply) = client
-            .send(
-                reqwest::Method::POST,
-                &format!("/api/v1/incidents/{incident}/responders"),
-                Some(body.to_string()),
-            )
-            .await?;
-        anyhow::ensure!(status == 201, "creating responder {id}: {status} {reply}");
+        let team = if i % 2 == 0 { "Cyan" } else { "Red" };
+        let body = json!({"id": id, "callsign": format!("Demo {} ({})", i + 1, walk.name), "team": team});
+        client.create_responder(incident, body, &walk.start).await?;
         let messages = sim::sensor::SensorModel::of_grade(sim::sensor::Grade::Mtw, 100 + i as u64).messages(walk);
         let path = format!("/api/v1/incidents/{incident}/responders/{id}/messages");
         let period = Duration::from_secs_f64(1.0 / args.speed);

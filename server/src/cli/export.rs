@@ -35,17 +35,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         return rerun(&runtime, &args, path);
     }
     let bytes = runtime.block_on(async {
-        let pool = lantern::db::open(&args.db).await?;
-        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM incidents WHERE id = ?")
-            .bind(args.incident)
-            .fetch_optional(&pool)
-            .await?;
-        anyhow::ensure!(
-            exists.is_some(),
-            "incident {} is not in {}",
-            args.incident,
-            args.db.display()
-        );
+        let pool = open_with_incident(&args).await?;
         let bytes = match args.format {
             Format::Geojson => {
                 let points = lantern::reads::tracks(&pool, args.incident, None, None).await?;
@@ -72,21 +62,27 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
 }
 
+/// The database, once it is known to hold the incident.
+async fn open_with_incident(args: &Args) -> anyhow::Result<sqlx::SqlitePool> {
+    let pool = lantern::db::open(&args.db).await?;
+    let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM incidents WHERE id = ?")
+        .bind(args.incident)
+        .fetch_optional(&pool)
+        .await?;
+    anyhow::ensure!(
+        exists.is_some(),
+        "incident {} is not in {}",
+        args.incident,
+        args.db.display()
+    );
+    Ok(pool)
+}
+
 /// `--rerun OUT.rrd`: the incident as a Rerun recording.
 #[cfg(feature = "rerun")]
 fn rerun(runtime: &tokio::runtime::Runtime, args: &Args, path: &std::path::Path) -> anyhow::Result<()> {
     let counts = runtime.block_on(async {
-        let pool = lantern::db::open(&args.db).await?;
-        let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM incidents WHERE id = ?")
-            .bind(args.incident)
-            .fetch_optional(&pool)
-            .await?;
-        anyhow::ensure!(
-            exists.is_some(),
-            "incident {} is not in {}",
-            args.incident,
-            args.db.display()
-        );
+        let pool = open_with_incident(args).await?;
         let rec = lantern::rerun::save(path, &format!("lantern incident {}", args.incident))?;
         let counts = lantern::rerun::incident::export(&pool, args.incident, &rec).await;
         pool.close().await;

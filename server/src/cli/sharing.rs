@@ -100,30 +100,16 @@ async fn condition(
     if with_plan {
         upload_office(&client).await?;
     }
-    let s = &walks[0].start;
-    let mut body =
-        json!({"name": "map sharing", "start": {"x": s.x, "y": s.y, "z": s.z, "heading": s.heading, "level": s.level}});
+    let mut body = json!({"name": "map sharing"});
     if with_plan {
         body["building"] = json!("office");
     }
-    let (status, created) = client
-        .send(reqwest::Method::POST, "/api/v1/incidents", Some(body.to_string()))
-        .await?;
-    anyhow::ensure!(status == 201, "creating the incident: {status} {created}");
-    let incident = created["id"].as_i64().context("incident id")?;
+    let incident = client.create_incident(body, &walks[0].start).await?;
     for (id, w, seed) in ORDER {
         let walk = &walks[w];
-        let s = &walk.start;
-        let body = json!({"id": id, "callsign": id, "grade": "mtw",
-            "start": {"x": s.x, "y": s.y, "z": s.z, "heading": s.heading, "level": s.level}});
-        let (status, reply) = client
-            .send(
-                reqwest::Method::POST,
-                &format!("/api/v1/incidents/{incident}/responders"),
-                Some(body.to_string()),
-            )
+        client
+            .create_responder(incident, json!({"id": id, "callsign": id}), &walk.start)
             .await?;
-        anyhow::ensure!(status == 201, "creating responder {id}: {status} {reply}");
         let model = sim::sensor::SensorModel::of_grade(sim::sensor::Grade::Mtw, args.seed + seed);
         let messages = model.messages(walk);
         let path = format!("/api/v1/incidents/{incident}/responders/{id}/messages");

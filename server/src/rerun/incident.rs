@@ -137,8 +137,8 @@ fn log_responder(
     // Fused estimates.
     let mut converged = false;
     for p in track {
-        at(p.at, p.seq, p.t);
-        let centre = [p.x as f32, p.y as f32, p.z as f32];
+        at(p.at, p.seq, p.fix.t);
+        let centre = [p.fix.x as f32, p.fix.y as f32, p.fix.z as f32];
         rec.log(
             paths::responder(&r.id, "fused"),
             &Points3D::new([centre])
@@ -148,20 +148,23 @@ fn log_responder(
         )?;
         rec.log(
             paths::responder(&r.id, "disc95"),
-            &LineStrips3D::new([super::filter::disc(centre, p.radius95 as f32)]).with_colors([palette::DISC]),
+            &LineStrips3D::new([super::filter::disc(centre, p.fix.radius95 as f32)]).with_colors([palette::DISC]),
         )?;
-        rec.log(paths::responder_radius95(&r.id), &Scalars::single(p.radius95))?;
-        if p.converged != converged {
-            converged = p.converged;
+        rec.log(paths::responder_radius95(&r.id), &Scalars::single(p.fix.radius95))?;
+        if p.fix.converged != converged {
+            converged = p.fix.converged;
             let what = if converged { "converged" } else { "no longer converged" };
             event(
-                format!("seq {}: {what} (95 % radius {:.1} m)", p.seq, p.radius95),
+                format!("seq {}: {what} (95 % radius {:.1} m)", p.seq, p.fix.radius95),
                 "INFO",
             )?;
         }
     }
     let strip = |points: Vec<[f32; 3]>, colour| LineStrips3D::new([points]).with_colors([colour]);
-    let fused_track: Vec<[f32; 3]> = track.iter().map(|p| [p.x as f32, p.y as f32, p.z as f32]).collect();
+    let fused_track: Vec<[f32; 3]> = track
+        .iter()
+        .map(|p| [p.fix.x as f32, p.fix.y as f32, p.fix.z as f32])
+        .collect();
     rec.log_static(paths::responder(&r.id, "track"), &strip(fused_track, palette::PATH))?;
     rec.log_static(
         paths::responder(&r.id, "navshoe_path"),
