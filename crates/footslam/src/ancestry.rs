@@ -107,8 +107,8 @@ impl HistoryStore {
     }
 
     /// Frees every pose that none of `histories` reaches (all live histories must be given). When
-    /// nearly all of the store turns out to be garbage, the live poses are moved to the front and the
-    /// store shrinks.
+    /// less than a third of the store is live, the live poses are moved to the front and the store
+    /// shrinks.
     pub fn collect(&mut self, histories: &mut [&mut History]) {
         self.live.clear();
         self.live.resize(self.nodes.len(), false);
@@ -121,7 +121,7 @@ impl HistoryStore {
                 next = self.nodes[next as usize].before;
             }
         }
-        if self.nodes.len() > MIN_COLLECT_AT && 2 * COLLECT_GROWTH * live < self.nodes.len() {
+        if self.nodes.len() > MIN_COLLECT_AT && (COLLECT_GROWTH + 1) * live < self.nodes.len() {
             self.compact(histories);
         } else {
             // Free list in descending order, so that new poses come from the front of the store.

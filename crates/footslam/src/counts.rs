@@ -12,7 +12,7 @@
 //! map gives both the original and the copy fresh tags, so from then on neither may change the
 //! nodes they have in common: the first write copies the root-to-tile path (a few hundred bytes),
 //! later writes on that path are in place. Nodes that no map reaches any more are found by
-//! marking from the live maps ([`MapStore::collect`]) whenever the store has grown fourfold since the last
+//! marking from the live maps ([`MapStore::collect`]) whenever the store has grown by half since the last
 //! collection.
 
 use crate::hexgrid::{Face, PrismId};
@@ -30,10 +30,13 @@ const BITS: u32 = 4;
 const NONE: u32 = u32::MAX;
 /// No key is this (Morton keys use 63 bits).
 const NO_KEY: u64 = u64::MAX;
-/// The store is collected when it has grown to this many times what was live after the last
-/// collection: marking costs what is live, so collecting rarely keeps its share of the time small;
-/// the price is memory (at most this factor over what is live).
-const COLLECT_GROWTH: usize = 2;
+/// The store is collected when it has grown by half over what was live after the last collection.
+/// Marking costs what is live, so collecting rarely keeps its share of the time small; the price
+/// is memory (up to 1.5 times what is live). Memory is what limits how many responders one
+/// server holds, and an update costs a fraction of its time budget, so the balance leans to memory.
+fn collect_threshold(live: usize) -> usize {
+    live + live / 2
+}
 /// The store is not collected before it holds this many nodes.
 const MIN_COLLECT_AT: usize = 1 << 14;
 
@@ -69,7 +72,7 @@ pub struct MapStore {
     free_branches: Vec<u32>,
     free_tiles: Vec<u32>,
     next_owner: Owner,
-    /// Collect when this many nodes are in use ([`COLLECT_GROWTH`] times what was live after the last collection).
+    /// Collect when this many nodes are in use ([`collect_threshold`] of what was live after the last collection).
     collect_at: usize,
     /// Mark bits, kept between collections to avoid reallocating them.
     live_branches: Vec<bool>,
@@ -279,14 +282,15 @@ impl MapStore {
         self.in_use() >= self.collect_at
     }
 
-    /// Frees every node that none of `maps` reaches (all live maps must be given). When nearly all
-    /// of the store turns out to be garbage (after the first resamplings of a walk, say), the live
-    /// nodes are moved to the front and the store shrinks, so that memory follows what is live.
+    /// Frees every node that none of `maps` reaches (all live maps must be given). When less than
+    /// 40 % of the store is live (after the first resamplings of a walk, or once the cloud has
+    /// narrowed again), the live nodes are moved to the front and the store shrinks to room for
+    /// one collection's growth, so that memory follows what is live, not the most that ever was.
     pub fn collect(&mut self, maps: &mut [&mut TransitionCounts]) {
         self.mark(maps);
         let (live_branches, live_tiles) = (self.count_live_branches(), self.count_live_tiles());
         let nodes = self.branches.len() + self.tiles.len();
-        if nodes > MIN_COLLECT_AT && 2 * COLLECT_GROWTH * (live_branches + live_tiles) < nodes {
+        if nodes > MIN_COLLECT_AT && 5 * (live_branches + live_tiles) < 2 * nodes {
             self.compact(maps);
         } else {
             // Free lists in descending order, so that new nodes come from the front of the store.
@@ -299,7 +303,7 @@ impl MapStore {
             self.free_tiles
                 .extend((0..self.tiles.len() as u32).rev().filter(|&i| !live[i as usize]));
         }
-        self.collect_at = (COLLECT_GROWTH * self.in_use()).max(MIN_COLLECT_AT);
+        self.collect_at = collect_threshold(self.in_use()).max(MIN_COLLECT_AT);
     }
 
     fn count_live_branches(&self) -> usize {
@@ -369,8 +373,8 @@ impl MapStore {
         }
         self.free_branches = Vec::new();
         self.free_tiles = Vec::new();
-        self.branches.shrink_to(COLLECT_GROWTH * self.branches.len());
-        self.tiles.shrink_to(COLLECT_GROWTH * self.tiles.len());
+        self.branches.shrink_to(collect_threshold(self.branches.len()));
+        self.tiles.shrink_to(collect_threshold(self.tiles.len()));
         self.live_branches = Vec::new();
         self.live_tiles = Vec::new();
     }
