@@ -46,14 +46,5 @@ fn main() {
         fingerprint = fingerprint.rotate_left(3) ^ p.x.to_bits() ^ p.y.to_bits();
     }
     println!("fingerprint {fingerprint:016x} ({} path points)", path.len());
-    let m = slam.memory();
-    println!(
-        "memory by part: maps {:.1} MB ({} branches, {} tiles in use), histories {:.1} MB ({} poses), particles {:.1} MB",
-        m.maps as f64 / 1e6,
-        m.map_nodes.branches,
-        m.map_nodes.tiles,
-        m.histories as f64 / 1e6,
-        m.poses,
-        m.particles as f64 / 1e6
-    );
+    println!("memory by part: {}", slam.memory());
 }

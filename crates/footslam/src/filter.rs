@@ -21,7 +21,7 @@ use crate::estimate::{weighted_mean, weighted_radius};
 use crate::hexgrid::{Crossing, HexGrid, PrismId};
 use crate::message::NavShoeMessage;
 use crate::particle::{HEADING_SIGMA_SECONDS, MotionNoise, Particle, Step, StepNoise};
-use crate::path::{Input, LineErrors, Rebuilt, rebuild, wrap_angle};
+use crate::path::{LineErrors, Rebuilt, rebuild, wrap_angle};
 use crate::prior_map::PriorMap;
 use crate::transition::PriorAlpha;
 use crate::validate::{check_against, check_fields};
@@ -102,6 +102,21 @@ pub struct FilterMemory {
     pub poses: usize,
 }
 
+impl std::fmt::Display for FilterMemory {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "maps {:.1} MB ({} branches, {} tiles in use), histories {:.1} MB ({} poses), particles {:.1} MB",
+            self.maps as f64 / 1e6,
+            self.map_nodes.branches,
+            self.map_nodes.tiles,
+            self.histories as f64 / 1e6,
+            self.poses,
+            self.particles as f64 / 1e6
+        )
+    }
+}
+
 /// Counters of what the filter did, for summaries.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct FilterStats {
@@ -131,7 +146,7 @@ pub struct FootSlam {
     last: Option<NavShoeMessage>,
     /// Every fused message, in order: the non-real-time path is rebuilt from them between the
     /// poses the particles keep (one every `history_every` messages).
-    inputs: Vec<Input>,
+    inputs: Vec<NavShoeMessage>,
     crossings: Vec<Crossing>,
     radius_scratch: Vec<(f64, f64)>,
     stats: FilterStats,
@@ -212,7 +227,7 @@ impl FootSlam {
             None => self.anchor(m),
             Some(last) => self.advance(&last, m),
         }
-        self.inputs.push(Input::from(m));
+        self.inputs.push(m.clone());
         self.last = Some(m.clone());
         self.stats.fused += 1;
         let estimate = self.estimate(m);
@@ -490,7 +505,7 @@ impl FootSlam {
         (self.particles.capacity() + self.resampled.capacity()) * std::mem::size_of::<Particle>()
             + self.maps.memory_bytes()
             + self.histories.memory_bytes()
-            + self.inputs.capacity() * std::mem::size_of::<Input>()
+            + self.inputs.capacity() * std::mem::size_of::<NavShoeMessage>()
     }
 
     /// Poses the particles' lines reach (what the history store must keep), counted by a walk

@@ -14,30 +14,6 @@ use crate::ancestry::Pose;
 use crate::message::NavShoeMessage;
 use crate::particle::{MotionNoise, Step, StepNoise};
 
-/// What the filter remembers of each fused message (the NavShoe's drifting frame).
-#[derive(Clone, Copy, Debug)]
-pub struct Input {
-    pub seq: u64,
-    pub t: f64,
-    pub x: f64,
-    pub y: f64,
-    pub z: f64,
-    pub heading: f64,
-}
-
-impl From<&NavShoeMessage> for Input {
-    fn from(m: &NavShoeMessage) -> Input {
-        Input {
-            seq: m.seq,
-            t: m.t,
-            x: m.x,
-            y: m.y,
-            z: m.z,
-            heading: m.heading,
-        }
-    }
-}
-
 /// A pose of the rebuilt path: building frame, heading in radians.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Rebuilt {
@@ -59,7 +35,7 @@ pub(crate) fn wrap_angle(a: f64) -> f64 {
     (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
 }
 
-fn step_between(from: &Input, to: &Input) -> Step {
+fn step_between(from: &NavShoeMessage, to: &NavShoeMessage) -> Step {
     Step {
         dx: to.x - from.x,
         dy: to.y - from.y,
@@ -75,7 +51,7 @@ pub fn rebuild(
     kept: &[Pose],
     every: usize,
     last: Rebuilt,
-    inputs: &[Input],
+    inputs: &[NavShoeMessage],
     errors: LineErrors,
     noise: &MotionNoise,
 ) -> Vec<Rebuilt> {
@@ -111,7 +87,13 @@ fn widen(p: &Pose) -> Rebuilt {
 
 /// The poses after `from` up to and including `to`, over the inputs `span` (the first is the
 /// input of `from`, the last that of `to`).
-fn bridge(from: Rebuilt, to: Rebuilt, span: &[Input], errors: LineErrors, noise: &MotionNoise) -> Vec<Rebuilt> {
+fn bridge(
+    from: Rebuilt,
+    to: Rebuilt,
+    span: &[NavShoeMessage],
+    errors: LineErrors,
+    noise: &MotionNoise,
+) -> Vec<Rebuilt> {
     let first = &span[0];
     let steps: Vec<Step> = span.windows(2).map(|w| step_between(&w[0], &w[1])).collect();
     let noises: Vec<StepNoise> = steps.iter().map(|s| StepNoise::new(s, noise)).collect();
@@ -185,14 +167,15 @@ fn shares(variances: impl Iterator<Item = f64>) -> Vec<f64> {
 mod tests {
     use super::*;
 
-    fn input(seq: u64, x: f64, y: f64, heading: f64) -> Input {
-        Input {
+    fn input(seq: u64, x: f64, y: f64, heading: f64) -> NavShoeMessage {
+        NavShoeMessage {
             seq,
             t: seq as f64,
             x,
             y,
             z: 0.1 * seq as f64,
             heading,
+            stairs: Default::default(),
         }
     }
 
@@ -206,7 +189,7 @@ mod tests {
     fn a_line_without_noise_is_rebuilt_exactly_between_its_kept_poses() {
         // A NavShoe walking east at 1 m/s, turned 90 degrees by the particle's offset and 2 %
         // longer: the particle walked north, 1.02 m per step, and its z follows the NavShoe's.
-        let inputs: Vec<Input> = (0..10).map(|i| input(i, i as f64, 0.0, 0.0)).collect();
+        let inputs: Vec<NavShoeMessage> = (0..10).map(|i| input(i, i as f64, 0.0, 0.0)).collect();
         let offset = std::f64::consts::FRAC_PI_2;
         let truth = |i: usize| Rebuilt {
             x: 5.0,

@@ -244,16 +244,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         s.resamplings,
         slam.memory_bytes() as f64 / 1e6
     );
-    let m = slam.memory();
-    eprintln!(
-        "filter memory by part: maps {:.1} MB ({} branches, {} tiles in use), histories {:.1} MB ({} poses), particles {:.1} MB",
-        m.maps as f64 / 1e6,
-        m.map_nodes.branches,
-        m.map_nodes.tiles,
-        m.histories as f64 / 1e6,
-        m.poses,
-        m.particles as f64 / 1e6
-    );
+    eprintln!("filter memory by part: {}", slam.memory());
     if let Some(e) = last {
         eprintln!(
             "last estimate: x {:.2} y {:.2} z {:.2} level {} (95 % radius {:.2} m, {}converged); wrote {}",
