@@ -100,19 +100,29 @@ pub struct FilterMemory {
     /// The history store: every particle's past poses.
     pub histories: usize,
     pub poses: usize,
+    /// The fused messages the non-real-time path is rebuilt from.
+    pub inputs: usize,
+}
+
+impl FilterMemory {
+    /// All of it: [`FootSlam::memory_bytes`].
+    pub fn total(&self) -> usize {
+        self.particles + self.maps + self.histories + self.inputs
+    }
 }
 
 impl std::fmt::Display for FilterMemory {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "maps {:.1} MB ({} branches, {} tiles in use), histories {:.1} MB ({} poses), particles {:.1} MB",
+            "maps {:.1} MB ({} branches, {} tiles in use), histories {:.1} MB ({} poses), particles {:.1} MB, messages {:.1} MB",
             self.maps as f64 / 1e6,
             self.map_nodes.branches,
             self.map_nodes.tiles,
             self.histories as f64 / 1e6,
             self.poses,
-            self.particles as f64 / 1e6
+            self.particles as f64 / 1e6,
+            self.inputs as f64 / 1e6
         )
     }
 }
@@ -143,9 +153,9 @@ pub struct FootSlam {
     maps: MapStore,
     histories: HistoryStore,
     rng: Xoshiro256PlusPlus,
-    last: Option<NavShoeMessage>,
-    /// Every fused message, in order: the non-real-time path is rebuilt from them between the
-    /// poses the particles keep (one every `history_every` messages).
+    /// Every fused message, in order (the last one is what the next is checked against and
+    /// stepped from): the non-real-time path is rebuilt from them between the poses the
+    /// particles keep (one every `history_every` messages).
     inputs: Vec<NavShoeMessage>,
     crossings: Vec<Crossing>,
     radius_scratch: Vec<(f64, f64)>,
@@ -201,7 +211,6 @@ impl FootSlam {
             resampled: Vec::new(),
             maps: MapStore::new(),
             histories: HistoryStore::new(),
-            last: None,
             inputs: Vec::new(),
             crossings: Vec::with_capacity(16),
             radius_scratch: Vec::new(),
@@ -212,7 +221,7 @@ impl FootSlam {
 
     /// Fuses one message. The first message anchors the NavShoe frame at the start pose.
     pub fn update(&mut self, m: &NavShoeMessage) -> Result<Estimate, InputError> {
-        let checked = check_fields(m).and_then(|()| match &self.last {
+        let checked = check_fields(m).and_then(|()| match self.inputs.last() {
             Some(last) => check_against(last, m),
             None => Ok(()),
         });
@@ -223,12 +232,11 @@ impl FootSlam {
             }
             return Err(e);
         }
-        match self.last.take() {
+        match self.inputs.last().cloned() {
             None => self.anchor(m),
             Some(last) => self.advance(&last, m),
         }
         self.inputs.push(m.clone());
-        self.last = Some(m.clone());
         self.stats.fused += 1;
         let estimate = self.estimate(m);
         self.resample_if_degenerate();
@@ -337,7 +345,7 @@ impl FootSlam {
     /// Every particle's pose, odometry errors and weight, in particle order (empty before the
     /// first message).
     pub fn particles(&self) -> Vec<ParticleView> {
-        let heading = self.last.as_ref().map_or(0.0, |m| m.heading);
+        let heading = self.inputs.last().map_or(0.0, |m| m.heading);
         self.particles
             .iter()
             .map(|p| ParticleView {
@@ -425,7 +433,7 @@ impl FootSlam {
     /// Non-real-time path: the best particle's whole line, one point per fused message (rebuilt
     /// between its kept poses, see [`crate::path`]).
     pub fn path(&self) -> Vec<PathPoint> {
-        let (Some(best), Some(m)) = (self.best(), self.last.as_ref()) else {
+        let (Some(best), Some(m)) = (self.best(), self.inputs.last()) else {
             return Vec::new();
         };
         let last = Rebuilt {
@@ -499,13 +507,10 @@ impl FootSlam {
         }
     }
 
-    /// Heap bytes held by the particles and the stores of their maps and histories (shared parts
-    /// once; nodes that died since the last collection included).
+    /// Heap bytes held by the particles, the stores of their maps and histories (shared parts
+    /// once; nodes that died since the last collection included) and the fused messages.
     pub fn memory_bytes(&self) -> usize {
-        (self.particles.capacity() + self.resampled.capacity()) * std::mem::size_of::<Particle>()
-            + self.maps.memory_bytes()
-            + self.histories.memory_bytes()
-            + self.inputs.capacity() * std::mem::size_of::<NavShoeMessage>()
+        self.memory().total()
     }
 
     /// Poses the particles' lines reach (what the history store must keep), counted by a walk
@@ -522,6 +527,7 @@ impl FootSlam {
             map_nodes: self.maps.node_counts(),
             histories: self.histories.memory_bytes(),
             poses: self.histories.poses_in_use(),
+            inputs: self.inputs.capacity() * std::mem::size_of::<NavShoeMessage>(),
         }
     }
 

@@ -179,6 +179,21 @@ mod tests {
         }
     }
 
+    const NO_ERRORS: LineErrors = LineErrors {
+        scale: 0.0,
+        gyro_scale: 0.0,
+    };
+
+    /// A pose as the history store keeps it.
+    fn kept(p: Rebuilt) -> Pose {
+        Pose {
+            x: p.x as f32,
+            y: p.y as f32,
+            z: p.z as f32,
+            heading: p.heading as f32,
+        }
+    }
+
     const NOISE: MotionNoise = MotionNoise {
         heading_per_sqrt_s: 0.01,
         turn: 0.02,
@@ -197,23 +212,12 @@ mod tests {
             z: 7.0 + 0.1 * i as f64,
             heading: offset,
         };
-        let kept: Vec<Pose> = (0..10)
-            .step_by(4)
-            .map(|i| {
-                let t = truth(i);
-                Pose {
-                    x: t.x as f32,
-                    y: t.y as f32,
-                    z: t.z as f32,
-                    heading: t.heading as f32,
-                }
-            })
-            .collect();
+        let poses: Vec<Pose> = (0..10).step_by(4).map(|i| kept(truth(i))).collect();
         let errors = LineErrors {
             scale: 0.02,
-            gyro_scale: 0.0,
+            ..NO_ERRORS
         };
-        let path = rebuild(&kept, 4, truth(9), &inputs, errors, &NOISE);
+        let path = rebuild(&poses, 4, truth(9), &inputs, errors, &NOISE);
         assert_eq!(path.len(), 10);
         for (i, p) in path.iter().enumerate() {
             let t = truth(i);
@@ -244,17 +248,8 @@ mod tests {
             z: 0.3,
             heading: 0.0,
         };
-        let errors = LineErrors {
-            scale: 0.0,
-            gyro_scale: 0.0,
-        };
-        let kept = [Pose {
-            x: 0.0,
-            y: 0.0,
-            z: 0.0,
-            heading: 0.0,
-        }];
-        let path = rebuild(&kept, 8, to, &inputs, errors, &NOISE);
+        let start = Rebuilt { x: 0.0, y: 0.0, ..to };
+        let path = rebuild(&[kept(start)], 8, to, &inputs, NO_ERRORS, &NOISE);
         let ys: Vec<f64> = path.iter().map(|p| p.y).collect();
         assert!((ys[1] - 0.15).abs() < 1e-9 && (ys[2] - 0.3).abs() < 1e-9, "{ys:?}");
         assert_eq!(path[3].y, 0.3);
@@ -268,19 +263,9 @@ mod tests {
             z: 3.0,
             heading: 0.5,
         };
-        let errors = LineErrors {
-            scale: 0.0,
-            gyro_scale: 0.0,
-        };
-        assert!(rebuild(&[], 8, last, &[], errors, &NOISE).is_empty());
-        let kept = [Pose {
-            x: 1.0,
-            y: 2.0,
-            z: 3.0,
-            heading: 0.5,
-        }];
+        assert!(rebuild(&[], 8, last, &[], NO_ERRORS, &NOISE).is_empty());
         assert_eq!(
-            rebuild(&kept, 8, last, &[input(0, 0.0, 0.0, 0.0)], errors, &NOISE),
+            rebuild(&[kept(last)], 8, last, &[input(0, 0.0, 0.0, 0.0)], NO_ERRORS, &NOISE),
             vec![last]
         );
     }
