@@ -65,8 +65,9 @@ pub fn resident_bytes() -> Option<u64> {
     Some(pages * page)
 }
 
-/// Sets the memory gauges: `lantern_filter_bytes` (the filters' own count, also set by every
-/// tracker after an update) and `lantern_resident_bytes` (what the process holds); returns both.
+/// Sets the memory gauges: `lantern_filter_bytes` (the filters' own count, as of each one's last
+/// update) and `lantern_resident_bytes` (what the process holds); returns both. Called when
+/// `/metrics` is read and once a minute.
 pub fn record_memory(app: &AppState) -> (usize, Option<u64>) {
     let filters = app.trackers.filter_bytes();
     metrics::gauge!("lantern_filter_bytes").set(filters as f64);

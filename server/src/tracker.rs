@@ -146,7 +146,7 @@ impl Trackers {
             permits: self.gate.clone(),
             runtime: tokio::runtime::Handle::try_current()?,
         };
-        let memory = FilterMemory {
+        let memory = FilterShare {
             total: self.filter_bytes.clone(),
             own: 0,
         };
@@ -192,32 +192,32 @@ impl Gate {
 }
 
 /// One filter's share of [`Trackers::filter_bytes`]: what it added last, taken back at exit.
-struct FilterMemory {
+struct FilterShare {
     total: Arc<AtomicUsize>,
     own: usize,
 }
 
-impl FilterMemory {
-    /// Replaces this filter's share with `bytes` and sets the gauge to the new sum.
+impl FilterShare {
+    /// Replaces this filter's share with `bytes`. The gauge is set from the sum when it is read
+    /// (`observe::record_memory`), not on every update.
     fn set(&mut self, bytes: usize) {
-        let total = if bytes >= self.own {
-            self.total.fetch_add(bytes - self.own, Ordering::Relaxed) + (bytes - self.own)
+        if bytes >= self.own {
+            self.total.fetch_add(bytes - self.own, Ordering::Relaxed);
         } else {
-            self.total.fetch_sub(self.own - bytes, Ordering::Relaxed) - (self.own - bytes)
-        };
+            self.total.fetch_sub(self.own - bytes, Ordering::Relaxed);
+        }
         self.own = bytes;
-        metrics::gauge!("lantern_filter_bytes").set(total as f64);
     }
 }
 
-impl Drop for FilterMemory {
+impl Drop for FilterShare {
     fn drop(&mut self) {
         self.set(0);
     }
 }
 
 /// The tracker thread: fuse messages in queue order, answer path and map requests.
-fn run(mut s: Spawn, gate: Gate, mut memory: FilterMemory, mut commands: mpsc::Receiver<Command>) {
+fn run(mut s: Spawn, gate: Gate, mut memory: FilterShare, mut commands: mpsc::Receiver<Command>) {
     memory.set(s.slam.memory_bytes());
     let mut last_seq: Option<u64> = None;
     let latency = metrics::histogram!("lantern_tracker_update_seconds");
@@ -338,7 +338,7 @@ mod tests {
     #[test]
     fn the_filters_shares_add_up_and_are_taken_back_at_exit() {
         let total = Arc::new(AtomicUsize::new(0));
-        let share = || FilterMemory {
+        let share = || FilterShare {
             total: total.clone(),
             own: 0,
         };
