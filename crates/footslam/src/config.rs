@@ -51,7 +51,8 @@ pub struct FilterConfig {
     /// walking a corridor on one floor is evidence for the same corridor on the others (the
     /// paper's "same areas of different floors"). The prior map is never folded.
     pub floors_alike: bool,
-    /// Each particle keeps one pose every this many messages (1: every message); the
+    /// Each particle keeps one pose every this many messages in which the unit moved (1: every
+    /// such message; a unit standing still adds none); the
     /// non-real-time path between kept poses is rebuilt from the NavShoe's steps and the
     /// particle's own errors (docs/footslam.md, "Memory"). The poses of diverging lines are
     /// most of a filter's memory otherwise.

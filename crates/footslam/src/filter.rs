@@ -155,8 +155,13 @@ pub struct FootSlam {
     rng: Xoshiro256PlusPlus,
     /// Every fused message, in order (the last one is what the next is checked against and
     /// stepped from): the non-real-time path is rebuilt from them between the poses the
-    /// particles keep (one every `history_every` messages).
+    /// particles keep.
     inputs: Vec<NavShoeMessage>,
+    /// The inputs at which every particle kept a pose: the first, then one every `history_every`
+    /// messages in which the unit moved (all particles keep at the same inputs).
+    kept_at: Vec<u32>,
+    /// Messages with movement since the last kept pose.
+    moved_since_kept: u32,
     crossings: Vec<Crossing>,
     radius_scratch: Vec<(f64, f64)>,
     stats: FilterStats,
@@ -202,7 +207,7 @@ impl FootSlam {
             step_per_sqrt_m: config.sigma_step.abs(),
         };
         FootSlam {
-            alpha: PriorAlpha::new(prior.as_deref(), config.alpha0, config.pmwf.max(0.0)),
+            alpha: PriorAlpha::new(prior.clone(), config.alpha0, config.pmwf.max(0.0)),
             rng: Xoshiro256PlusPlus::seed_from_u64(config.seed),
             grid,
             start,
@@ -212,6 +217,8 @@ impl FootSlam {
             maps: MapStore::new(),
             histories: HistoryStore::new(),
             inputs: Vec::new(),
+            kept_at: Vec::new(),
+            moved_since_kept: 0,
             crossings: Vec::with_capacity(16),
             radius_scratch: Vec::new(),
             stats: FilterStats::default(),
@@ -272,25 +279,34 @@ impl FootSlam {
             particles.push(p);
         }
         self.particles = particles;
+        self.kept_at.push(0);
+    }
+
+    /// Whether the particles keep their poses after `step` (the message about to be fused is
+    /// number `inputs.len()`): once per `history_every` messages in which the unit moved.
+    fn keeps_a_pose(&mut self, step: &Step) -> bool {
+        if step.is_still() {
+            return false;
+        }
+        self.moved_since_kept += 1;
+        if self.moved_since_kept < self.config.history_every {
+            return false;
+        }
+        self.moved_since_kept = 0;
+        self.kept_at.push(self.inputs.len() as u32);
+        true
     }
 
     /// Propagates every particle by the step from `last` to `m`, weighs it by its map.
     fn advance(&mut self, last: &NavShoeMessage, m: &NavShoeMessage) {
-        let step = Step {
-            dx: m.x - last.x,
-            dy: m.y - last.y,
-            dz: m.z - last.z,
-            dheading: wrap_angle(m.heading - last.heading),
-            dt: m.t - last.t,
-        };
+        let step = Step::between(last, m);
         if step.dt > GAP_SECONDS {
             self.stats.gaps += 1;
         }
         let mut total = 0.0;
         let fold = self.fold();
         let noise = StepNoise::new(&step, &self.noise);
-        // The message about to be fused is number `inputs.len()`.
-        let keep = self.inputs.len().is_multiple_of(self.config.history_every as usize);
+        let keep = self.keeps_a_pose(&step);
         for p in self.particles.iter_mut() {
             let from = p.pos;
             p.propagate(&step, &noise, &mut self.rng);
@@ -447,8 +463,7 @@ impl FootSlam {
             gyro_scale: best.gyro_scale,
         };
         let kept = self.histories.poses(&best.history);
-        let every = self.config.history_every as usize;
-        rebuild(&kept, every, last, &self.inputs, errors, &self.noise)
+        rebuild(&kept, &self.kept_at, last, &self.inputs, errors, &self.noise)
             .iter()
             .zip(&self.inputs)
             .map(|(pose, input)| PathPoint {
@@ -527,7 +542,8 @@ impl FootSlam {
             map_nodes: self.maps.node_counts(),
             histories: self.histories.memory_bytes(),
             poses: self.histories.poses_in_use(),
-            inputs: self.inputs.capacity() * std::mem::size_of::<NavShoeMessage>(),
+            inputs: self.inputs.capacity() * std::mem::size_of::<NavShoeMessage>()
+                + self.kept_at.capacity() * std::mem::size_of::<u32>(),
         }
     }
 

@@ -40,5 +40,5 @@ pub use config::{FilterConfig, MapSharing, StartPose};
 pub use filter::{Estimate, FilterMemory, FilterStats, FootSlam, InputError, ParticleView, PathPoint};
 pub use hexgrid::{Crossing, Face, HexGrid, PrismId};
 pub use message::{NavShoeMessage, Stairs};
-pub use prior_map::PriorMap;
+pub use prior_map::{PriorMap, PrismMap};
 pub use profile::{FilterFile, Profile};

@@ -13,6 +13,8 @@ use crate::ancestry::{History, HistoryStore, Pose};
 use crate::counts::{MapStore, TransitionCounts};
 use crate::filter::GAP_SECONDS;
 use crate::hexgrid::{Crossing, Face, HexGrid, PrismId};
+use crate::message::NavShoeMessage;
+use crate::path::wrap_angle;
 use crate::transition::{PriorAlpha, transition_factor};
 
 /// `sigma_heading` is the heading-offset random walk accumulated over this many seconds.
@@ -28,6 +30,34 @@ pub struct Step {
     pub dheading: f64,
     /// Seconds since the last fused message.
     pub dt: f64,
+}
+
+/// A step shorter than this, horizontally and vertically, is a foot standing still.
+const STILL_METRES: f64 = 0.05;
+/// A turn smaller than this (radians) is a foot standing still.
+const STILL_RADIANS: f64 = 0.05;
+
+impl Step {
+    /// What the NavShoe reported from `from` to `to`.
+    pub fn between(from: &NavShoeMessage, to: &NavShoeMessage) -> Step {
+        Step {
+            dx: to.x - from.x,
+            dy: to.y - from.y,
+            dz: to.z - from.z,
+            dheading: wrap_angle(to.heading - from.heading),
+            dt: to.t - from.t,
+        }
+    }
+
+    /// Whether the unit stood still: each particle moves by no more than a few centimetres and
+    /// its noise on them, so the path over such steps needs no kept pose (a responder waiting at
+    /// a door for half an hour adds nothing to the filter's memory).
+    pub fn is_still(&self) -> bool {
+        self.dx.hypot(self.dy) < STILL_METRES
+            && self.dz.abs() < STILL_METRES
+            && self.dheading.abs() < STILL_RADIANS
+            && self.dt <= GAP_SECONDS
+    }
 }
 
 /// Noise magnitudes of the motion model, derived from the configuration.
@@ -57,7 +87,9 @@ impl StepNoise {
         let turn = step.dheading.abs();
         let heading = (noise.heading_per_sqrt_s.powi(2) * dt + (noise.turn * turn).powi(2)).sqrt();
         // Position noise grows with the distance walked (a standing foot does not jitter across
-        // faces); across a gap it also grows with the time nobody heard from the unit.
+        // faces); across a gap it also grows with the time nobody heard from the unit. (Without
+        // noise on the centimetre steps of a unit at rest the mean error without a prior grew
+        // from 0.74 to 1.22 m on the long walk: those steps keep the cloud from collapsing during stops.)
         let distance = step.dx.hypot(step.dy);
         let gap = if dt > GAP_SECONDS { dt } else { 0.0 };
         let blur = noise.step_per_sqrt_m * (distance + gap).sqrt();

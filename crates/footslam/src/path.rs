@@ -1,7 +1,8 @@
 //! The non-real-time path, rebuilt from a particle's kept poses.
 //!
-//! A particle keeps one pose every [`crate::FilterConfig::history_every`] messages, not one per
-//! message: the poses of ten thousand diverging lines are most of a filter's memory otherwise.
+//! A particle keeps one pose every [`crate::FilterConfig::history_every`] messages in which the
+//! unit moved, not one per message: the poses of ten thousand diverging lines are most of a
+//! filter's memory otherwise (and a unit standing still adds none).
 //! Between two kept poses the path is what the particle itself did, replayed: the NavShoe's own
 //! steps, turned by the particle's heading offset (which drifts with its own gyro scale error)
 //! and stretched by its own step-scale error. Only the noise the particle drew on the way is
@@ -35,21 +36,11 @@ pub(crate) fn wrap_angle(a: f64) -> f64 {
     (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
 }
 
-fn step_between(from: &NavShoeMessage, to: &NavShoeMessage) -> Step {
-    Step {
-        dx: to.x - from.x,
-        dy: to.y - from.y,
-        dz: to.z - from.z,
-        dheading: wrap_angle(to.heading - from.heading),
-        dt: to.t - from.t,
-    }
-}
-
-/// One pose per input: `kept[k]` is the pose at input `k * every`, `last` the pose at the last
-/// input (the particle as it is now).
+/// One pose per input: `kept[k]` is the pose at input `kept_at[k]` (ascending, the first 0),
+/// `last` the pose at the last input (the particle as it is now).
 pub fn rebuild(
     kept: &[Pose],
-    every: usize,
+    kept_at: &[u32],
     last: Rebuilt,
     inputs: &[NavShoeMessage],
     errors: LineErrors,
@@ -58,12 +49,11 @@ pub fn rebuild(
     let Some(end) = inputs.len().checked_sub(1) else {
         return Vec::new();
     };
-    let every = every.max(1);
     // The anchors: every kept pose, and the last pose unless it was kept.
-    let mut anchors: Vec<(usize, Rebuilt)> = kept
+    let mut anchors: Vec<(usize, Rebuilt)> = kept_at
         .iter()
-        .enumerate()
-        .map(|(k, p)| (k * every, widen(p)))
+        .zip(kept)
+        .map(|(&i, p)| (i as usize, widen(p)))
         .filter(|(i, _)| *i < end)
         .collect();
     anchors.push((end, last));
@@ -95,7 +85,7 @@ fn bridge(
     noise: &MotionNoise,
 ) -> Vec<Rebuilt> {
     let first = &span[0];
-    let steps: Vec<Step> = span.windows(2).map(|w| step_between(&w[0], &w[1])).collect();
+    let steps: Vec<Step> = span.windows(2).map(|w| Step::between(&w[0], &w[1])).collect();
     let noises: Vec<StepNoise> = steps.iter().map(|s| StepNoise::new(s, noise)).collect();
     // 1. The heading offset as the particle's own gyro error carried it, bridged to the far end
     //    by the random walk each step could add.
@@ -217,7 +207,7 @@ mod tests {
             scale: 0.02,
             ..NO_ERRORS
         };
-        let path = rebuild(&poses, 4, truth(9), &inputs, errors, &NOISE);
+        let path = rebuild(&poses, &[0, 4, 8], truth(9), &inputs, errors, &NOISE);
         assert_eq!(path.len(), 10);
         for (i, p) in path.iter().enumerate() {
             let t = truth(i);
@@ -249,7 +239,7 @@ mod tests {
             heading: 0.0,
         };
         let start = Rebuilt { x: 0.0, y: 0.0, ..to };
-        let path = rebuild(&[kept(start)], 8, to, &inputs, NO_ERRORS, &NOISE);
+        let path = rebuild(&[kept(start)], &[0], to, &inputs, NO_ERRORS, &NOISE);
         let ys: Vec<f64> = path.iter().map(|p| p.y).collect();
         assert!((ys[1] - 0.15).abs() < 1e-9 && (ys[2] - 0.3).abs() < 1e-9, "{ys:?}");
         assert_eq!(path[3].y, 0.3);
@@ -263,9 +253,9 @@ mod tests {
             z: 3.0,
             heading: 0.5,
         };
-        assert!(rebuild(&[], 8, last, &[], NO_ERRORS, &NOISE).is_empty());
+        assert!(rebuild(&[], &[], last, &[], NO_ERRORS, &NOISE).is_empty());
         assert_eq!(
-            rebuild(&[kept(last)], 8, last, &[input(0, 0.0, 0.0, 0.0)], NO_ERRORS, &NOISE),
+            rebuild(&[kept(last)], &[0], last, &[input(0, 0.0, 0.0, 0.0)], NO_ERRORS, &NOISE),
             vec![last]
         );
     }

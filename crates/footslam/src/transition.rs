@@ -6,8 +6,8 @@
 //! physical face shared by both prisms (so walking back is as likely as walking on), and the
 //! particle's own entry into the prism it now leaves is not counted as evidence for the exit.
 
-use std::collections::HashMap;
-use std::hash::{BuildHasherDefault, Hasher};
+use std::hash::Hasher;
+use std::sync::Arc;
 
 use crate::counts::FaceCounts;
 use crate::hexgrid::{Face, PrismId};
@@ -17,29 +17,51 @@ use crate::prior_map::PriorMap;
 /// `alpha0`: the face stays possible, only very unlikely.
 const MIN_ALPHA_SHARE: f64 = 1e-3;
 
-/// Pseudo-counts alpha(H, e) = alpha0 + PMWF * C(H, e) for every prism, looked up fast.
+/// The pseudo-counts of one prism's faces, and their sum (what the predictive probability
+/// divides by).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PrismAlpha {
+    pub faces: [f64; Face::COUNT],
+    pub sum: f64,
+}
+
+impl PrismAlpha {
+    pub fn new(faces: [f64; Face::COUNT]) -> Self {
+        PrismAlpha {
+            faces,
+            sum: faces.iter().sum(),
+        }
+    }
+}
+
+/// Pseudo-counts alpha(H, e) = alpha0 + PMWF * C(H, e) for every prism, read from the shared
+/// prior map (not a copy per filter: a hundred responders in one building would hold a hundred).
 #[derive(Clone)]
 pub struct PriorAlpha {
-    alpha0: f64,
     pmwf: f64,
-    counters: HashMap<PrismId, [f32; Face::COUNT], BuildHasherDefault<PrismHasher>>,
+    prior: Option<Arc<PriorMap>>,
+    /// A prism without a prior: alpha0 on every face.
+    uniform: PrismAlpha,
 }
 
 impl PriorAlpha {
-    pub fn new(prior: Option<&PriorMap>, alpha0: f64, pmwf: f64) -> Self {
-        let mut counters = HashMap::default();
-        if let Some(prior) = prior {
-            counters.extend(prior.counters.iter().map(|(k, v)| (*k, *v)));
+    pub fn new(prior: Option<Arc<PriorMap>>, alpha0: f64, pmwf: f64) -> Self {
+        PriorAlpha {
+            pmwf,
+            prior,
+            uniform: PrismAlpha::new([alpha0; Face::COUNT]),
         }
-        PriorAlpha { alpha0, pmwf, counters }
     }
 
     /// alpha(H, e) for the 8 faces of `id`.
-    pub fn alpha(&self, id: PrismId) -> [f64; Face::COUNT] {
-        match self.counters.get(&id) {
-            None => [self.alpha0; Face::COUNT],
+    pub fn alpha(&self, id: PrismId) -> PrismAlpha {
+        match self.prior.as_ref().and_then(|p| p.counters.get(&id)) {
+            None => self.uniform,
             Some(c) => {
-                std::array::from_fn(|e| (self.alpha0 + self.pmwf * c[e] as f64).max(self.alpha0 * MIN_ALPHA_SHARE))
+                let alpha0 = self.uniform.faces[0];
+                PrismAlpha::new(std::array::from_fn(|e| {
+                    (alpha0 + self.pmwf * c[e] as f64).max(alpha0 * MIN_ALPHA_SHARE)
+                }))
             }
         }
     }
@@ -47,13 +69,19 @@ impl PriorAlpha {
 
 /// Multiplicative weight factor for leaving a prism with `counts` through `face`, having entered
 /// it through `entered_by` (whose count the particle itself added).
-pub fn transition_factor(counts: &FaceCounts, entered_by: Option<Face>, alpha: &[f64; Face::COUNT], face: Face) -> f64 {
-    let mut n: [f64; Face::COUNT] = std::array::from_fn(|e| counts[e] as f64);
-    if let Some(entry) = entered_by {
-        n[entry.index()] = (n[entry.index()] - 1.0).max(0.0);
+pub fn transition_factor(counts: &FaceCounts, entered_by: Option<Face>, alpha: &PrismAlpha, face: Face) -> f64 {
+    // Integer sums: exact, and cheaper than converting eight counters.
+    let mut total: u32 = counts.iter().map(|&n| u32::from(n)).sum();
+    let mut here = u32::from(counts[face.index()]);
+    if let Some(entry) = entered_by
+        && counts[entry.index()] > 0
+    {
+        total -= 1;
+        if entry == face {
+            here -= 1;
+        }
     }
-    let total: f64 = n.iter().zip(alpha).map(|(n, a)| n + a).sum();
-    let p = (n[face.index()] + alpha[face.index()]) / total;
+    let p = (f64::from(here) + alpha.faces[face.index()]) / (f64::from(total) + alpha.sum);
     // 1/8 is what a prism that nobody knows anything about predicts.
     p * Face::COUNT as f64
 }
@@ -83,7 +111,7 @@ mod tests {
 
     #[test]
     fn unknown_prism_is_neutral_and_revisits_are_rewarded() {
-        let alpha = [0.5; 8];
+        let alpha = PrismAlpha::new([0.5; 8]);
         // Fresh prism, entered through face 3 (counted): leaving through 0 is neutral.
         let mut counts = [0u8; 8];
         counts[3] = 1;
@@ -103,12 +131,13 @@ mod tests {
         let mut prior = PriorMap::default();
         let id = PrismId { q: 1, r: 2, layer: 0 };
         prior.counters.insert(id, [10.0, 0.0, 0.0, 10.0, 0.0, 0.0, -1e6, 0.0]);
-        let a = PriorAlpha::new(Some(&prior), 0.5, 0.1);
+        let a = PriorAlpha::new(Some(Arc::new(prior)), 0.5, 0.1);
         let alpha = a.alpha(id);
-        assert!((alpha[0] - 1.5).abs() < 1e-12);
-        assert!((alpha[1] - 0.5).abs() < 1e-12);
-        assert!(alpha[6] > 0.0 && alpha[6] < 0.01);
-        assert_eq!(a.alpha(PrismId { q: 0, r: 0, layer: 0 }), [0.5; 8]);
+        assert!((alpha.faces[0] - 1.5).abs() < 1e-12);
+        assert!((alpha.faces[1] - 0.5).abs() < 1e-12);
+        assert!(alpha.faces[6] > 0.0 && alpha.faces[6] < 0.01);
+        assert!((alpha.sum - alpha.faces.iter().sum::<f64>()).abs() < 1e-12);
+        assert_eq!(a.alpha(PrismId { q: 0, r: 0, layer: 0 }), PrismAlpha::new([0.5; 8]));
         assert!(transition_factor(&[0; 8], None, &alpha, Face(0)) > 1.0);
     }
 }

@@ -1,7 +1,6 @@
 //! The pipeline of the paper's section 2.4, step by step: validate, rasterise, one gas diffusion
 //! and one angular PDF per waypoint (in parallel), then the hexagonal-prism counters.
 
-use std::collections::HashMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use floorplan::FloorPlan;
@@ -30,7 +29,7 @@ pub fn build_from_plan(
     let weights = angular_pdfs(&lattice, &waypoints, cfg, progress);
     let mut map = PriorMap {
         grid: Some(grid),
-        counters: HashMap::new(),
+        counters: Default::default(),
     };
     fill_prisms(&mut map, &grid, &waypoints, &weights, cfg);
     for r in repel {

@@ -1,9 +1,7 @@
 //! Combining priors: a plan prior plus maps learned on earlier walks (the paper's remedy for
 //! non-convergence), each with its own weight, summed counter by counter into one prior.
 
-use std::collections::HashMap;
-
-use footslam::{HexGrid, PriorMap, PrismId};
+use footslam::{HexGrid, PriorMap, PrismMap};
 
 use crate::PriorError;
 
@@ -11,7 +9,7 @@ use crate::PriorError;
 /// is re-binned: each of its prisms adds to the prism holding its centre.
 pub fn combine(priors: &[(&PriorMap, f64)]) -> PriorMap {
     let grid = priors.iter().find_map(|(p, _)| p.grid);
-    let mut counters: HashMap<PrismId, [f32; 8]> = HashMap::new();
+    let mut counters: PrismMap<[f32; 8]> = PrismMap::default();
     for (prior, weight) in priors {
         let rebin = match (grid, prior.grid) {
             (Some(to), Some(from)) if to != from => Some((from, to)),
@@ -46,6 +44,7 @@ pub fn try_combine(priors: &[(&PriorMap, f64)]) -> Result<PriorMap, PriorError> 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use footslam::PrismId;
 
     fn map(grid: HexGrid, entries: &[(PrismId, [f32; 8])]) -> PriorMap {
         PriorMap {

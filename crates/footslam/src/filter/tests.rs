@@ -117,7 +117,7 @@ fn a_path_rebuilt_from_every_eighth_pose_stays_within_centimetres_of_the_full_hi
     for (i, (p, q)) in a.iter().zip(&b).enumerate() {
         assert_eq!((p.seq, p.level), (q.seq, q.level));
         assert!((p.z - q.z).abs() < 1e-4, "z at {i}: {} vs {}", p.z, q.z);
-        if i % 8 == 0 || i + 1 == a.len() {
+        if sparse.kept_at.contains(&(i as u32)) || i + 1 == a.len() {
             assert!(gaps[i] < 1e-4, "kept pose {i} is {} m off", gaps[i]);
         }
     }
@@ -128,6 +128,49 @@ fn a_path_rebuilt_from_every_eighth_pose_stays_within_centimetres_of_the_full_hi
     let (kept, all) = (sparse.live_poses(), full.live_poses());
     eprintln!("live poses: {kept} keeping one in 8, {all} keeping all");
     assert!(kept * 4 < all, "{kept} live poses against {all}");
+}
+
+#[test]
+fn a_unit_standing_still_keeps_no_poses_and_its_path_stays_where_it_stood() {
+    let walk = corridor_and_loops(200, Drift::consumer(), 4);
+    let mut slam = FootSlam::new(config(500, 3), start(), None);
+    run(&mut slam, &walk.messages);
+    let (poses, kept) = (slam.histories.poses_in_use(), slam.kept_at.len());
+    assert!(kept > 200 / 8 - 5, "{kept} kept inputs while walking");
+    // Half an hour at the last place, with the millimetre jitter of a real unit at rest.
+    let last = walk.messages.last().unwrap().clone();
+    let standing: Vec<NavShoeMessage> = (1..=1800)
+        .map(|k| NavShoeMessage {
+            seq: last.seq + k,
+            t: last.t + k as f64,
+            x: last.x + 0.002 * (k % 3) as f64,
+            y: last.y - 0.001 * (k % 2) as f64,
+            ..last.clone()
+        })
+        .collect();
+    run(&mut slam, &standing);
+    assert_eq!(slam.kept_at.len(), kept, "no pose kept while standing");
+    assert_eq!(slam.histories.poses_in_use(), poses, "no pose stored while standing");
+    let path = slam.path();
+    assert_eq!(path.len(), walk.messages.len() + standing.len());
+    // The particle's own noise on the millimetre steps moves it a few centimetres in half an hour.
+    let before = &path[walk.messages.len() - 1];
+    for p in &path[walk.messages.len()..] {
+        let moved = (p.x - before.x).hypot(p.y - before.y);
+        assert!(moved < 0.15, "{moved:.3} m from where it stood at seq {}", p.seq);
+    }
+    // Walking on keeps poses again.
+    let t0 = standing.last().unwrap().t;
+    let on: Vec<NavShoeMessage> = (1..=16)
+        .map(|k| NavShoeMessage {
+            seq: last.seq + 1800 + k,
+            t: t0 + k as f64,
+            x: last.x + 1.2 * k as f64,
+            ..last.clone()
+        })
+        .collect();
+    run(&mut slam, &on);
+    assert_eq!(slam.kept_at.len(), kept + 2);
 }
 
 #[test]
