@@ -11,6 +11,15 @@ use serde::{Deserialize, Serialize};
 
 use crate::auth::Role;
 
+/// The filter configuration built in (config/filter.toml): defaults and the profiles per sensor
+/// grade and prior kind, for the trackers, `lantern track` and `lantern eval`.
+pub const FILTER_TOML: &str = include_str!("../../config/filter.toml");
+
+/// The built-in filter configuration, parsed.
+pub fn builtin_filter_file() -> anyhow::Result<footslam::FilterFile> {
+    toml::from_str(FILTER_TOML).map_err(|e| anyhow::anyhow!("parsing the built-in config/filter.toml: {e}"))
+}
+
 /// Everything the service reads at start.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]

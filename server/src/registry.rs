@@ -4,7 +4,7 @@
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
-use footslam::{FootSlam, NavShoeMessage, PriorMap, Stairs, StartPose};
+use footslam::{FilterConfig, FilterFile, FootSlam, NavShoeMessage, PriorMap, Stairs, StartPose};
 use sqlx::Row;
 
 use crate::error::{ApiError, ApiResult};
@@ -138,8 +138,9 @@ pub async fn tracker(app: &Arc<AppState>, meta: &ResponderMeta) -> ApiResult<Arc
     if let Some(t) = app.trackers.get(meta.incident, &meta.id) {
         return Ok(t);
     }
-    let prior = incident_prior(app, meta).await?;
-    let mut config = app.config.filter.clone();
+    let (prior, kind) = incident_prior(app, meta).await?;
+    let mut config = tracker_config(&app.config.filter, &app.profiles, &meta.grade, kind)
+        .map_err(|e| ApiError::internal(format!("filter profile: {e}")))?;
     config.seed = responder_seed(config.seed, meta.incident, &meta.id);
     let slam = FootSlam::new(config, meta.start.clone(), prior);
     let hub = app.hubs.get(meta.incident);
@@ -157,15 +158,32 @@ pub async fn tracker(app: &Arc<AppState>, meta: &ResponderMeta) -> ApiResult<Arc
         .map_err(|e| ApiError::internal(format!("starting tracker: {e}")))
 }
 
+/// The filter configuration of one responder: the server's `[filter]` section with the three
+/// parameters the paper tunes per sensor and prior (sigma_heading, sigma_scale, PMWF) taken from
+/// the profile of the responder's grade and its prior's kind (`none`, `plan` or `learned`).
+pub fn tracker_config(
+    base: &FilterConfig,
+    profiles: &FilterFile,
+    grade: &str,
+    kind: &str,
+) -> Result<FilterConfig, String> {
+    let mut config = base.clone();
+    profiles.profile(grade, kind)?.apply_to(&mut config);
+    Ok(config)
+}
+
 /// The building prior, combined with the other responders' learned maps when FeetSLAM map
-/// sharing is on.
-async fn incident_prior(app: &Arc<AppState>, meta: &ResponderMeta) -> ApiResult<Option<Arc<PriorMap>>> {
+/// sharing is on, and its kind for the filter profile: `plan` when the building has one (a
+/// plan drawn or reconstructed from a scan: both are built the same way), else `learned` when
+/// others' maps make it, else `none`.
+async fn incident_prior(app: &Arc<AppState>, meta: &ResponderMeta) -> ApiResult<(Option<Arc<PriorMap>>, &'static str)> {
     let building_prior = match incident_building(app, meta.incident).await? {
         Some(building) => app.priors.get(app, &building).await?,
         None => None,
     };
+    let kind_of = |prior: &Option<Arc<PriorMap>>| if prior.is_some() { "plan" } else { "none" };
     if !app.config.trackers.map_sharing {
-        return Ok(building_prior);
+        return Ok((building_prior.clone(), kind_of(&building_prior)));
     }
     let mut learned = Vec::new();
     for (_, other) in app.trackers.of_incident(meta.incident) {
@@ -174,15 +192,16 @@ async fn incident_prior(app: &Arc<AppState>, meta: &ResponderMeta) -> ApiResult<
         }
     }
     if learned.is_empty() {
-        return Ok(building_prior);
+        return Ok((building_prior.clone(), kind_of(&building_prior)));
     }
+    let kind = if building_prior.is_some() { "plan" } else { "learned" };
     let weight = f64::from(app.config.trackers.map_sharing_weight);
     let mut parts: Vec<(&PriorMap, f64)> = learned.iter().map(|m| (m, weight)).collect();
     if let Some(p) = building_prior.as_deref() {
         parts.push((p, 1.0));
     }
     let combined = prior::combine::try_combine(&parts).map_err(|e| ApiError::internal(format!("map sharing: {e}")))?;
-    Ok(Some(Arc::new(combined)))
+    Ok((Some(Arc::new(combined)), kind))
 }
 
 fn stairs_from_str(s: &str) -> Stairs {
@@ -257,4 +276,33 @@ pub async fn replay_all(app: &Arc<AppState>) -> anyhow::Result<usize> {
         }
     }
     Ok(replayed)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_tracker_takes_the_profile_of_its_grade_and_prior_and_the_rest_from_the_server() {
+        let profiles = crate::config::builtin_filter_file().unwrap();
+        let base = FilterConfig {
+            particles: 321,
+            ..FilterConfig::default()
+        };
+        let of = |grade, kind| tracker_config(&base, &profiles, grade, kind).unwrap();
+        // config/filter.toml: Table 4 with the plan, the 10,000-particle tuning without a prior.
+        let (mtw_plan, mti_plan, mtw_none) = (of("mtw", "plan"), of("mti600", "plan"), of("mtw", "none"));
+        assert_eq!(
+            (mtw_plan.sigma_heading, mtw_plan.sigma_scale, mtw_plan.pmwf),
+            (0.6, 0.05, 0.1)
+        );
+        assert_eq!((mti_plan.sigma_heading, mti_plan.sigma_scale), (0.3, 0.0));
+        assert_eq!((mtw_none.sigma_heading, mtw_none.sigma_scale), (0.4, 0.0));
+        assert_eq!(of("mti600", "learned").sigma_heading, 0.3);
+        for config in [mtw_plan, mti_plan, mtw_none] {
+            assert_eq!(config.particles, 321, "the server's [filter] keeps the rest");
+        }
+        let unknown = tracker_config(&base, &profiles, "mtw", "sonar").unwrap_err();
+        assert!(unknown.contains("`sonar`"), "{unknown}");
+    }
 }

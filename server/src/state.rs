@@ -28,6 +28,8 @@ pub struct AppState {
     pub hubs: Hubs,
     pub trackers: Trackers,
     pub priors: PriorCache,
+    /// The filter profiles per sensor grade and prior kind (the built-in config/filter.toml).
+    pub profiles: footslam::FilterFile,
     pub jobs: Jobs,
     pub metrics: PrometheusHandle,
     /// Serialises tracker creation (two first messages must not start two filters).
@@ -53,6 +55,7 @@ impl AppState {
             tokens,
             trackers: Trackers::new(config.trackers.workers),
             priors: PriorCache::default(),
+            profiles: crate::config::builtin_filter_file()?,
             jobs: Jobs::new(pool.clone()),
             metrics,
             tracker_start: tokio::sync::Mutex::new(()),

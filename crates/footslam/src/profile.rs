@@ -29,11 +29,21 @@ pub struct FilterFile {
     pub profiles: Vec<Profile>,
 }
 
+impl Profile {
+    /// Sets the three tuned parameters of `config` to this profile's (PMWF only if it has one).
+    pub fn apply_to(&self, config: &mut FilterConfig) {
+        config.sigma_heading = self.sigma_heading;
+        config.sigma_scale = self.sigma_scale;
+        if let Some(pmwf) = self.pmwf {
+            config.pmwf = pmwf;
+        }
+    }
+}
+
 impl FilterFile {
-    /// The filter configuration for a sensor grade and a prior kind.
-    pub fn config_for(&self, grade: &str, prior: &str) -> Result<FilterConfig, String> {
-        let p = self
-            .profiles
+    /// The profile of a sensor grade and a prior kind.
+    pub fn profile(&self, grade: &str, prior: &str) -> Result<&Profile, String> {
+        self.profiles
             .iter()
             .find(|p| p.grade == grade && p.prior == prior)
             .ok_or_else(|| {
@@ -46,13 +56,13 @@ impl FilterFile {
                     "no profile for grade `{grade}` with prior `{prior}` (known: {})",
                     known.join(", ")
                 )
-            })?;
+            })
+    }
+
+    /// The filter configuration for a sensor grade and a prior kind.
+    pub fn config_for(&self, grade: &str, prior: &str) -> Result<FilterConfig, String> {
         let mut config = self.filter.clone();
-        config.sigma_heading = p.sigma_heading;
-        config.sigma_scale = p.sigma_scale;
-        if let Some(pmwf) = p.pmwf {
-            config.pmwf = pmwf;
-        }
+        self.profile(grade, prior)?.apply_to(&mut config);
         Ok(config)
     }
 }

@@ -14,9 +14,6 @@ use sim::evaluate::{Fix, errors_at_gtps};
 
 use super::recording::{self, RecordingArgs};
 
-/// The built-in filter configuration (config/filter.toml).
-const FILTER_TOML: &str = include_str!("../../../config/filter.toml");
-
 #[derive(clap::Args)]
 pub struct Args {
     /// Walk file: JSON Lines of {seq, t, x, y, z, heading, stairs}.
@@ -82,12 +79,11 @@ fn parse_start(s: &str) -> Result<[f64; 4], String> {
 
 /// The filter file: `path` if given, else the built-in one.
 pub fn load_filter_file(path: Option<&Path>) -> anyhow::Result<FilterFile> {
-    let text = match path {
-        Some(p) => std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?,
-        None => FILTER_TOML.to_string(),
+    let Some(p) = path else {
+        return lantern::config::builtin_filter_file();
     };
-    let name = path.map_or("built-in config/filter.toml".to_string(), |p| p.display().to_string());
-    toml::from_str(&text).with_context(|| format!("parsing {name}"))
+    let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+    toml::from_str(&text).with_context(|| format!("parsing {}", p.display()))
 }
 
 /// The configuration for a grade and prior kind, with optional overrides, checked.
