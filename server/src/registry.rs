@@ -181,9 +181,9 @@ async fn incident_prior(app: &Arc<AppState>, meta: &ResponderMeta) -> ApiResult<
         Some(building) => app.priors.get(app, &building).await?,
         None => None,
     };
-    let kind_of = |prior: &Option<Arc<PriorMap>>| if prior.is_some() { "plan" } else { "none" };
+    let own_kind = if building_prior.is_some() { "plan" } else { "none" };
     if !app.config.trackers.map_sharing {
-        return Ok((building_prior.clone(), kind_of(&building_prior)));
+        return Ok((building_prior, own_kind));
     }
     let mut learned = Vec::new();
     for (_, other) in app.trackers.of_incident(meta.incident) {
@@ -192,7 +192,7 @@ async fn incident_prior(app: &Arc<AppState>, meta: &ResponderMeta) -> ApiResult<
         }
     }
     if learned.is_empty() {
-        return Ok((building_prior.clone(), kind_of(&building_prior)));
+        return Ok((building_prior, own_kind));
     }
     let kind = if building_prior.is_some() { "plan" } else { "learned" };
     let weight = f64::from(app.config.trackers.map_sharing_weight);
