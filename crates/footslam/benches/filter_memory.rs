@@ -8,7 +8,7 @@
 
 use std::sync::Arc;
 
-use footslam::{FilterFile, FootSlam, NavShoeMessage, Stairs};
+use footslam::{FilterFile, FootSlam};
 
 const HOUR: usize = 3600;
 
@@ -29,7 +29,7 @@ fn main() {
     let (mut peaks, mut ends) = (Vec::new(), Vec::new());
     for i in 0..responders {
         let walk = &walks[i % 2];
-        let messages = an_hour_of(sim::sensor::SensorModel::mtw(1000 + i as u64).messages(walk));
+        let messages = sim::sensor::standing_until(sim::sensor::SensorModel::mtw(1000 + i as u64).messages(walk), HOUR);
         let mut slam = FootSlam::new(config.clone(), walk.start.exact(), Some(prior.clone()));
         let (mut peak, mut at_peak) = (0usize, None);
         for (k, m) in messages.iter().enumerate() {
@@ -59,19 +59,4 @@ fn main() {
         mean(&ends),
         mean(&ends) * 100.0 / 1e3
     );
-}
-
-/// The walk's messages, then standing still at its end until an hour is full (as the load benchmark's field units do).
-fn an_hour_of(mut messages: Vec<NavShoeMessage>) -> Vec<NavShoeMessage> {
-    messages.truncate(HOUR);
-    let last = messages.last().cloned().expect("a walk has messages");
-    for k in messages.len()..HOUR {
-        messages.push(NavShoeMessage {
-            seq: k as u64,
-            t: k as f64,
-            stairs: Stairs::None,
-            ..last.clone()
-        });
-    }
-    messages
 }

@@ -171,6 +171,23 @@ impl SensorModel {
     }
 }
 
+/// `messages` cut or stretched to `count`: past the end of the walk the unit stands where it
+/// stopped, one message a second (as the load benchmark's field units do until their hour is full).
+pub fn standing_until(mut messages: Vec<NavShoeMessage>, count: usize) -> Vec<NavShoeMessage> {
+    messages.truncate(count);
+    if let Some(last) = messages.last().cloned() {
+        for k in messages.len()..count {
+            messages.push(NavShoeMessage {
+                seq: k as u64,
+                t: k as f64,
+                stairs: Stairs::None,
+                ..last.clone()
+            });
+        }
+    }
+    messages
+}
+
 /// An angle in [-pi, pi).
 pub fn wrap(a: f64) -> f64 {
     (a + PI).rem_euclid(2.0 * PI) - PI

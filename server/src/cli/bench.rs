@@ -382,19 +382,7 @@ fn unit_messages(
     count: usize,
 ) -> Vec<footslam::NavShoeMessage> {
     let model = sim::sensor::SensorModel::of_grade(sim::sensor::Grade::Mtw, seed.wrapping_mul(1000) + i as u64);
-    let mut messages = model.messages(&walks[i % 2]);
-    messages.truncate(count);
-    if let Some(last) = messages.last().cloned() {
-        for k in messages.len()..count {
-            messages.push(footslam::NavShoeMessage {
-                seq: k as u64,
-                t: k as f64,
-                stairs: footslam::Stairs::None,
-                ..last.clone()
-            });
-        }
-    }
-    messages
+    sim::sensor::standing_until(model.messages(&walks[i % 2]), count)
 }
 
 /// Send times of the messages in flight, by (responder index, seq).

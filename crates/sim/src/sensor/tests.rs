@@ -167,3 +167,22 @@ fn step_scale_stretches_distance() {
         );
     }
 }
+
+#[test]
+fn a_walk_is_cut_or_stretched_by_standing_where_it_stopped() {
+    let walk = short_walk(&office()).unwrap();
+    let messages = SensorModel::mtw(1).messages(&walk);
+    let n = messages.len();
+    let last = messages[n - 1].clone();
+    let long = standing_until(messages.clone(), n + 30);
+    assert_eq!(long.len(), n + 30);
+    assert_eq!(long[..n], messages[..]);
+    for (k, m) in long.iter().enumerate().skip(n) {
+        assert_eq!((m.seq, m.t), (k as u64, k as f64));
+        assert_eq!(
+            (m.x, m.y, m.z, m.heading, m.stairs),
+            (last.x, last.y, last.z, last.heading, Stairs::None)
+        );
+    }
+    assert_eq!(standing_until(messages.clone(), 10)[..], messages[..10]);
+}
