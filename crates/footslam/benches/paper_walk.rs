@@ -1,8 +1,9 @@
-//! One filter update at 10,000 particles on the simulator's long walk (the paper's walk that visits
-//! rooms on all floors, 55 minutes, mtw sensor seed 1), after 10 minutes and at the end, with shared
-//! maps and with the deep-copy baseline, without a prior and with the office's plan prior. Unlike
-//! `filter_update` (a small synthetic corridor), the learned map here covers a whole building, so
-//! this is what a deep copy costs in the field.
+//! One filter update at 10,000 particles in the simulator's office building, after 10 and after 60
+//! minutes of walking, with shared maps and with the deep-copy baseline, without a prior and with
+//! the office's plan prior. The walk is `sim::walks::hour_walk` (the paper's long walk that visits
+//! rooms on all floors, then the short walk's round again: 80 minutes; mtw sensor seed 1). Unlike
+//! `filter_update` (a synthetic corridor loop walked again and again), the learned map here covers
+//! a whole building, so this is what a deep copy costs in the field.
 //!
 //! Both variants warm up with shared maps to the same state; then 300 updates are timed from it
 //! in each variant (thread CPU time: one core's work, whatever else runs on the machine).
@@ -22,7 +23,7 @@ fn main() {
     let mut args = std::env::args().skip(1).filter(|a| !a.starts_with("--"));
     let particles: usize = args.next().map_or(10_000, |a| a.parse().expect("particles: a number"));
     let plan = sim::building::office();
-    let walk = sim::walks::long_walk(&plan).expect("the long walk routes");
+    let walk = sim::walks::hour_walk(&plan).expect("the hour walk routes");
     let messages = sim::sensor::SensorModel::mtw(1).messages(&walk);
     let start = walk.start.exact();
     let prior = prior::build_from_plan(&plan, &prior::PriorConfig::default(), &mut |_| {}).expect("office prior");
@@ -35,7 +36,6 @@ fn main() {
         config.seed = 1;
         let mut slam = FootSlam::new(config, start.clone(), prior.clone());
         let mut fused = 0;
-        // After 10 minutes, and at the end of the walk (as close to an hour as it goes).
         for minutes in [10usize, 60] {
             let warm = (minutes * 60).min(messages.len() - MEASURED);
             for m in &messages[fused..warm] {

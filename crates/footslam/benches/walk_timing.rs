@@ -1,6 +1,6 @@
 //! Runs the filter over the crate's synthetic walk and prints the thread CPU time per update in windows,
-//! the memory, and fingerprints of every real-time estimate and of the non-real-time path (to check
-//! that a faster engine gives the same numbers bit for bit).
+//! the memory, and fingerprints of every real-time estimate (all of it, and its position only) and
+//! of the non-real-time path (to check that a faster engine gives the same numbers bit for bit).
 //!
 //! Run: `cargo bench -p footslam --bench walk_timing -- [particles] [minutes]` (default 10000 60).
 
@@ -23,11 +23,16 @@ fn main() {
     };
     let mut slam = FootSlam::new(config, start(), None);
     let mut fingerprint = 0u64;
+    // Positions only (a change to how the heading or the radius is summed leaves this one).
+    let mut positions = 0u64;
     let mut window = thread_cpu_time();
     for (i, m) in walk.messages.iter().enumerate() {
         let e = slam.update(m).expect("synthetic messages are valid");
         for v in [e.x, e.y, e.z, e.heading, e.radius95] {
             fingerprint = fingerprint.rotate_left(7) ^ v.to_bits();
+        }
+        for v in [e.x, e.y, e.z] {
+            positions = positions.rotate_left(7) ^ v.to_bits();
         }
         if (i + 1) % 600 == 0 {
             let ms = (thread_cpu_time() - window).as_secs_f64() * 1e3 / 600.0;
@@ -40,11 +45,12 @@ fn main() {
             window = thread_cpu_time();
         }
     }
-    println!("estimates fingerprint {fingerprint:016x}");
+    println!("estimates fingerprint {fingerprint:016x} (positions only: {positions:016x})");
     let path = slam.path();
+    let mut path_fingerprint = 0u64;
     for p in &path {
-        fingerprint = fingerprint.rotate_left(3) ^ p.x.to_bits() ^ p.y.to_bits();
+        path_fingerprint = path_fingerprint.rotate_left(3) ^ p.x.to_bits() ^ p.y.to_bits();
     }
-    println!("fingerprint {fingerprint:016x} ({} path points)", path.len());
+    println!("path fingerprint {path_fingerprint:016x} ({} points)", path.len());
     println!("memory by part: {}", slam.memory());
 }

@@ -96,6 +96,10 @@ pub struct TransitionCounts {
     /// The tile last looked up or written, as (key, tile), so that the prisms of one tile are
     /// reached without walking the trie. `NONE` caches "no such tile".
     recent: (u64, u32),
+    /// The lowest branch (whose children are tiles) last walked to, as (key >> 4, branch): the
+    /// next prisms a foot reaches are nearly always under it (16 tiles, 8 x 8 hexagons), so a
+    /// lookup costs two reads instead of a walk from the root. `NONE` caches "no such branch".
+    recent_branch: (u64, u32),
 }
 
 /// Where a prism lives: the trie key of its tile and its slot in the tile.
@@ -199,6 +203,7 @@ impl MapStore {
             height: 0,
             owner: self.fresh_owner(),
             recent: (NO_KEY, NONE),
+            recent_branch: (NO_KEY, NONE),
         }
     }
 
@@ -224,6 +229,7 @@ impl MapStore {
             height: map.height,
             owner,
             recent: (NO_KEY, NONE),
+            recent_branch: (NO_KEY, NONE),
         }
     }
 
@@ -299,6 +305,18 @@ impl MapStore {
         }
     }
 
+    /// Starts bringing the nodes that `map` is most likely to need next into the cache: its
+    /// recent tile and lowest branch, where its next crossing nearly always starts. The filter
+    /// asks for this a few particles ahead of the one it moves, so that the misses overlap.
+    pub fn prefetch(&self, map: &TransitionCounts) {
+        if let Some(tile) = self.tiles.get(map.recent.1 as usize) {
+            prefetch(tile);
+        }
+        if let Some(branch) = self.branches.get(map.recent_branch.1 as usize) {
+            prefetch(branch);
+        }
+    }
+
     /// Nodes in use (live, or unreachable and not yet collected).
     fn in_use(&self) -> usize {
         self.branches.len() - self.free_branches.len() + self.tiles.len() - self.free_tiles.len()
@@ -348,24 +366,30 @@ impl MapStore {
         self.live_tiles.count()
     }
 
-    /// Sets the mark bits of every node reachable from `maps`.
+    /// Sets the mark bits of every node reachable from `maps`. The branches wait in a queue, not
+    /// a stack, and each is prefetched a few places before its turn: a branch is nearly always a
+    /// cache miss, and this way the misses of independent branches overlap.
     fn mark(&mut self, maps: &[&mut TransitionCounts]) {
+        const AHEAD: usize = 8;
         self.live_branches.clear(self.branches.len());
         self.live_tiles.clear(self.tiles.len());
-        let mut stack: Vec<(u32, u32)> = maps
-            .iter()
-            .filter(|m| m.root != NONE)
-            .map(|m| (m.root, m.height - 1))
-            .collect();
-        while let Some((branch, level)) = stack.pop() {
-            if self.live_branches.test_and_set(branch) {
-                continue;
+        let mut queue: Vec<(u32, u32)> = Vec::with_capacity(maps.len());
+        for map in maps.iter().filter(|m| m.root != NONE) {
+            if !self.live_branches.test_and_set(map.root) {
+                queue.push((map.root, map.height - 1));
             }
+        }
+        let mut next = 0;
+        while let Some(&(branch, level)) = queue.get(next) {
+            if let Some(&(ahead, _)) = queue.get(next + AHEAD) {
+                prefetch(&self.branches[ahead as usize]);
+            }
+            next += 1;
             for &child in self.branches[branch as usize].children.iter().filter(|&&c| c != NONE) {
                 if level == 0 {
                     self.live_tiles.test_and_set(child);
-                } else if !self.live_branches.get(child) {
-                    stack.push((child, level - 1));
+                } else if !self.live_branches.test_and_set(child) {
+                    queue.push((child, level - 1));
                 }
             }
         }
@@ -383,6 +407,9 @@ impl MapStore {
             map.root = new_branch[map.root as usize];
             if map.recent.1 != NONE {
                 map.recent.1 = new_tile[map.recent.1 as usize];
+            }
+            if map.recent_branch.1 != NONE {
+                map.recent_branch.1 = new_branch[map.recent_branch.1 as usize];
             }
             let mut stack = vec![(map.root, map.height - 1)];
             while let Some((branch, level)) = stack.pop() {
@@ -440,6 +467,18 @@ pub(crate) fn grow_gently<T>(items: &mut Vec<T>) {
     }
 }
 
+/// Asks the processor to bring `item` into the cache (a hint: nothing is read or changed).
+fn prefetch<T>(item: &T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch never faults and changes no memory; the address is that of a live reference.
+    unsafe {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        _mm_prefetch::<_MM_HINT_T0>((item as *const T).cast::<i8>());
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = item;
+}
+
 /// One mark bit per node, packed: the bits of a whole store stay in cache while marking.
 #[derive(Clone, Default)]
 struct Marks {
@@ -492,17 +531,29 @@ fn slide_to_front<T: Copy>(items: &mut Vec<T>, live: &Marks) -> Vec<u32> {
 
 impl TransitionCounts {
     /// The tile with trie key `key`, or `NONE`.
-    fn find_tile(&self, store: &MapStore, key: u64) -> u32 {
+    fn find_tile(&mut self, store: &MapStore, key: u64) -> u32 {
+        match self.lowest_branch(store, key) {
+            NONE => NONE,
+            branch => store.branches[branch as usize].children[digit(key, 0)],
+        }
+    }
+
+    /// The branch at level 0 on the path to `key`, or `NONE` (remembered as the recent one).
+    fn lowest_branch(&mut self, store: &MapStore, key: u64) -> u32 {
+        if self.recent_branch.0 == key >> BITS {
+            return self.recent_branch.1;
+        }
         if self.root == NONE || (self.height < 16 && key >> (BITS * self.height) != 0) {
             return NONE;
         }
         let mut node = self.root;
-        for level in (0..self.height).rev() {
+        for level in (1..self.height).rev() {
             node = store.branches[node as usize].children[digit(key, level)];
             if node == NONE {
-                return NONE;
+                break;
             }
         }
+        self.recent_branch = (key >> BITS, node);
         node
     }
 
@@ -558,6 +609,21 @@ impl TransitionCounts {
     /// Makes every node from the root to the tile at `key` this map's own (copying shared ones,
     /// creating missing ones) and returns the tile.
     fn writable_path(&mut self, store: &mut MapStore, key: u64) -> u32 {
+        let branch = self.writable_lowest_branch(store, key);
+        let d = digit(key, 0);
+        let tile = store.writable_tile(store.branches[branch as usize].children[d], self.owner);
+        store.branches[branch as usize].children[d] = tile;
+        tile
+    }
+
+    /// The branch at level 0 on the path to `key`, with the path to it made this map's own. A
+    /// branch this map owns hangs from branches it owns (sharing gives new tags), so the recent
+    /// one, when owned, needs no walk.
+    fn writable_lowest_branch(&mut self, store: &mut MapStore, key: u64) -> u32 {
+        let (recent_key, recent) = self.recent_branch;
+        if recent_key == key >> BITS && recent != NONE && store.branches[recent as usize].owner == self.owner {
+            return recent;
+        }
         self.grow_to_fit(store, key);
         self.root = store.writable_branch(self.root, self.owner);
         let mut branch = self.root;
@@ -567,10 +633,8 @@ impl TransitionCounts {
             store.branches[branch as usize].children[d] = child;
             branch = child;
         }
-        let d = digit(key, 0);
-        let tile = store.writable_tile(store.branches[branch as usize].children[d], self.owner);
-        store.branches[branch as usize].children[d] = tile;
-        tile
+        self.recent_branch = (key >> BITS, branch);
+        branch
     }
 
     /// Adds branch levels on top until `key` fits under the root.
@@ -700,6 +764,18 @@ mod tests {
         assert_eq!(a.get(&store, PrismId { q: 1, r: 0, layer: 0 }), [0; 8]);
         assert_eq!(listed(&a, &store), vec![(ids[1], 3), (ids[0], 1), (ids[2], 3)]);
         assert_eq!(listed(&b, &store), vec![(ids[1], 2), (ids[0], 1), (ids[2], 3)]);
+        // A map that read a block before its copy wrote there still reads the block as it was,
+        // in a tile it had not looked at yet (through its cached lowest branch).
+        let (near, next_tile) = (PrismId { q: 0, r: 1, layer: 0 }, PrismId { q: 2, r: 0, layer: 0 });
+        a.add(&mut store, next_tile, Face(5));
+        let mut d = store.share(&mut a);
+        assert_eq!(d.get(&store, near), [0; 8]);
+        a.add(&mut store, next_tile, Face(5));
+        a.add(&mut store, near, Face(6));
+        assert_eq!(d.get(&store, next_tile)[5], 1);
+        assert_eq!(d.get(&store, near), [0; 8]);
+        assert_eq!(a.get(&store, next_tile)[5], 2);
+        assert_eq!(a.get(&store, near)[6], 1);
     }
 
     #[test]
@@ -830,8 +906,20 @@ mod tests {
             store.memory_bytes()
         );
         assert_eq!(listed(&keep, &store), before);
-        // The cached tile of `reader` was moved with the rest.
+        // The cached tile and lowest branch of `reader` were moved with the rest: a prism of
+        // another tile under the same branch is read through the cached branch.
         assert_eq!(reader.get(&store, probe)[2], 1);
+        assert_eq!(
+            reader.get(
+                &store,
+                PrismId {
+                    q: 11,
+                    r: -11,
+                    layer: 2
+                }
+            )[3],
+            1
+        );
         reader.add(&mut store, probe, Face(2));
         assert_eq!(reader.get(&store, probe)[2], 2);
         assert_eq!(keep.get(&store, probe)[2], 1);

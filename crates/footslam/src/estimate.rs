@@ -3,38 +3,73 @@
 
 use crate::particle::Particle;
 
-/// Weighted mean (x, y, z) and circular mean heading, headings given by `heading_of`.
-pub fn weighted_mean(particles: &[Particle], heading_of: impl Fn(&Particle) -> f64) -> ([f64; 3], f64) {
-    let (mut m, mut s, mut c) = ([0.0; 3], 0.0, 0.0);
+/// Weighted mean (x, y, z).
+pub fn weighted_centre(particles: &[Particle]) -> [f64; 3] {
+    let mut m = [0.0; 3];
     for p in particles {
         for (mi, pi) in m.iter_mut().zip(p.pos) {
             *mi += p.weight * pi;
         }
-        let (sin, cos) = heading_of(p).sin_cos();
-        s += p.weight * sin;
-        c += p.weight * cos;
     }
-    (m, s.atan2(c))
+    m
+}
+
+/// The weighted sum of the particles' heading offsets as unit vectors. Every particle's building
+/// heading is the same NavShoe heading turned by its offset, so their circular mean is that
+/// heading turned by the angle of this sum: the filter adds each particle while it moves it (the
+/// sine and cosine of its offset are at hand there) instead of taking both again per particle.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct OffsetSum {
+    sin: f64,
+    cos: f64,
+}
+
+impl OffsetSum {
+    /// The sum over `particles`, computed from scratch.
+    pub fn of(particles: &[Particle]) -> OffsetSum {
+        let mut sum = OffsetSum::default();
+        for p in particles {
+            sum.add(p.weight, p.offset.sin_cos());
+        }
+        sum
+    }
+
+    /// Adds an offset given as (sine, cosine) with `weight` (any positive scale: only the angle counts).
+    pub fn add(&mut self, weight: f64, (sin, cos): (f64, f64)) {
+        self.sin += weight * sin;
+        self.cos += weight * cos;
+    }
+
+    /// The mean offset, radians.
+    pub fn angle(&self) -> f64 {
+        self.sin.atan2(self.cos)
+    }
 }
 
 /// Horizontal radius around `centre` holding `share` of the (normalised) weight: exact, in linear
-/// time (a histogram finds the bin, only that bin is sorted).
-pub fn weighted_radius(particles: &[Particle], centre: [f64; 3], share: f64, scratch: &mut Vec<(f64, f64)>) -> f64 {
+/// time (a histogram finds the bin, only that bin is sorted). Squared distances order the particles
+/// as the distances do, without a root per particle; only the answer gets one.
+pub fn weighted_radius(particles: &[Particle], centre: [f64; 3], share: f64, scratch: &mut Vec<Ring>) -> f64 {
+    let offset = |p: &Particle| (p.pos[0] - centre[0], p.pos[1] - centre[1]);
     scratch.clear();
-    scratch.extend(
-        particles
-            .iter()
-            .map(|p| ((p.pos[0] - centre[0]).hypot(p.pos[1] - centre[1]), p.weight)),
-    );
-    let max = scratch.iter().map(|d| d.0).fold(0.0, f64::max);
+    scratch.extend(particles.iter().enumerate().map(|(i, p)| {
+        let (dx, dy) = offset(p);
+        Ring {
+            d2: dx * dx + dy * dy,
+            weight: p.weight,
+            particle: i as u32,
+        }
+    }));
+    let max = scratch.iter().map(|r| r.d2).fold(0.0, f64::max);
     if max == 0.0 {
         return 0.0;
     }
     const BINS: usize = 1024;
-    let bin_of = |d: f64| ((d / max * BINS as f64) as usize).min(BINS - 1);
+    // Bins of equal area (squared distance), not equal radius: as exact, since the bin is sorted.
+    let bin_of = |d2: f64| ((d2 / max * BINS as f64) as usize).min(BINS - 1);
     let mut mass = [0.0f64; BINS];
-    for &(d, w) in scratch.iter() {
-        mass[bin_of(d)] += w;
+    for r in scratch.iter() {
+        mass[bin_of(r.d2)] += r.weight;
     }
     let total: f64 = mass.iter().sum();
     let target = share * total;
@@ -47,13 +82,98 @@ pub fn weighted_radius(particles: &[Particle], centre: [f64; 3], share: f64, scr
         below += m;
     }
     // Within the bin: sort and walk to the target.
-    scratch.retain(|&(d, _)| bin_of(d) == bin);
-    scratch.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
-    for &(d, w) in scratch.iter() {
-        below += w;
+    scratch.retain(|r| bin_of(r.d2) == bin);
+    scratch.sort_unstable_by(|a, b| a.d2.total_cmp(&b.d2));
+    let radius_of = |r: &Ring| {
+        let (dx, dy) = offset(&particles[r.particle as usize]);
+        dx.hypot(dy)
+    };
+    for r in scratch.iter() {
+        below += r.weight;
         if below >= target {
-            return d;
+            return radius_of(r);
         }
     }
-    scratch.last().map_or(max, |d| d.0)
+    scratch.last().map_or(max.sqrt(), radius_of)
+}
+
+/// One particle's squared distance from the centre and its weight (scratch of [`weighted_radius`]).
+#[derive(Clone, Copy, Debug)]
+pub struct Ring {
+    d2: f64,
+    weight: f64,
+    particle: u32,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::counts::MapStore;
+    use crate::hexgrid::PrismId;
+
+    fn particle_at(x: f64, y: f64, weight: f64, store: &mut MapStore) -> Particle {
+        Particle {
+            pos: [x, y, 0.0],
+            offset: 0.0,
+            scale: 0.0,
+            gyro_scale: 0.0,
+            prism: PrismId { q: 0, r: 0, layer: 0 },
+            entered_by: None,
+            weight,
+            log_likelihood: 0.0,
+            counts: store.new_map(),
+            history: Default::default(),
+        }
+    }
+
+    #[test]
+    fn the_radius_is_where_the_weight_sorted_by_distance_reaches_the_share() {
+        let mut store = MapStore::new();
+        let mut x = 0x9E37_79B9_7F4A_7C15u64;
+        let mut uniform = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut scratch = Vec::new();
+        for cloud in 0..50 {
+            let n = 10 + cloud * 40;
+            let spread = 0.1 + cloud as f64;
+            let mut particles: Vec<Particle> = (0..n)
+                .map(|_| {
+                    let (x, y, w) = (spread * (uniform() - 0.5), spread * (uniform() - 0.5), uniform());
+                    particle_at(x, y, w, &mut store)
+                })
+                .collect();
+            let total: f64 = particles.iter().map(|p| p.weight).sum();
+            for p in particles.iter_mut() {
+                p.weight /= total;
+            }
+            let centre = [0.01, -0.02, 0.0];
+            let radius = weighted_radius(&particles, centre, 0.95, &mut scratch);
+            // The slow way: every particle sorted by its distance, weights summed in that order.
+            let mut by_distance: Vec<(f64, f64)> = particles
+                .iter()
+                .map(|p| ((p.pos[0] - centre[0]).hypot(p.pos[1] - centre[1]), p.weight))
+                .collect();
+            by_distance.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let at = by_distance
+                .iter()
+                .position(|d| d.0 == radius)
+                .expect("the radius is a particle's distance");
+            let before: f64 = by_distance[..at].iter().map(|d| d.1).sum();
+            assert!(
+                before < 0.95 + 1e-12,
+                "cloud {cloud}: {before} of the weight lies inside {radius}"
+            );
+            assert!(
+                before + by_distance[at].1 >= 0.95 - 1e-12,
+                "cloud {cloud}: too little weight within {radius}"
+            );
+        }
+        let one = [particle_at(3.0, 4.0, 1.0, &mut store)];
+        assert_eq!(weighted_radius(&one, [0.0; 3], 0.95, &mut scratch), 5.0);
+        assert_eq!(weighted_radius(&one, [3.0, 4.0, 0.0], 0.95, &mut scratch), 0.0);
+    }
 }

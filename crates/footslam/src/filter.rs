@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 use crate::ancestry::HistoryStore;
 use crate::config::{FilterConfig, MapSharing, StartPose};
 use crate::counts::{FaceCounts, MapStore};
-use crate::estimate::{weighted_mean, weighted_radius};
+use crate::estimate::{OffsetSum, Ring, weighted_centre, weighted_radius};
 use crate::hexgrid::{Crossing, HexGrid, PrismId};
 use crate::message::NavShoeMessage;
 use crate::particle::{HEADING_SIGMA_SECONDS, MotionNoise, Particle, Step, StepNoise};
@@ -85,6 +85,9 @@ pub enum InputError {
     #[error("field `t` = {t} goes backwards (last: {last})")]
     TimeBackwards { t: f64, last: f64 },
 }
+
+/// The map nodes of the particle this many places ahead are fetched while one is moved.
+const PREFETCH_AHEAD: usize = 4;
 
 /// A gap longer than this between two fused messages is counted in [`FilterStats::gaps`]; across
 /// it the position noise grows with the elapsed time too (the heading noise always does).
@@ -163,7 +166,7 @@ pub struct FootSlam {
     /// Messages with movement since the last kept pose.
     moved_since_kept: u32,
     crossings: Vec<Crossing>,
-    radius_scratch: Vec<(f64, f64)>,
+    radius_scratch: Vec<Ring>,
     stats: FilterStats,
 }
 
@@ -239,20 +242,20 @@ impl FootSlam {
             }
             return Err(e);
         }
-        match self.inputs.last().cloned() {
+        let offsets = match self.inputs.last().cloned() {
             None => self.anchor(m),
             Some(last) => self.advance(&last, m),
-        }
+        };
         self.inputs.push(m.clone());
         self.stats.fused += 1;
-        let estimate = self.estimate(m);
+        let estimate = self.estimate(m, offsets);
         self.resample_if_degenerate();
         self.collect_garbage();
         Ok(estimate)
     }
 
     /// Places every particle at the start pose, with the start uncertainty and its own errors.
-    fn anchor(&mut self, m: &NavShoeMessage) {
+    fn anchor(&mut self, m: &NavShoeMessage) -> OffsetSum {
         let n = self.config.particles;
         let mut particles = Vec::with_capacity(n);
         for _ in 0..n {
@@ -280,6 +283,7 @@ impl FootSlam {
         }
         self.particles = particles;
         self.kept_at.push(0);
+        OffsetSum::of(&self.particles)
     }
 
     /// Whether the particles keep their poses after `step` (the message about to be fused is
@@ -297,19 +301,25 @@ impl FootSlam {
         true
     }
 
-    /// Propagates every particle by the step from `last` to `m`, weighs it by its map.
-    fn advance(&mut self, last: &NavShoeMessage, m: &NavShoeMessage) {
+    /// Propagates every particle by the step from `last` to `m`, weighs it by its map; returns the
+    /// sum of the new heading offsets.
+    fn advance(&mut self, last: &NavShoeMessage, m: &NavShoeMessage) -> OffsetSum {
         let step = Step::between(last, m);
         if step.dt > GAP_SECONDS {
             self.stats.gaps += 1;
         }
         let mut total = 0.0;
+        let mut offsets = OffsetSum::default();
         let fold = self.fold();
         let noise = StepNoise::new(&step, &self.noise);
         let keep = self.keeps_a_pose(&step);
-        for p in self.particles.iter_mut() {
+        for i in 0..self.particles.len() {
+            if let Some(ahead) = self.particles.get(i + PREFETCH_AHEAD) {
+                self.maps.prefetch(&ahead.counts);
+            }
+            let p = &mut self.particles[i];
             let from = p.pos;
-            p.propagate(&step, &noise, &mut self.rng);
+            let offset = p.propagate(&step, &noise, &mut self.rng);
             let factor = p.cross(&self.grid, from, &self.alpha, fold, &mut self.crossings, &mut self.maps);
             if factor != 1.0 {
                 p.weight *= factor;
@@ -319,16 +329,18 @@ impl FootSlam {
                 p.record(wrap_angle(m.heading + p.offset), &mut self.histories);
             }
             total += p.weight;
+            offsets.add(p.weight, offset);
         }
         let n = self.particles.len() as f64;
+        let underflowed = !(total > 0.0 && total.is_finite());
         for p in self.particles.iter_mut() {
             // A cloud whose weights all underflowed starts over with equal weights.
-            p.weight = if total > 0.0 && total.is_finite() {
-                p.weight / total
-            } else {
-                1.0 / n
-            };
+            p.weight = if underflowed { 1.0 / n } else { p.weight / total };
         }
+        if underflowed {
+            offsets = OffsetSum::of(&self.particles);
+        }
+        offsets
     }
 
     /// Layers per floor when floors are alike (counts folded onto one floor), else None.
@@ -341,9 +353,10 @@ impl FootSlam {
         self.start.level + ((z - self.start.z) / self.config.floor_height).round() as i32
     }
 
-    fn estimate(&mut self, m: &NavShoeMessage) -> Estimate {
-        let heading_of = |p: &Particle| m.heading + p.offset;
-        let (centre, heading) = weighted_mean(&self.particles, heading_of);
+    /// The real-time estimate after `m`, the particles' heading offsets summed in `offsets`.
+    fn estimate(&mut self, m: &NavShoeMessage, offsets: OffsetSum) -> Estimate {
+        let centre = weighted_centre(&self.particles);
+        let heading = wrap_angle(m.heading + offsets.angle());
         let radius95 = weighted_radius(&self.particles, centre, 0.95, &mut self.radius_scratch);
         Estimate {
             seq: m.seq,

@@ -97,7 +97,7 @@ impl HexGrid {
 
     /// Layer index holding height `z`.
     pub fn layer_of(&self, z: f64) -> i32 {
-        ((z - self.z_origin) / self.layer_height).floor() as i32
+        floor_to_int((z - self.z_origin) / self.layer_height)
     }
 
     /// The hexagon (q, r) holding the horizontal point (x, y), by cube rounding.
@@ -105,7 +105,7 @@ impl HexGrid {
         let fq = (SQRT3 / 3.0 * x - y / 3.0) / self.radius;
         let fr = (2.0 / 3.0 * y) / self.radius;
         let fs = -fq - fr;
-        let (mut q, mut r, s) = (fq.round(), fr.round(), fs.round());
+        let (mut q, mut r, s) = (round_half_away(fq), round_half_away(fr), round_half_away(fs));
         let (dq, dr, ds) = ((q - fq).abs(), (r - fr).abs(), (s - fs).abs());
         // The coordinate that rounded furthest is the one to recompute from the other two.
         if dq > dr && dq > ds {
@@ -181,23 +181,20 @@ impl HexGrid {
     /// Like [`HexGrid::traverse`], starting in the given prism (which should hold `a`), appending
     /// to `out`; returns the prism the segment ends in. Allocation-free when `out` has capacity.
     pub fn traverse_from(&self, start: PrismId, a: [f64; 3], b: [f64; 3], out: &mut Vec<Crossing>) -> PrismId {
-        let end = self.prism_of(b);
-        // A prism is convex: both ends inside means no crossing.
-        if end == start {
-            return start;
-        }
         let d = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
         let length = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
         if length == 0.0 {
             return start;
         }
-        let tie_t = TIE_METRES / length;
+        let ray = Ray::new(a, d, length);
         // Enough for any straight segment; only a bug could need more, and it must not hang.
         let max_crossings = 2 * self.expected_crossings(d) + 8;
         let mut current = start;
         let mut t = 0.0;
+        // The segment ends in the prism it does not leave before t = 1 (no test of which prism
+        // holds `b` first: that costs a cube rounding, more than the one exit too many).
         for _ in 0..max_crossings {
-            let Some((t_exit, face)) = self.first_exit(current, a, d, length, tie_t) else {
+            let Some((t_exit, face)) = self.first_exit(current, &ray) else {
                 break;
             };
             if t_exit > 1.0 {
@@ -221,11 +218,15 @@ impl HexGrid {
     fn expected_crossings(&self, d: [f64; 3]) -> usize {
         let horizontal = (d[0].abs() + d[1].abs()) / (SQRT3 * self.radius / 2.0);
         let vertical = d[2].abs() / self.layer_height;
-        (horizontal + vertical).ceil() as usize + 2
+        // Truncated, plus one more than needed (a bound: no rounding call).
+        (horizontal + vertical) as usize + 3
     }
 
-    /// The face through which the ray `a + t * d` leaves prism `id`, and its `t`, with the tie rule.
-    fn first_exit(&self, id: PrismId, a: [f64; 3], d: [f64; 3], length: f64, tie_t: f64) -> Option<(f64, Face)> {
+    /// The face through which `ray` leaves prism `id`, and its `t`, with the tie rule.
+    fn first_exit(&self, id: PrismId, ray: &Ray) -> Option<(f64, Face)> {
+        let Ray {
+            a, d, length, tie_t, ..
+        } = *ray;
         let [cx, cy] = self.centre_xy(id);
         let apothem = SQRT3 / 2.0 * self.radius;
         let (ax, ay) = (a[0] - cx, a[1] - cy);
@@ -244,8 +245,7 @@ impl HexGrid {
                 }
             };
         };
-        for (k, n) in SIDE_NORMALS.iter().enumerate() {
-            let dn = d[0] * n[0] + d[1] * n[1];
+        for (k, (n, &dn)) in SIDE_NORMALS.iter().zip(&ray.along_normals).enumerate() {
             if dn > 0.0 {
                 let t = (apothem - (ax * n[0] + ay * n[1])) / dn;
                 consider(t, dn / length, k as u8);
@@ -259,6 +259,51 @@ impl HexGrid {
         }
         best.map(|(t, _, face)| (t, Face(face)))
     }
+}
+
+/// A segment `a + t * d`, t in [0, 1], with what every prism it crosses asks of it.
+struct Ray {
+    a: [f64; 3],
+    d: [f64; 3],
+    length: f64,
+    /// [`TIE_METRES`] as a fraction of the segment.
+    tie_t: f64,
+    /// `d` along the outward normal of each side: the same in every prism.
+    along_normals: [f64; 6],
+}
+
+impl Ray {
+    fn new(a: [f64; 3], d: [f64; 3], length: f64) -> Ray {
+        Ray {
+            a,
+            d,
+            length,
+            tie_t: TIE_METRES / length,
+            along_normals: SIDE_NORMALS.map(|n| d[0] * n[0] + d[1] * n[1]),
+        }
+    }
+}
+
+/// `x.round()` (half away from zero) without the library call that the baseline x86-64 target
+/// makes of it; exact, since `x - trunc(x)` is.
+fn round_half_away(x: f64) -> f64 {
+    // From 2^52 on every float is whole (and NaN stays NaN).
+    if x.is_nan() || x.abs() >= 4_503_599_627_370_496.0 {
+        return x;
+    }
+    let whole = (x as i64 as f64).copysign(x);
+    let rest = x - whole;
+    // Selections, not jumps: the fractions are as good as random. The result has the sign of
+    // `x`, zero included.
+    (whole + f64::from(u8::from(rest >= 0.5)) - f64::from(u8::from(rest <= -0.5))).copysign(x)
+}
+
+/// `x.floor() as i32`, without the library call (see [`round_half_away`]).
+fn floor_to_int(x: f64) -> i32 {
+    let whole = x as i64;
+    whole
+        .saturating_sub(i64::from((whole as f64) > x))
+        .clamp(i64::from(i32::MIN), i64::from(i32::MAX)) as i32
 }
 
 #[cfg(test)]

@@ -97,6 +97,18 @@ impl StepNoise {
     }
 }
 
+/// The prism whose counters stand for `id`: with alike floors (`fold` layers per floor), counts
+/// are kept per layer within a floor.
+pub fn counted_prism(id: PrismId, fold: Option<i32>) -> PrismId {
+    match fold {
+        Some(layers) => PrismId {
+            layer: id.layer.rem_euclid(layers),
+            ..id
+        },
+        None => id,
+    }
+}
+
 /// A particle is plain data: its map and history are handles into the filter's stores, so copying
 /// a particle shares them (see [`MapStore::share`] for making the copy's map writable).
 #[derive(Clone, Copy)]
@@ -120,8 +132,9 @@ fn normal<R: Rng>(rng: &mut R) -> f64 {
 }
 
 impl Particle {
-    /// Moves by one NavShoe step with this particle's errors and fresh noise.
-    pub fn propagate<R: Rng>(&mut self, step: &Step, noise: &StepNoise, rng: &mut R) {
+    /// Moves by one NavShoe step with this particle's errors and fresh noise; returns the sine and
+    /// cosine of the new heading offset.
+    pub fn propagate<R: Rng>(&mut self, step: &Step, noise: &StepNoise, rng: &mut R) -> (f64, f64) {
         self.offset += self.gyro_scale * step.dheading + noise.heading * normal(rng);
         // The step as this particle believes it happened.
         let (sin, cos) = self.offset.sin_cos();
@@ -129,6 +142,7 @@ impl Particle {
         self.pos[0] += k * (cos * step.dx - sin * step.dy) + noise.blur * normal(rng);
         self.pos[1] += k * (sin * step.dx + cos * step.dy) + noise.blur * normal(rng);
         self.pos[2] += step.dz;
+        (sin, cos)
     }
 
     /// Traces the segment from `from` to the current position through the grid, counts every
@@ -144,14 +158,7 @@ impl Particle {
     ) -> f64 {
         scratch.clear();
         self.prism = grid.traverse_from(self.prism, from, self.pos, scratch);
-        // With alike floors, counts are kept per layer within a floor.
-        let key = |id: PrismId| match fold {
-            Some(layers) => PrismId {
-                layer: id.layer.rem_euclid(layers),
-                ..id
-            },
-            None => id,
-        };
+        let key = |id: PrismId| counted_prism(id, fold);
         // A product, not a sum of logs: one logarithm per particle and message instead of one per
         // crossing (a step crosses a handful of faces, each factor at most 8: no underflow).
         let mut factor = 1.0;

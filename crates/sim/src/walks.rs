@@ -127,6 +127,22 @@ pub fn short_walk(plan: &FloorPlan) -> Result<TrueWalk, RouteError> {
 
 /// The long walk through the office building, scanning seven rooms on levels 1 and 2.
 pub fn long_walk(plan: &FloorPlan) -> Result<TrueWalk, RouteError> {
+    Ok(sample("long", plan, &long_route(plan)?, 12))
+}
+
+/// More than an hour in the building (about 80 min): the long walk, then from S1 the short walk's
+/// round over all six floors again. What "after 60 minutes of walking" means for the engine's
+/// benchmarks in a real building (the long walk alone ends at 54 min).
+pub fn hour_walk(plan: &FloorPlan) -> Result<TrueWalk, RouteError> {
+    let mut route = long_route(plan)?;
+    for name in &SHORT[1..] {
+        route.visit(name)?;
+    }
+    Ok(sample("hour", plan, &route, 13))
+}
+
+/// The route of [`long_walk`].
+fn long_route(plan: &FloorPlan) -> Result<Route<'_>, RouteError> {
     let mut route = Route::from_gtp(plan, LONG[0], 2)?;
     route.gtp_stop = (30.0, 60.0);
     route.pause(START_STAND, Some(LONG[0].into()));
@@ -145,7 +161,7 @@ pub fn long_walk(plan: &FloorPlan) -> Result<TrueWalk, RouteError> {
         }
         route.visit(name)?;
     }
-    Ok(sample("long", plan, &route, 12))
+    Ok(route)
 }
 
 /// Turn rate on the spot, rad/s.

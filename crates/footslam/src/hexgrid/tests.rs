@@ -177,3 +177,38 @@ proptest! {
         check_traversal(&g, a, b)?;
     }
 }
+
+#[test]
+fn rounding_without_the_library_matches_it_everywhere() {
+    let mut x = 0x2545_F491_4F6C_DD1Du64;
+    let mut values = vec![
+        0.0,
+        -0.0,
+        0.5,
+        -0.5,
+        1.5,
+        -1.5,
+        2.5,
+        0.49999999999999994,
+        -2.5000000000000004,
+    ];
+    values.extend([4503599627370497.0, -4503599627370497.0, 1e300, -1e300, 3e9, -3e9]);
+    for _ in 0..100_000 {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        let v = (x >> 11) as f64 / (1u64 << 53) as f64;
+        values.push((v - 0.5) * 2000.0);
+        // Exact halves and their neighbours.
+        let half = ((x % 4000) as f64 - 2000.0) + 0.5;
+        values.extend([
+            half,
+            f64::from_bits(half.to_bits() + 1),
+            f64::from_bits(half.to_bits() - 1),
+        ]);
+    }
+    for v in values {
+        assert_eq!(round_half_away(v).to_bits(), v.round().to_bits(), "round({v})");
+        assert_eq!(floor_to_int(v), v.floor() as i32, "floor({v})");
+    }
+}

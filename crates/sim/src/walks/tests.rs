@@ -220,3 +220,19 @@ fn the_exact_start_pose_has_no_spread() {
     assert_eq!((f.x, f.y, f.z, f.heading, f.level), (20.0, -18.0, 0.0, s.heading, 0));
     assert_eq!((f.sigma_xy, f.sigma_heading), (0.0, 0.0));
 }
+
+#[test]
+fn the_hour_walk_is_the_long_walk_then_the_short_round_again() {
+    let plan = office();
+    let (long, hour) = (long_walk(&plan).unwrap(), hour_walk(&plan).unwrap());
+    let names: Vec<&str> = hour.gtp_visits.iter().map(|v| v.name.as_str()).collect();
+    let expected: Vec<&str> = LONG.iter().chain(&SHORT[1..]).copied().collect();
+    assert_eq!(names, expected);
+    assert!(
+        hour.duration() > 70.0 * 60.0 && hour.duration() < 95.0 * 60.0,
+        "{} min",
+        hour.duration() / 60.0
+    );
+    assert!(hour.distance() > long.distance() + 500.0, "{} m", hour.distance());
+    assert_eq!(hour.start, long.start);
+}
