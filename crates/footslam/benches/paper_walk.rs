@@ -5,7 +5,7 @@
 //! `filter_update` (a synthetic corridor loop walked again and again), the learned map here covers
 //! a whole building, so this is what a deep copy costs in the field.
 //!
-//! Both variants warm up with shared maps to the same state; then 300 updates are timed from it
+//! Both variants warm up with shared maps to the same state; then 600 updates (ten minutes) are timed from it
 //! in each variant (thread CPU time: one core's work, whatever else runs on the machine).
 //!
 //! Run: `cargo bench -p footslam --bench paper_walk -- [particles]` (default 10000).
@@ -17,7 +17,7 @@ use footslam::{FilterFile, FootSlam, MapSharing, NavShoeMessage};
 mod common;
 use common::thread_cpu_time;
 
-const MEASURED: usize = 300;
+const MEASURED: usize = 600;
 
 fn main() {
     let mut args = std::env::args().skip(1).filter(|a| !a.starts_with("--"));
