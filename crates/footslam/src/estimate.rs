@@ -176,4 +176,27 @@ mod tests {
         assert_eq!(weighted_radius(&one, [0.0; 3], 0.95, &mut scratch), 5.0);
         assert_eq!(weighted_radius(&one, [3.0, 4.0, 0.0], 0.95, &mut scratch), 0.0);
     }
+
+    #[test]
+    fn the_mean_offset_is_circular_and_weighted() {
+        let mut store = MapStore::new();
+        let with_offset = |offset: f64, weight: f64, store: &mut MapStore| Particle {
+            offset,
+            ..particle_at(0.0, 0.0, weight, store)
+        };
+        // Across the seam at +-pi the mean is pi, not the arithmetic 0.
+        let seam = [with_offset(3.1, 0.5, &mut store), with_offset(-3.1, 0.5, &mut store)];
+        let angle = OffsetSum::of(&seam).angle();
+        assert!((angle.abs() - std::f64::consts::PI).abs() < 1e-12, "{angle}");
+        // Three quarters of the weight at 0.9 rad and a quarter at 0.1: atan2 of the weighted sum.
+        let pair = [with_offset(0.9, 0.75, &mut store), with_offset(0.1, 0.25, &mut store)];
+        let expected = (0.75 * 0.9f64.sin() + 0.25 * 0.1f64.sin()).atan2(0.75 * 0.9f64.cos() + 0.25 * 0.1f64.cos());
+        assert!((OffsetSum::of(&pair).angle() - expected).abs() < 1e-15);
+        assert!(expected > 0.6 && expected < 0.75, "{expected}");
+        // Summed one by one with unnormalised weights (as the filter does), the angle is the same.
+        let mut sum = OffsetSum::default();
+        sum.add(3.0, 0.9f64.sin_cos());
+        sum.add(1.0, 0.1f64.sin_cos());
+        assert!((sum.angle() - expected).abs() < 1e-15);
+    }
 }
