@@ -5,8 +5,9 @@
 //! `filter_update` (a synthetic corridor loop walked again and again), the learned map here covers
 //! a whole building, so this is what a deep copy costs in the field.
 //!
-//! Both variants warm up with shared maps to the same state; then 600 updates (ten minutes) are timed from it
-//! in each variant (thread CPU time: one core's work, whatever else runs on the machine).
+//! Both variants warm up with shared maps to the same state; then 600 updates (ten minutes) are
+//! timed from it in each variant (thread CPU time: one core's work, whatever else runs on the
+//! machine).
 //!
 //! Run: `cargo bench -p footslam --bench paper_walk -- [particles]` (default 10000).
 

@@ -97,18 +97,6 @@ impl StepNoise {
     }
 }
 
-/// The prism whose counters stand for `id`: with alike floors (`fold` layers per floor), counts
-/// are kept per layer within a floor.
-pub fn counted_prism(id: PrismId, fold: Option<i32>) -> PrismId {
-    match fold {
-        Some(layers) => PrismId {
-            layer: id.layer.rem_euclid(layers),
-            ..id
-        },
-        None => id,
-    }
-}
-
 /// A particle is plain data: its map and history are handles into the filter's stores, so copying
 /// a particle shares them (see [`MapStore::share`] for making the copy's map writable).
 #[derive(Clone, Copy)]
@@ -158,7 +146,14 @@ impl Particle {
     ) -> f64 {
         scratch.clear();
         self.prism = grid.traverse_from(self.prism, from, self.pos, scratch);
-        let key = |id: PrismId| counted_prism(id, fold);
+        // With alike floors, counts are kept per layer within a floor.
+        let key = |id: PrismId| match fold {
+            Some(layers) => PrismId {
+                layer: id.layer.rem_euclid(layers),
+                ..id
+            },
+            None => id,
+        };
         // A product, not a sum of logs: one logarithm per particle and message instead of one per
         // crossing (a step crosses a handful of faces, each factor at most 8: no underflow).
         let mut factor = 1.0;
