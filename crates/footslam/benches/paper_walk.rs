@@ -9,7 +9,8 @@
 //! timed from it in each variant (thread CPU time: one core's work, whatever else runs on the
 //! machine).
 //!
-//! Run: `cargo bench -p footslam --bench paper_walk -- [particles]` (default 10000).
+//! Run: `cargo bench -p footslam --bench paper_walk -- [particles] [sensor seed]` (default 10000 1;
+//! the seed picks the mtw unit's drift, as `lantern sim --seed` does).
 
 use std::sync::Arc;
 
@@ -23,9 +24,10 @@ const MEASURED: usize = 600;
 fn main() {
     let mut args = std::env::args().skip(1).filter(|a| !a.starts_with("--"));
     let particles: usize = args.next().map_or(10_000, |a| a.parse().expect("particles: a number"));
+    let sensor_seed: u64 = args.next().map_or(1, |a| a.parse().expect("sensor seed: a number"));
     let plan = sim::building::office();
     let walk = sim::walks::hour_walk(&plan).expect("the hour walk routes");
-    let messages = sim::sensor::SensorModel::mtw(1).messages(&walk);
+    let messages = sim::sensor::SensorModel::mtw(sensor_seed).messages(&walk);
     let start = walk.start.exact();
     let prior = prior::build_from_plan(&plan, &prior::PriorConfig::default(), &mut |_| {}).expect("office prior");
     let file: FilterFile = toml::from_str(include_str!("../../../config/filter.toml")).expect("config/filter.toml");

@@ -66,7 +66,9 @@ pub fn weighted_radius(particles: &[Particle], centre: [f64; 3], share: f64, scr
     }
     const BINS: usize = 1024;
     // Bins of equal area (squared distance), not equal radius: as exact, since the bin is sorted.
-    let bin_of = |d2: f64| ((d2 / max * BINS as f64) as usize).min(BINS - 1);
+    // Any monotone binning gives the same answer; a product is cheaper than a quotient.
+    let per_bin = BINS as f64 / max;
+    let bin_of = |d2: f64| ((d2 * per_bin) as usize).min(BINS - 1);
     let mut mass = [0.0f64; BINS];
     for r in scratch.iter() {
         mass[bin_of(r.d2)] += r.weight;

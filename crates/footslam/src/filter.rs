@@ -118,9 +118,10 @@ impl std::fmt::Display for FilterMemory {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "maps {:.1} MB ({} branches, {} tiles in use), histories {:.1} MB ({} poses), particles {:.1} MB, messages {:.1} MB",
+            "maps {:.1} MB ({} branches of which {} sparse, {} tiles in use), histories {:.1} MB ({} poses), particles {:.1} MB, messages {:.1} MB",
             self.maps as f64 / 1e6,
             self.map_nodes.branches,
+            self.map_nodes.sparse_branches,
             self.map_nodes.tiles,
             self.histories as f64 / 1e6,
             self.poses,

@@ -1,0 +1,675 @@
+//! The nodes of every map of one filter: branches of two sizes, tiles, their owner tags, and the
+//! collection of the nodes no map reaches any more.
+//!
+//! A branch has 16 children, but most branches of a filter hold a few: the paths a particle owns
+//! alone are thin (the lowest branches it wrote since its last resampling hold one to three
+//! tiles; a level of the layer digit holds one floor). So a branch starts *sparse*, four children
+//! in 32 bytes, and is widened to a *full* one (72 bytes) when a fifth is added. A reference to a
+//! branch says which kind it is in its top bit.
+
+use super::{FANOUT, FaceCounts, NONE, TILE_PRISMS, TransitionCounts};
+use crate::hexgrid::Face;
+
+/// Which map made a node; only that map changes it in place.
+pub(super) type Owner = u64;
+
+/// The store is collected when it has grown by half over what was live after the last collection.
+/// Marking costs what is live, so collecting rarely keeps its share of the time small; the price
+/// is memory (up to 1.5 times what is live). Memory is what limits how many responders one
+/// server holds, and an update costs a fraction of its time budget, so the balance leans to memory.
+fn collect_threshold(live: usize) -> usize {
+    live + live / 2
+}
+/// The store is not collected before it holds this many nodes.
+const MIN_COLLECT_AT: usize = 1 << 14;
+
+/// The top bit of a branch reference: set for a full branch, clear for a sparse one.
+const FULL: u32 = 1 << 31;
+/// Children of a sparse branch.
+const SPARSE_SLOTS: usize = 4;
+
+#[derive(Clone, Copy)]
+struct FullBranch {
+    children: [u32; FANOUT],
+    owner: Owner,
+}
+
+/// Up to four children, those of the set bits of `digits` in digit order.
+#[derive(Clone, Copy)]
+struct SparseBranch {
+    digits: u16,
+    children: [u32; SPARSE_SLOTS],
+    owner: Owner,
+}
+
+impl SparseBranch {
+    fn empty(owner: Owner) -> Self {
+        SparseBranch {
+            digits: 0,
+            children: [NONE; SPARSE_SLOTS],
+            owner,
+        }
+    }
+
+    /// Where the child of digit `d` is (or would go) among `children`.
+    #[inline]
+    fn slot(&self, d: usize) -> usize {
+        (self.digits & ((1 << d) - 1)).count_ones() as usize
+    }
+
+    #[inline]
+    fn child(&self, d: usize) -> u32 {
+        if self.digits >> d & 1 == 0 {
+            NONE
+        } else {
+            self.children[self.slot(d)]
+        }
+    }
+
+    /// Whether digit `d` has a child or there is a free slot for one.
+    #[inline]
+    fn has_room(&self, d: usize) -> bool {
+        self.digits >> d & 1 == 1 || (self.digits.count_ones() as usize) < SPARSE_SLOTS
+    }
+
+    /// Sets the child of digit `d`; it must have room ([`Self::has_room`]).
+    #[inline]
+    fn set(&mut self, d: usize, child: u32) {
+        let slot = self.slot(d);
+        if self.digits >> d & 1 == 0 {
+            self.children.copy_within(slot..SPARSE_SLOTS - 1, slot + 1);
+            self.digits |= 1 << d;
+        }
+        self.children[slot] = child;
+    }
+
+    /// (digit, child) of every child.
+    fn each(&self) -> impl Iterator<Item = (usize, u32)> + '_ {
+        let digits = (0..FANOUT).filter(|&d| self.digits >> d & 1 == 1);
+        digits.zip(self.children)
+    }
+
+    fn widened(&self, owner: Owner) -> FullBranch {
+        let mut children = [NONE; FANOUT];
+        for (d, child) in self.each() {
+            children[d] = child;
+        }
+        FullBranch { children, owner }
+    }
+}
+
+#[derive(Clone, Copy)]
+struct Tile {
+    counts: [FaceCounts; TILE_PRISMS],
+    owner: Owner,
+}
+
+/// How many nodes a [`MapStore`] has in use (live, or dead and not yet collected).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct NodeCounts {
+    /// Branches of both kinds.
+    pub branches: usize,
+    /// Of those, the sparse ones (four children or fewer).
+    pub sparse_branches: usize,
+    pub tiles: usize,
+}
+
+/// Nodes of one kind, the free slots among them, and their mark bits (kept between collections
+/// to avoid reallocating them).
+#[derive(Clone)]
+struct Pool<T> {
+    items: Vec<T>,
+    free: Vec<u32>,
+    live: Marks,
+}
+
+impl<T: Copy> Pool<T> {
+    fn new() -> Self {
+        Pool {
+            items: Vec::new(),
+            free: Vec::new(),
+            live: Marks::default(),
+        }
+    }
+
+    #[inline]
+    fn alloc(&mut self, item: T) -> u32 {
+        match self.free.pop() {
+            Some(i) => {
+                self.items[i as usize] = item;
+                i
+            }
+            None => {
+                grow_gently(&mut self.items);
+                self.items.push(item);
+                (self.items.len() - 1) as u32
+            }
+        }
+    }
+
+    fn in_use(&self) -> usize {
+        self.items.len() - self.free.len()
+    }
+
+    /// Bytes held: capacity, free list and mark bits.
+    fn bytes(&self) -> usize {
+        self.items.capacity() * std::mem::size_of::<T>()
+            + self.free.capacity() * std::mem::size_of::<u32>()
+            + self.live.bytes()
+    }
+
+    fn live_bytes(&self) -> usize {
+        self.live.count() * std::mem::size_of::<T>()
+    }
+
+    /// Free list of the unmarked slots, in descending order, so that new nodes come from the front.
+    fn free_unmarked(&mut self) {
+        self.free.clear();
+        let live = &self.live;
+        self.free
+            .extend((0..self.items.len() as u32).rev().filter(|&i| !live.get(i)));
+    }
+
+    /// Moves the marked items to the front (keeping their order), truncates the rest, releases
+    /// the memory but for room to grow, and returns each old index's new index (meaningful for
+    /// marked items only).
+    fn slide_to_front(&mut self) -> Vec<u32> {
+        let mut new_index = vec![NONE; self.items.len()];
+        let mut next = 0usize;
+        for (old, moved_to) in new_index.iter_mut().enumerate() {
+            if self.live.get(old as u32) {
+                self.items[next] = self.items[old];
+                *moved_to = next as u32;
+                next += 1;
+            }
+        }
+        self.items.truncate(next);
+        self.items.shrink_to(2 * next);
+        self.free = Vec::new();
+        self.live = Marks::default();
+        new_index
+    }
+}
+
+/// The nodes of every map of one filter.
+#[derive(Clone)]
+pub struct MapStore {
+    full: Pool<FullBranch>,
+    sparse: Pool<SparseBranch>,
+    tiles: Pool<Tile>,
+    next_owner: Owner,
+    /// Collect when this many nodes are in use ([`collect_threshold`] of what was live after the last collection).
+    collect_at: usize,
+}
+
+impl Default for MapStore {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl MapStore {
+    pub fn new() -> Self {
+        MapStore {
+            full: Pool::new(),
+            sparse: Pool::new(),
+            tiles: Pool::new(),
+            next_owner: 0,
+            collect_at: MIN_COLLECT_AT,
+        }
+    }
+
+    pub(super) fn fresh_owner(&mut self) -> Owner {
+        self.next_owner += 1;
+        self.next_owner
+    }
+
+    /// A map with no counts.
+    pub fn new_map(&mut self) -> TransitionCounts {
+        TransitionCounts::empty(self.fresh_owner())
+    }
+
+    /// A copy of `map` that shares all its nodes, in constant time. Both `map` and the copy get
+    /// fresh owner tags, so that neither changes what they now have in common.
+    pub fn share(&mut self, map: &mut TransitionCounts) -> TransitionCounts {
+        map.owner = self.fresh_owner();
+        TransitionCounts {
+            owner: self.fresh_owner(),
+            ..*map
+        }
+    }
+
+    /// A copy of `map` that shares nothing (the benchmark baseline `MapSharing::DeepCopy`).
+    pub fn deep_copy(&mut self, map: &TransitionCounts) -> TransitionCounts {
+        let mut copy = TransitionCounts::empty(self.fresh_owner());
+        if map.root != NONE {
+            copy.root = self.copy_subtree(map.root, map.height - 1, copy.owner);
+            copy.height = map.height;
+        }
+        copy
+    }
+
+    fn copy_subtree(&mut self, branch: u32, level: u32, owner: Owner) -> u32 {
+        let mut copy = self.branch_copy(branch, owner);
+        for (d, child) in self
+            .children(branch)
+            .into_iter()
+            .enumerate()
+            .filter(|&(_, c)| c != NONE)
+        {
+            let child = if level == 0 {
+                let tile = self.tiles.items[child as usize];
+                self.tiles.alloc(Tile { owner, ..tile })
+            } else {
+                self.copy_subtree(child, level - 1, owner)
+            };
+            copy.set(d, child);
+        }
+        self.alloc_branch(copy)
+    }
+
+    // ---- branches of either kind, by reference ----
+
+    /// The child of `branch` at digit `d`, or `NONE`.
+    #[inline]
+    pub(super) fn child(&self, branch: u32, d: usize) -> u32 {
+        if branch & FULL != 0 {
+            self.full.items[(branch & !FULL) as usize].children[d]
+        } else {
+            self.sparse.items[branch as usize].child(d)
+        }
+    }
+
+    /// The children of `branch` by digit (`NONE` where there is none).
+    pub(super) fn children(&self, branch: u32) -> [u32; FANOUT] {
+        if branch & FULL != 0 {
+            self.full.items[(branch & !FULL) as usize].children
+        } else {
+            self.sparse.items[branch as usize].widened(0).children
+        }
+    }
+
+    /// The branch as a value of either kind, tagged `owner` (a working copy).
+    fn branch_copy(&self, branch: u32, owner: Owner) -> AnyBranch {
+        if branch & FULL != 0 {
+            AnyBranch::Full(FullBranch {
+                owner,
+                ..self.full.items[(branch & !FULL) as usize]
+            })
+        } else {
+            AnyBranch::Sparse(SparseBranch {
+                owner,
+                ..self.sparse.items[branch as usize]
+            })
+        }
+    }
+
+    #[inline]
+    fn alloc_branch(&mut self, branch: AnyBranch) -> u32 {
+        match branch {
+            AnyBranch::Full(b) => self.full.alloc(b) | FULL,
+            AnyBranch::Sparse(b) => self.sparse.alloc(b),
+        }
+    }
+
+    /// A new branch whose only child, at digit 0, is `child`.
+    pub(super) fn branch_above(&mut self, child: u32, owner: Owner) -> u32 {
+        let mut branch = SparseBranch::empty(owner);
+        branch.set(0, child);
+        self.sparse.alloc(branch)
+    }
+
+    /// Sets the child of `branch` at digit `d`; `branch` must have room for it ([`Self::has_room`]).
+    #[inline]
+    pub(super) fn set_child(&mut self, branch: u32, d: usize, child: u32) {
+        if branch & FULL != 0 {
+            self.full.items[(branch & !FULL) as usize].children[d] = child;
+        } else {
+            self.sparse.items[branch as usize].set(d, child);
+        }
+    }
+
+    /// `branch` if `owner` may change it in place and it has room for a child at digit `d`, else
+    /// a copy that `owner` may change and that has the room (widened if need be; a new empty
+    /// branch for `NONE`). A sparse branch `owner` owns but that is full is left to the collector:
+    /// only this map reached it, through the parent that now points at the wider copy.
+    #[inline]
+    pub(super) fn writable_branch(&mut self, branch: u32, owner: Owner, d: usize) -> u32 {
+        if branch == NONE {
+            return self.sparse.alloc(SparseBranch::empty(owner));
+        }
+        if self.writable_in_place(branch, owner, d) {
+            return branch;
+        }
+        let copy = match self.branch_copy(branch, owner) {
+            AnyBranch::Sparse(b) if !b.has_room(d) => AnyBranch::Full(b.widened(owner)),
+            b => b,
+        };
+        self.alloc_branch(copy)
+    }
+
+    /// Like [`Self::writable_branch`], for a tile.
+    #[inline]
+    pub(super) fn writable_tile(&mut self, tile: u32, owner: Owner) -> u32 {
+        match tile {
+            NONE => self.tiles.alloc(Tile {
+                counts: [[0; Face::COUNT]; TILE_PRISMS],
+                owner,
+            }),
+            t if self.tiles.items[t as usize].owner == owner => t,
+            t => {
+                let copy = self.tiles.items[t as usize];
+                self.tiles.alloc(Tile { owner, ..copy })
+            }
+        }
+    }
+
+    /// The counters of the prisms of `tile`.
+    #[inline]
+    pub(super) fn tile_counts(&self, tile: u32) -> &[FaceCounts; TILE_PRISMS] {
+        &self.tiles.items[tile as usize].counts
+    }
+
+    #[inline]
+    pub(super) fn tile_counts_mut(&mut self, tile: u32) -> &mut [FaceCounts; TILE_PRISMS] {
+        &mut self.tiles.items[tile as usize].counts
+    }
+
+    /// Whether `owner` may change `tile` in place.
+    #[inline]
+    pub(super) fn owns_tile(&self, tile: u32, owner: Owner) -> bool {
+        self.tiles.items[tile as usize].owner == owner
+    }
+
+    /// Whether `owner` may change `branch` in place and it has, or has room for, a child at digit `d`.
+    #[inline]
+    pub(super) fn writable_in_place(&self, branch: u32, owner: Owner, d: usize) -> bool {
+        if branch & FULL != 0 {
+            self.full.items[(branch & !FULL) as usize].owner == owner
+        } else {
+            let sparse = &self.sparse.items[branch as usize];
+            sparse.owner == owner && sparse.has_room(d)
+        }
+    }
+
+    /// Starts bringing the nodes that `map` is most likely to need next into the cache: its
+    /// recent tile and lowest branch, where its next crossing nearly always starts. The filter
+    /// asks for this a few particles ahead of the one it moves, so that the misses overlap.
+    pub fn prefetch(&self, map: &TransitionCounts) {
+        if let Some(tile) = self.tiles.items.get(map.recent.1 as usize) {
+            prefetch(tile);
+        }
+        if map.recent_branch.1 != NONE {
+            self.prefetch_branch(map.recent_branch.1);
+        }
+    }
+
+    // ---- collection ----
+
+    /// Nodes in use (live, or unreachable and not yet collected).
+    fn in_use(&self) -> usize {
+        self.full.in_use() + self.sparse.in_use() + self.tiles.in_use()
+    }
+
+    /// Whether enough nodes may have become unreachable for [`Self::collect`] to be worth it.
+    pub fn wants_collection(&self) -> bool {
+        self.in_use() >= self.collect_at
+    }
+
+    /// Frees every node that none of `maps` reaches (all live maps must be given). When the
+    /// store holds room for more than 2.5 times what is live (after the first resamplings of a
+    /// walk, or once the cloud has narrowed again), the live nodes are moved to the front and the
+    /// store shrinks to twice what is live, so that memory follows what is live, not the most
+    /// that ever was. (At twice what is live, the deep-copy baseline, whose store holds twice
+    /// what is live at every resampling, shrank and grew again every cycle.)
+    pub fn collect(&mut self, maps: &mut [&mut TransitionCounts]) {
+        self.mark(maps);
+        let live = self.full.live_bytes() + self.sparse.live_bytes() + self.tiles.live_bytes();
+        let held = self.full.items.capacity() * std::mem::size_of::<FullBranch>()
+            + self.sparse.items.capacity() * std::mem::size_of::<SparseBranch>()
+            + self.tiles.items.capacity() * std::mem::size_of::<Tile>();
+        let stored = self.full.items.len() + self.sparse.items.len() + self.tiles.items.len();
+        if stored > MIN_COLLECT_AT && 2 * held > 5 * live {
+            self.compact(maps);
+        } else {
+            self.full.free_unmarked();
+            self.sparse.free_unmarked();
+            self.tiles.free_unmarked();
+        }
+        self.collect_at = collect_threshold(self.in_use()).max(MIN_COLLECT_AT);
+    }
+
+    /// Sets the mark bits of every node reachable from `maps`. The branches wait in a queue, not
+    /// a stack, and each is prefetched a few places before its turn: a branch is nearly always a
+    /// cache miss, and this way the misses of independent branches overlap.
+    fn mark(&mut self, maps: &[&mut TransitionCounts]) {
+        const AHEAD: usize = 8;
+        self.full.live.clear(self.full.items.len());
+        self.sparse.live.clear(self.sparse.items.len());
+        self.tiles.live.clear(self.tiles.items.len());
+        let mut queue: Vec<(u32, u32)> = Vec::with_capacity(maps.len());
+        for map in maps.iter().filter(|m| m.root != NONE) {
+            if !self.mark_branch(map.root) {
+                queue.push((map.root, map.height - 1));
+            }
+        }
+        let mut next = 0;
+        while let Some(&(branch, level)) = queue.get(next) {
+            if let Some(&(ahead, _)) = queue.get(next + AHEAD) {
+                self.prefetch_branch(ahead);
+            }
+            next += 1;
+            // The children by value: marking them changes the store.
+            let (children, n) = if branch & FULL != 0 {
+                (self.full.items[(branch & !FULL) as usize].children, FANOUT)
+            } else {
+                let sparse = &self.sparse.items[branch as usize];
+                let mut children = [NONE; FANOUT];
+                children[..SPARSE_SLOTS].copy_from_slice(&sparse.children);
+                (children, sparse.digits.count_ones() as usize)
+            };
+            for &child in children[..n].iter().filter(|&&c| c != NONE) {
+                if level == 0 {
+                    self.tiles.live.test_and_set(child);
+                } else if !self.mark_branch(child) {
+                    queue.push((child, level - 1));
+                }
+            }
+        }
+    }
+
+    /// Sets the mark bit of `branch`; returns whether it was set before.
+    fn mark_branch(&mut self, branch: u32) -> bool {
+        if branch & FULL != 0 {
+            self.full.live.test_and_set(branch & !FULL)
+        } else {
+            self.sparse.live.test_and_set(branch)
+        }
+    }
+
+    fn prefetch_branch(&self, branch: u32) {
+        if branch & FULL != 0 {
+            prefetch(&self.full.items[(branch & !FULL) as usize]);
+        } else {
+            prefetch(&self.sparse.items[branch as usize]);
+        }
+    }
+
+    /// Moves the marked nodes to the front of the store (keeping their order), rewrites every
+    /// index to them, and releases the rest of the memory but for room to grow.
+    fn compact(&mut self, maps: &mut [&mut TransitionCounts]) {
+        let new_full = self.full.slide_to_front();
+        let new_sparse = self.sparse.slide_to_front();
+        let new_tile = self.tiles.slide_to_front();
+        let moved = |branch: u32| match branch {
+            NONE => NONE,
+            b if b & FULL != 0 => new_full[(b & !FULL) as usize] | FULL,
+            b => new_sparse[b as usize],
+        };
+        // Children of branches at level 0 are tiles, all others branches: only a walk from the
+        // roots knows which, so rewrite along it, each branch once.
+        let mut rewritten = (vec![false; self.full.items.len()], vec![false; self.sparse.items.len()]);
+        for map in maps.iter_mut().filter(|m| m.root != NONE) {
+            map.root = moved(map.root);
+            if map.recent.1 != NONE {
+                map.recent.1 = new_tile[map.recent.1 as usize];
+            }
+            map.recent_branch.1 = moved(map.recent_branch.1);
+            let mut stack = vec![(map.root, map.height - 1)];
+            while let Some((branch, level)) = stack.pop() {
+                let done = if branch & FULL != 0 {
+                    &mut rewritten.0[(branch & !FULL) as usize]
+                } else {
+                    &mut rewritten.1[branch as usize]
+                };
+                if std::mem::replace(done, true) {
+                    continue;
+                }
+                let mut rewrite = |child: &mut u32| {
+                    if level == 0 {
+                        *child = new_tile[*child as usize];
+                    } else {
+                        *child = moved(*child);
+                        stack.push((*child, level - 1));
+                    }
+                };
+                if branch & FULL != 0 {
+                    let children = &mut self.full.items[(branch & !FULL) as usize].children;
+                    children.iter_mut().filter(|c| **c != NONE).for_each(&mut rewrite);
+                } else {
+                    let sparse = &mut self.sparse.items[branch as usize];
+                    let n = sparse.digits.count_ones() as usize;
+                    sparse.children[..n].iter_mut().for_each(&mut rewrite);
+                }
+            }
+        }
+    }
+
+    /// Nodes in use now (live or not yet collected): what [`Self::memory_bytes`] is made of.
+    pub fn node_counts(&self) -> NodeCounts {
+        NodeCounts {
+            branches: self.full.in_use() + self.sparse.in_use(),
+            sparse_branches: self.sparse.in_use(),
+            tiles: self.tiles.in_use(),
+        }
+    }
+
+    /// Heap bytes held by the store, unreachable nodes not yet collected included.
+    pub fn memory_bytes(&self) -> usize {
+        self.full.bytes() + self.sparse.bytes() + self.tiles.bytes()
+    }
+
+    /// Nodes in use, as [`Self::in_use`] (for the tests).
+    #[cfg(test)]
+    pub(super) fn nodes_in_use(&self) -> usize {
+        self.in_use()
+    }
+
+    /// Free tile slots (for the tests).
+    #[cfg(test)]
+    pub(super) fn free_tile_slots(&self) -> usize {
+        self.tiles.free.len()
+    }
+}
+
+/// A branch of either kind, as a value.
+enum AnyBranch {
+    Full(FullBranch),
+    Sparse(SparseBranch),
+}
+
+impl AnyBranch {
+    /// Sets the child at digit `d` (a sparse branch must have room for it).
+    fn set(&mut self, d: usize, child: u32) {
+        match self {
+            AnyBranch::Full(b) => b.children[d] = child,
+            AnyBranch::Sparse(b) => b.set(d, child),
+        }
+    }
+}
+
+/// Makes room for one more item, growing by a quarter rather than doubling: a store is most of a
+/// filter's memory, and a hundred filters run side by side in the server.
+pub(crate) fn grow_gently<T>(items: &mut Vec<T>) {
+    if items.len() == items.capacity() {
+        items.reserve_exact((items.len() / 4).max(1024));
+    }
+}
+
+/// Asks the processor to bring `item` into the cache (a hint: nothing is read or changed).
+fn prefetch<T>(item: &T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch never faults and changes no memory; the address is that of a live reference.
+    unsafe {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        _mm_prefetch::<_MM_HINT_T0>((item as *const T).cast::<i8>());
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = item;
+}
+
+/// One mark bit per node, packed: the bits of a whole store stay in cache while marking.
+#[derive(Clone, Default)]
+struct Marks {
+    words: Vec<u64>,
+}
+
+impl Marks {
+    /// All `n` bits cleared.
+    fn clear(&mut self, n: usize) {
+        self.words.clear();
+        self.words.resize(n.div_ceil(64), 0);
+    }
+
+    fn get(&self, i: u32) -> bool {
+        self.words[i as usize / 64] & 1 << (i % 64) != 0
+    }
+
+    /// Sets bit `i` and returns whether it was set before.
+    fn test_and_set(&mut self, i: u32) -> bool {
+        let (word, bit) = (&mut self.words[i as usize / 64], 1u64 << (i % 64));
+        let was = *word & bit != 0;
+        *word |= bit;
+        was
+    }
+
+    fn count(&self) -> usize {
+        self.words.iter().map(|w| w.count_ones() as usize).sum()
+    }
+
+    fn bytes(&self) -> usize {
+        self.words.capacity() * std::mem::size_of::<u64>()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_sparse_branch_keeps_its_children_in_digit_order_and_widens_intact() {
+        let mut b = SparseBranch::empty(7);
+        for (d, child) in [(9, 90), (2, 20), (15, 150), (0, 0)] {
+            assert!(b.has_room(d));
+            b.set(d, child);
+        }
+        assert_eq!(b.each().collect::<Vec<_>>(), vec![(0, 0), (2, 20), (9, 90), (15, 150)]);
+        assert!(!b.has_room(5), "four children fill it");
+        assert!(b.has_room(9), "a digit it has can be set again");
+        b.set(9, 91);
+        assert_eq!((b.child(9), b.child(5), b.child(15)), (91, NONE, 150));
+        let full = b.widened(8);
+        let mut expected = [NONE; FANOUT];
+        for (d, c) in [(0, 0), (2, 20), (9, 91), (15, 150)] {
+            expected[d] = c;
+        }
+        assert_eq!((full.children, full.owner), (expected, 8));
+    }
+
+    #[test]
+    fn branches_are_small() {
+        assert_eq!(std::mem::size_of::<SparseBranch>(), 32);
+        assert_eq!(std::mem::size_of::<FullBranch>(), 72);
+        assert_eq!(std::mem::size_of::<Tile>(), 40);
+    }
+}
