@@ -6,8 +6,9 @@
 //! time), the scan prior (real time: the building's synthetic scan reconstructed into a plan,
 //! [`scan_prior`]) and a map learned from the `mti600` sensor's no-prior run (real time).
 //! Convergence: the first and the last sensor over `--seeds` filter seeds, with no prior, the
-//! known plan and the scan prior (seed 1 is the table's own run). Independent runs go on two
-//! threads; each run is single-threaded and deterministic.
+//! known plan and the scan prior (the first seed is the table's own run: seed 1, or
+//! `--table-seed`). Independent runs go on two threads; each run is single-threaded and
+//! deterministic.
 
 mod scan_prior;
 
@@ -35,6 +36,9 @@ pub struct Args {
     /// Filter seeds for the convergence test (0 skips it).
     #[arg(long, default_value_t = 10)]
     seeds: u64,
+    /// Filter seed of the table's runs; the convergence test takes the next `--seeds` - 1 after it.
+    #[arg(long, default_value_t = 1)]
+    table_seed: u64,
     /// Skip the known-plan, scan-prior and learned-map columns.
     #[arg(long)]
     no_prior: bool,
@@ -44,7 +48,7 @@ pub struct Args {
     /// Output folder for eval.json and the pictures.
     #[arg(long, default_value = "eval-out")]
     out: PathBuf,
-    /// Also write a Rerun recording of each table run (seed 1) into this folder (docs/formats.md "Rerun").
+    /// Also write a Rerun recording of each table run (at the table seed) into this folder (docs/formats.md "Rerun").
     #[arg(long, value_name = "DIR")]
     rerun: Option<PathBuf>,
     #[command(flatten)]
@@ -178,14 +182,21 @@ fn evaluate_walk(
         bars: &bars,
     };
 
-    // Stage 1: no prior, the known plan and the scan prior, every sensor; seed 1.
+    // Stage 1: no prior, the known plan and the scan prior, every sensor, the table's seed.
+    let table_seed = args.table_seed;
     let kinds: Vec<&'static str> = ["none", "plan", "scan"]
         .into_iter()
         .filter(|k| *k == "none" || priors.for_kind(k).is_some())
         .collect();
     let jobs: Vec<Job> = kinds
         .iter()
-        .flat_map(|&prior| (0..sensors.len()).map(move |sensor| Job { sensor, prior, seed: 1 }))
+        .flat_map(|&prior| {
+            (0..sensors.len()).map(move |sensor| Job {
+                sensor,
+                prior,
+                seed: table_seed,
+            })
+        })
         .collect();
     let outcomes = runner.run_all(&jobs, |job| priors.for_kind(job.prior))?;
     let stage1 = |prior: &str, sensor: usize| {
@@ -200,7 +211,7 @@ fn evaluate_walk(
             .map(|sensor| Job {
                 sensor,
                 prior: "learned",
-                seed: 1,
+                seed: table_seed,
             })
             .collect(),
         _ => Vec::new(),
@@ -243,13 +254,15 @@ fn evaluate_walk(
     let particles = filter_config(file, "mtw", "none", args.particles, 1)?.particles;
     let mut table = Table::new(walk, particles, columns, rows);
 
-    // Convergence: the first and the last sensor, K seeds, each stage-1 kind; seed 1 is the
-    // table's own run (the same configuration and seed give the same run).
+    // Convergence: the first and the last sensor, K seeds, each stage-1 kind; the first seed is
+    // the table's own run (the same configuration and seed give the same run).
     if args.seeds > 0 {
         let cases: Vec<(&'static str, usize)> = kinds.iter().flat_map(|&prior| [(prior, 0), (prior, mti600)]).collect();
         let seed_jobs: Vec<Job> = cases
             .iter()
-            .flat_map(|&(prior, sensor)| (2..=args.seeds).map(move |seed| Job { sensor, prior, seed }))
+            .flat_map(|&(prior, sensor)| {
+                (table_seed + 1..table_seed + args.seeds).map(move |seed| Job { sensor, prior, seed })
+            })
             .collect();
         let seed_outcomes = runner.run_all(&seed_jobs, |job| priors.for_kind(job.prior))?;
         let per_case = args.seeds as usize - 1;
