@@ -51,7 +51,7 @@ const ROUND: [[f64; 2]; 7] = [
     [0.0, 0.5],
 ];
 
-/// A walk of `seconds` seconds from (0, 0) heading +x, repeating [`ROUND`].
+/// A walk of `seconds` seconds from (0, 0) heading +x, repeating `ROUND`.
 pub fn corridor_and_loops(seconds: usize, drift: Drift, seed: u64) -> SyntheticWalk {
     let speed = 1.3;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);

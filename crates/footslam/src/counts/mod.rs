@@ -2,7 +2,7 @@
 //! (copy-on-write) tries of tiles that particles copied at resampling share until they change them.
 //!
 //! Layout: a tile holds the 8 face counters of 2 x 2 hexagons of one layer. A tile is found by a
-//! key made of the zig-zag encoded tile coordinates ([`key`]); each trie level consumes 4 bits of
+//! key made of the zig-zag encoded tile coordinates (`key.rs`); each trie level consumes 4 bits of
 //! it (16 children). The two lowest levels are 4 x 4 blocks of tiles of one layer
 //! (bit-interleaved q and r: tiles close in space share trie paths), the next one picks the
 //! layer, and above that levels of q and r alternate with levels of the layer. A foot walks on
@@ -10,7 +10,7 @@
 //! which keeps the trie low and the path a particle copies at its first write short. The trie
 //! grows in height when a key does not fit.
 //!
-//! All nodes of all particles of one filter live in one [`MapStore`] ([`store`]), addressed by
+//! All nodes of all particles of one filter live in one [`MapStore`] (`store.rs`), addressed by
 //! plain indices: no allocation per node, no reference counts. Instead every node carries the
 //! owner tag of the map that made it, and a map changes in place only the nodes that carry its
 //! own tag. Sharing a map gives both the original and the copy fresh tags, so from then on neither

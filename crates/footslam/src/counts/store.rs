@@ -219,7 +219,7 @@ impl MapStore {
         }
     }
 
-    pub(super) fn fresh_owner(&mut self) -> Owner {
+    fn fresh_owner(&mut self) -> Owner {
         self.next_owner += 1;
         self.next_owner
     }
@@ -319,7 +319,8 @@ impl MapStore {
         self.sparse.alloc(branch)
     }
 
-    /// Sets the child of `branch` at digit `d`; `branch` must have room for it ([`Self::has_room`]).
+    /// Sets the child of `branch` at digit `d`; `branch` must have room for it, as
+    /// [`Self::writable_branch`] makes sure.
     #[inline]
     pub(super) fn set_child(&mut self, branch: u32, d: usize, child: u32) {
         if branch & FULL != 0 {
