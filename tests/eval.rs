@@ -59,4 +59,8 @@ fn the_table_seed_picks_the_table_run_and_the_convergence_seeds_follow_it() {
     assert_eq!(table_cell(&from_1), seeds_1[0]);
     assert_eq!(table_cell(&from_2), seeds_1[1]);
     assert_ne!(seeds_1[0], seeds_1[1], "two seeds, two runs");
+    assert_eq!(
+        (from_1["table_seed"].as_u64(), from_2["table_seed"].as_u64()),
+        (Some(1), Some(2))
+    );
 }

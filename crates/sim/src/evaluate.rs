@@ -95,6 +95,10 @@ pub struct Convergence {
     pub mean_errors: Vec<f64>,
 }
 
+fn first_seed() -> u64 {
+    1
+}
+
 /// The paper's table for one walk.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Table {
@@ -102,6 +106,10 @@ pub struct Table {
     pub minutes: f64,
     pub distance_m: f64,
     pub particles: usize,
+    /// The filter seed of the table's runs (`lantern eval --table-seed`); tables written before it
+    /// existed were all seed 1.
+    #[serde(default = "first_seed")]
+    pub table_seed: u64,
     pub columns: Vec<String>,
     pub rows: Vec<Row>,
     /// Mean over the rows of each column's mean and max (the paper's "mean of 6 sensors").
@@ -125,6 +133,7 @@ impl Table {
             minutes: walk.duration() / 60.0,
             distance_m: walk.distance(),
             particles,
+            table_seed: 1,
             columns,
             rows,
             mean,
@@ -134,8 +143,13 @@ impl Table {
 
     /// The table as Markdown: one mean/max pair of columns per prior kind.
     pub fn to_markdown(&self) -> String {
+        // The default seed is left unsaid, so that tables of seed 1 read as they always have.
+        let seed = match self.table_seed {
+            1 => String::new(),
+            s => format!(", filter seed {s}"),
+        };
         let mut s = format!(
-            "### {} walk ({:.1} min, {:.2} km, {} particles): error at the GTPs, metres\n\n| sensor |",
+            "### {} walk ({:.1} min, {:.2} km, {} particles{seed}): error at the GTPs, metres\n\n| sensor |",
             self.walk,
             self.minutes,
             self.distance_m / 1000.0,

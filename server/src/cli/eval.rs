@@ -253,6 +253,7 @@ fn evaluate_walk(
         .collect();
     let particles = filter_config(file, "mtw", "none", args.particles, 1)?.particles;
     let mut table = Table::new(walk, particles, columns, rows);
+    table.table_seed = table_seed;
 
     // Convergence: the first and the last sensor, K seeds, each stage-1 kind; the first seed is
     // the table's own run (the same configuration and seed give the same run).
