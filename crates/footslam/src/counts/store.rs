@@ -28,6 +28,21 @@ const FULL: u32 = 1 << 31;
 /// Children of a sparse branch.
 const SPARSE_SLOTS: usize = 4;
 
+/// A branch reference taken apart: which pool, and the index in it.
+#[derive(Clone, Copy)]
+enum Kind {
+    Full(usize),
+    Sparse(usize),
+}
+
+fn kind(branch: u32) -> Kind {
+    if branch & FULL != 0 {
+        Kind::Full((branch & !FULL) as usize)
+    } else {
+        Kind::Sparse(branch as usize)
+    }
+}
+
 #[derive(Clone, Copy)]
 struct FullBranch {
     children: [u32; FANOUT],
@@ -162,6 +177,11 @@ impl<T: Copy> Pool<T> {
         self.live.count() * std::mem::size_of::<T>()
     }
 
+    /// Bytes of the items' capacity (what compaction gives back).
+    fn item_bytes(&self) -> usize {
+        self.items.capacity() * std::mem::size_of::<T>()
+    }
+
     /// Free list of the unmarked slots, in descending order, so that new nodes come from the front.
     fn free_unmarked(&mut self) {
         self.free.clear();
@@ -273,34 +293,31 @@ impl MapStore {
     /// The child of `branch` at digit `d`, or `NONE`.
     #[inline]
     pub(super) fn child(&self, branch: u32, d: usize) -> u32 {
-        if branch & FULL != 0 {
-            self.full.items[(branch & !FULL) as usize].children[d]
-        } else {
-            self.sparse.items[branch as usize].child(d)
+        match kind(branch) {
+            Kind::Full(i) => self.full.items[i].children[d],
+            Kind::Sparse(i) => self.sparse.items[i].child(d),
         }
     }
 
     /// The children of `branch` by digit (`NONE` where there is none).
     pub(super) fn children(&self, branch: u32) -> [u32; FANOUT] {
-        if branch & FULL != 0 {
-            self.full.items[(branch & !FULL) as usize].children
-        } else {
-            self.sparse.items[branch as usize].widened(0).children
+        match kind(branch) {
+            Kind::Full(i) => self.full.items[i].children,
+            Kind::Sparse(i) => self.sparse.items[i].widened(0).children,
         }
     }
 
     /// The branch as a value of either kind, tagged `owner` (a working copy).
     fn branch_copy(&self, branch: u32, owner: Owner) -> AnyBranch {
-        if branch & FULL != 0 {
-            AnyBranch::Full(FullBranch {
+        match kind(branch) {
+            Kind::Full(i) => AnyBranch::Full(FullBranch {
                 owner,
-                ..self.full.items[(branch & !FULL) as usize]
-            })
-        } else {
-            AnyBranch::Sparse(SparseBranch {
+                ..self.full.items[i]
+            }),
+            Kind::Sparse(i) => AnyBranch::Sparse(SparseBranch {
                 owner,
-                ..self.sparse.items[branch as usize]
-            })
+                ..self.sparse.items[i]
+            }),
         }
     }
 
@@ -323,10 +340,9 @@ impl MapStore {
     /// [`Self::writable_branch`] makes sure.
     #[inline]
     pub(super) fn set_child(&mut self, branch: u32, d: usize, child: u32) {
-        if branch & FULL != 0 {
-            self.full.items[(branch & !FULL) as usize].children[d] = child;
-        } else {
-            self.sparse.items[branch as usize].set(d, child);
+        match kind(branch) {
+            Kind::Full(i) => self.full.items[i].children[d] = child,
+            Kind::Sparse(i) => self.sparse.items[i].set(d, child),
         }
     }
 
@@ -385,11 +401,9 @@ impl MapStore {
     /// Whether `owner` may change `branch` in place and it has, or has room for, a child at digit `d`.
     #[inline]
     pub(super) fn writable_in_place(&self, branch: u32, owner: Owner, d: usize) -> bool {
-        if branch & FULL != 0 {
-            self.full.items[(branch & !FULL) as usize].owner == owner
-        } else {
-            let sparse = &self.sparse.items[branch as usize];
-            sparse.owner == owner && sparse.has_room(d)
+        match kind(branch) {
+            Kind::Full(i) => self.full.items[i].owner == owner,
+            Kind::Sparse(i) => self.sparse.items[i].owner == owner && self.sparse.items[i].has_room(d),
         }
     }
 
@@ -426,9 +440,7 @@ impl MapStore {
     pub fn collect(&mut self, maps: &mut [&mut TransitionCounts]) {
         self.mark(maps);
         let live = self.full.live_bytes() + self.sparse.live_bytes() + self.tiles.live_bytes();
-        let held = self.full.items.capacity() * std::mem::size_of::<FullBranch>()
-            + self.sparse.items.capacity() * std::mem::size_of::<SparseBranch>()
-            + self.tiles.items.capacity() * std::mem::size_of::<Tile>();
+        let held = self.full.item_bytes() + self.sparse.item_bytes() + self.tiles.item_bytes();
         let stored = self.full.items.len() + self.sparse.items.len() + self.tiles.items.len();
         if stored > MIN_COLLECT_AT && 2 * held > 5 * live {
             self.compact(maps);
@@ -461,13 +473,14 @@ impl MapStore {
             }
             next += 1;
             // The children by value: marking them changes the store.
-            let (children, n) = if branch & FULL != 0 {
-                (self.full.items[(branch & !FULL) as usize].children, FANOUT)
-            } else {
-                let sparse = &self.sparse.items[branch as usize];
-                let mut children = [NONE; FANOUT];
-                children[..SPARSE_SLOTS].copy_from_slice(&sparse.children);
-                (children, sparse.digits.count_ones() as usize)
+            let (children, n) = match kind(branch) {
+                Kind::Full(i) => (self.full.items[i].children, FANOUT),
+                Kind::Sparse(i) => {
+                    let sparse = &self.sparse.items[i];
+                    let mut children = [NONE; FANOUT];
+                    children[..SPARSE_SLOTS].copy_from_slice(&sparse.children);
+                    (children, sparse.digits.count_ones() as usize)
+                }
             };
             for &child in children[..n].iter().filter(|&&c| c != NONE) {
                 if level == 0 {
@@ -481,18 +494,16 @@ impl MapStore {
 
     /// Sets the mark bit of `branch`; returns whether it was set before.
     fn mark_branch(&mut self, branch: u32) -> bool {
-        if branch & FULL != 0 {
-            self.full.live.test_and_set(branch & !FULL)
-        } else {
-            self.sparse.live.test_and_set(branch)
+        match kind(branch) {
+            Kind::Full(i) => self.full.live.test_and_set(i as u32),
+            Kind::Sparse(i) => self.sparse.live.test_and_set(i as u32),
         }
     }
 
     fn prefetch_branch(&self, branch: u32) {
-        if branch & FULL != 0 {
-            prefetch(&self.full.items[(branch & !FULL) as usize]);
-        } else {
-            prefetch(&self.sparse.items[branch as usize]);
+        match kind(branch) {
+            Kind::Full(i) => prefetch(&self.full.items[i]),
+            Kind::Sparse(i) => prefetch(&self.sparse.items[i]),
         }
     }
 
@@ -504,8 +515,10 @@ impl MapStore {
         let new_tile = self.tiles.slide_to_front();
         let moved = |branch: u32| match branch {
             NONE => NONE,
-            b if b & FULL != 0 => new_full[(b & !FULL) as usize] | FULL,
-            b => new_sparse[b as usize],
+            b => match kind(b) {
+                Kind::Full(i) => new_full[i] | FULL,
+                Kind::Sparse(i) => new_sparse[i],
+            },
         };
         // Children of branches at level 0 are tiles, all others branches: only a walk from the
         // roots knows which, so rewrite along it, each branch once.
@@ -518,10 +531,9 @@ impl MapStore {
             map.recent_branch.1 = moved(map.recent_branch.1);
             let mut stack = vec![(map.root, map.height - 1)];
             while let Some((branch, level)) = stack.pop() {
-                let done = if branch & FULL != 0 {
-                    &mut rewritten.0[(branch & !FULL) as usize]
-                } else {
-                    &mut rewritten.1[branch as usize]
+                let done = match kind(branch) {
+                    Kind::Full(i) => &mut rewritten.0[i],
+                    Kind::Sparse(i) => &mut rewritten.1[i],
                 };
                 if std::mem::replace(done, true) {
                     continue;
@@ -534,13 +546,16 @@ impl MapStore {
                         stack.push((*child, level - 1));
                     }
                 };
-                if branch & FULL != 0 {
-                    let children = &mut self.full.items[(branch & !FULL) as usize].children;
-                    children.iter_mut().filter(|c| **c != NONE).for_each(&mut rewrite);
-                } else {
-                    let sparse = &mut self.sparse.items[branch as usize];
-                    let n = sparse.digits.count_ones() as usize;
-                    sparse.children[..n].iter_mut().for_each(&mut rewrite);
+                match kind(branch) {
+                    Kind::Full(i) => {
+                        let children = &mut self.full.items[i].children;
+                        children.iter_mut().filter(|c| **c != NONE).for_each(&mut rewrite);
+                    }
+                    Kind::Sparse(i) => {
+                        let sparse = &mut self.sparse.items[i];
+                        let n = sparse.digits.count_ones() as usize;
+                        sparse.children[..n].iter_mut().for_each(&mut rewrite);
+                    }
                 }
             }
         }
