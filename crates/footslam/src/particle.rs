@@ -127,9 +127,11 @@ impl Particle {
         // The step as this particle believes it happened.
         let (sin, cos) = self.offset.sin_cos();
         let k = 1.0 + self.scale;
-        self.pos[0] += k * (cos * step.dx - sin * step.dy) + noise.blur * normal(rng);
-        self.pos[1] += k * (sin * step.dx + cos * step.dy) + noise.blur * normal(rng);
-        self.pos[2] += step.dz;
+        let x = self.pos[0] + (k * (cos * step.dx - sin * step.dy) + noise.blur * normal(rng));
+        let y = self.pos[1] + (k * (sin * step.dx + cos * step.dy) + noise.blur * normal(rng));
+        // One store of the whole position: the traversal reads it back at once, and a read
+        // that spans two separate stores waits for them to reach the cache.
+        self.pos = [x, y, self.pos[2] + step.dz];
         (sin, cos)
     }
 

@@ -129,48 +129,51 @@ pub struct NodeCounts {
     pub tiles: usize,
 }
 
-/// Nodes of one kind, the free slots among them, and their mark bits (kept between collections
-/// to avoid reallocating them).
+/// Nodes of one kind and their mark bits. The unmarked slots of the last collection are the free
+/// ones: they are handed out in ascending order by a cursor over the mark bits (a lazy sweep, no
+/// free list: building one cost a third of each collection).
 #[derive(Clone)]
 struct Pool<T> {
     items: Vec<T>,
-    free: Vec<u32>,
     live: Marks,
+    /// Free slots left at or after `cursor` (all of them below the length at the last collection).
+    free: usize,
+    /// Where the search for the next free slot starts.
+    cursor: usize,
 }
 
 impl<T: Copy> Pool<T> {
     fn new() -> Self {
         Pool {
             items: Vec::new(),
-            free: Vec::new(),
             live: Marks::default(),
+            free: 0,
+            cursor: 0,
         }
     }
 
     #[inline]
     fn alloc(&mut self, item: T) -> u32 {
-        match self.free.pop() {
-            Some(i) => {
-                self.items[i as usize] = item;
-                i
-            }
-            None => {
-                grow_gently(&mut self.items);
-                self.items.push(item);
-                (self.items.len() - 1) as u32
-            }
+        if self.free > 0 {
+            let i = self.live.next_clear(self.cursor);
+            self.cursor = i + 1;
+            self.free -= 1;
+            self.items[i] = item;
+            i as u32
+        } else {
+            grow_gently(&mut self.items);
+            self.items.push(item);
+            (self.items.len() - 1) as u32
         }
     }
 
     fn in_use(&self) -> usize {
-        self.items.len() - self.free.len()
+        self.items.len() - self.free
     }
 
-    /// Bytes held: capacity, free list and mark bits.
+    /// Bytes held: capacity and mark bits.
     fn bytes(&self) -> usize {
-        self.items.capacity() * std::mem::size_of::<T>()
-            + self.free.capacity() * std::mem::size_of::<u32>()
-            + self.live.bytes()
+        self.items.capacity() * std::mem::size_of::<T>() + self.live.bytes()
     }
 
     fn live_bytes(&self) -> usize {
@@ -182,12 +185,10 @@ impl<T: Copy> Pool<T> {
         self.items.capacity() * std::mem::size_of::<T>()
     }
 
-    /// Free list of the unmarked slots, in descending order, so that new nodes come from the front.
+    /// Makes the unmarked slots the free ones, new nodes going to the lowest first.
     fn free_unmarked(&mut self) {
-        self.free.clear();
-        let live = &self.live;
-        self.free
-            .extend((0..self.items.len() as u32).rev().filter(|&i| !live.get(i)));
+        self.free = self.items.len() - self.live.count();
+        self.cursor = 0;
     }
 
     /// Moves the marked items to the front (keeping their order), truncates the rest, releases
@@ -205,8 +206,8 @@ impl<T: Copy> Pool<T> {
         }
         self.items.truncate(next);
         self.items.shrink_to(2 * next);
-        self.free = Vec::new();
         self.live = Marks::default();
+        self.free = 0;
         new_index
     }
 }
@@ -584,7 +585,7 @@ impl MapStore {
     /// Free tile slots (for the tests).
     #[cfg(test)]
     pub(super) fn free_tile_slots(&self) -> usize {
-        self.tiles.free.len()
+        self.tiles.free
     }
 }
 
@@ -651,6 +652,18 @@ impl Marks {
 
     fn count(&self) -> usize {
         self.words.iter().map(|w| w.count_ones() as usize).sum()
+    }
+
+    /// The first clear bit at or after `from`; there must be one among the words held.
+    #[inline]
+    fn next_clear(&self, from: usize) -> usize {
+        let mut w = from / 64;
+        let mut clear = !self.words[w] & (u64::MAX << (from % 64));
+        while clear == 0 {
+            w += 1;
+            clear = !self.words[w];
+        }
+        w * 64 + clear.trailing_zeros() as usize
     }
 
     fn bytes(&self) -> usize {
