@@ -696,6 +696,29 @@ mod tests {
     }
 
     #[test]
+    fn after_a_collection_the_unmarked_slots_are_handed_out_lowest_first_then_new_ones() {
+        let mut pool: Pool<u32> = Pool::new();
+        for i in 0..200 {
+            pool.alloc(i);
+        }
+        // Live: every third slot, and the whole second word of mark bits.
+        let live: Vec<u32> = (0..200).filter(|i| i % 3 == 0 || (64..128).contains(i)).collect();
+        pool.live.clear(pool.items.len());
+        for &i in &live {
+            pool.live.test_and_set(i);
+        }
+        pool.free_unmarked();
+        assert_eq!(pool.in_use(), live.len());
+        let expected: Vec<u32> = (0..200).filter(|i| !live.contains(i)).chain(200..205).collect();
+        let handed: Vec<u32> = (0..expected.len()).map(|k| pool.alloc(1000 + k as u32)).collect();
+        assert_eq!(handed, expected);
+        for &i in &live {
+            assert_eq!(pool.items[i as usize], i, "live slot {i} kept its node");
+        }
+        assert_eq!(pool.in_use(), 205);
+    }
+
+    #[test]
     fn branches_are_small() {
         assert_eq!(std::mem::size_of::<SparseBranch>(), 32);
         assert_eq!(std::mem::size_of::<FullBranch>(), 72);
