@@ -9,37 +9,22 @@
 //! Run: `cargo bench -p footslam --bench walk_timing -- [particles] [minutes] [walk]` (default
 //! 10000 60 corridor).
 
-use std::sync::Arc;
-
-use footslam::synthetic::{Drift, corridor_and_loops};
-use footslam::{FilterConfig, FilterFile, FootSlam, NavShoeMessage, PriorMap, StartPose};
-
 mod common;
-use common::{start, thread_cpu_time};
+use common::{thread_cpu_time, walk};
+use footslam::FootSlam;
 
 fn main() {
     // `cargo bench` passes `--bench`; the numbers are ours.
     let mut args = std::env::args().skip(1).filter(|a| !a.starts_with("--"));
     let particles: usize = args.next().map_or(10_000, |a| a.parse().expect("particles: a number"));
     let minutes: usize = args.next().map_or(60, |a| a.parse().expect("minutes: a number"));
-    let walk = args.next().unwrap_or_else(|| "corridor".into());
-    let (config, start, prior, messages) = match walk.as_str() {
-        "corridor" => {
-            let config = FilterConfig {
-                particles,
-                seed: 1,
-                ..FilterConfig::default()
-            };
-            (
-                config,
-                start(),
-                None,
-                corridor_and_loops(minutes * 60, Drift::consumer(), 1).messages,
-            )
-        }
-        "office" | "office-plan" => office(particles, minutes, walk == "office-plan"),
-        other => panic!("walk: corridor, office or office-plan, not {other}"),
-    };
+    let name = args.next().unwrap_or_else(|| "corridor".into());
+    let common::Walk {
+        config,
+        start,
+        prior,
+        messages,
+    } = walk(&name, particles, minutes * 60, 1);
     let mut slam = FootSlam::new(config, start, prior);
     let mut fingerprint = 0u64;
     // Positions only (a change to how the heading or the radius is summed leaves this one).
@@ -72,28 +57,4 @@ fn main() {
     }
     println!("path fingerprint {path_fingerprint:016x} ({} points)", path.len());
     println!("memory by part: {}", slam.memory());
-}
-
-/// The first `minutes` of the simulator's hour walk in the office, with the mtw profile of
-/// config/filter.toml (and the office's plan prior when `with_plan`).
-fn office(
-    particles: usize,
-    minutes: usize,
-    with_plan: bool,
-) -> (FilterConfig, StartPose, Option<Arc<PriorMap>>, Vec<NavShoeMessage>) {
-    let plan = sim::building::office();
-    let walk = sim::walks::hour_walk(&plan).expect("the hour walk routes");
-    let mut messages = sim::sensor::SensorModel::mtw(1).messages(&walk);
-    messages.truncate(minutes * 60);
-    let file: FilterFile = toml::from_str(include_str!("../../../config/filter.toml")).expect("config/filter.toml");
-    let prior = with_plan.then(|| {
-        let prior = prior::build_from_plan(&plan, &prior::PriorConfig::default(), &mut |_| {}).expect("office prior");
-        Arc::new(prior)
-    });
-    let mut config = file
-        .config_for("mtw", if with_plan { "plan" } else { "none" })
-        .expect("profile");
-    config.particles = particles;
-    config.seed = 1;
-    (config, walk.start.exact(), prior, messages)
 }

@@ -1,11 +1,17 @@
-//! What both benchmarks need: the start of the synthetic walk and a clock for one core's work.
+//! What the benchmarks share: the walks they run, a clock for one core's work, and the
+//! side-by-side measurement of shared maps against the deep-copy baseline.
 
+// Each benchmark compiles this module on its own and uses part of it.
+#![allow(dead_code)]
+
+use std::hint::black_box;
+use std::sync::Arc;
 use std::time::Duration;
 
-use footslam::StartPose;
+use footslam::synthetic::{Drift, corridor_and_loops};
+use footslam::{FilterConfig, FilterFile, FootSlam, MapSharing, NavShoeMessage, PriorMap, StartPose};
 
 /// The synthetic walk starts at the origin heading +x, exactly known.
-#[allow(dead_code)] // paper_walk starts where the simulator's walk does
 pub fn start() -> StartPose {
     StartPose::exact(0.0, 0.0, 0.0, 0.0, 0)
 }
@@ -18,4 +24,122 @@ pub fn thread_cpu_time() -> Duration {
     let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
     assert_eq!(rc, 0, "CLOCK_THREAD_CPUTIME_ID is not available");
     Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
+}
+
+/// A walk to run a filter over: its configuration, start, prior and messages.
+pub struct Walk {
+    pub config: FilterConfig,
+    pub start: StartPose,
+    pub prior: Option<Arc<PriorMap>>,
+    pub messages: Vec<NavShoeMessage>,
+}
+
+/// The walks the benchmarks know, by name: `corridor` (this crate's synthetic corridor loop with
+/// consumer drift, no prior), `office` and `office-plan` (the simulator's hour walk in its office
+/// building with the mtw unit of `sensor_seed`, without a prior and with the office's plan prior).
+/// The corridor loop lasts `seconds` (a message at 0 s and one per second after it); of the office
+/// walk (80 minutes), the first `seconds` messages are kept.
+pub fn walk(name: &str, particles: usize, seconds: usize, sensor_seed: u64) -> Walk {
+    match name {
+        "corridor" => Walk {
+            config: FilterConfig {
+                particles,
+                seed: 1,
+                ..FilterConfig::default()
+            },
+            start: start(),
+            prior: None,
+            messages: corridor_and_loops(seconds, Drift::consumer(), sensor_seed).messages,
+        },
+        "office" | "office-plan" => {
+            let mut w = office(particles, sensor_seed, name == "office-plan");
+            w.messages.truncate(seconds);
+            w
+        }
+        other => panic!("walk: corridor, office or office-plan, not {other}"),
+    }
+}
+
+/// The simulator's hour walk in the office, with the mtw profile of config/filter.toml (and the
+/// office's plan prior when `with_plan`).
+fn office(particles: usize, sensor_seed: u64, with_plan: bool) -> Walk {
+    let plan = sim::building::office();
+    let walk = sim::walks::hour_walk(&plan).expect("the hour walk routes");
+    let messages = sim::sensor::SensorModel::mtw(sensor_seed).messages(&walk);
+    let file: FilterFile = toml::from_str(include_str!("../../../../config/filter.toml")).expect("config/filter.toml");
+    let prior = with_plan.then(|| {
+        let prior = prior::build_from_plan(&plan, &prior::PriorConfig::default(), &mut |_| {}).expect("office prior");
+        Arc::new(prior)
+    });
+    let mut config = file
+        .config_for("mtw", if with_plan { "plan" } else { "none" })
+        .expect("profile");
+    config.particles = particles;
+    config.seed = 1;
+    Walk {
+        config,
+        start: walk.start.exact(),
+        prior,
+        messages,
+    }
+}
+
+/// Shared maps against the deep-copy baseline over the same messages from the same state.
+pub struct SideBySide {
+    /// Milliseconds of thread CPU time per update, with shared maps and with deep copies.
+    pub shared: f64,
+    pub deep: f64,
+    /// Deep over shared in each block, sorted.
+    pub block_ratios: Vec<f64>,
+}
+
+impl SideBySide {
+    pub fn ratio(&self) -> f64 {
+        self.deep / self.shared
+    }
+
+    /// The middle of the blocks' ratios.
+    pub fn median_block_ratio(&self) -> f64 {
+        let n = self.block_ratios.len();
+        (self.block_ratios[(n - 1) / 2] + self.block_ratios[n / 2]) / 2.0
+    }
+}
+
+/// Times `window` from `warm`'s state with shared maps and with deep copies, in turns of `block`
+/// updates (the two filters take turns going first), so that a machine whose speed drifts under
+/// other work slows both alike: measured one after the other, a host that changed speed between
+/// the two runs moved their ratio by a third. Both filters must give the same estimates bit for
+/// bit (how maps are copied must not change what they hold): this panics if they do not.
+pub fn side_by_side(warm: &FootSlam, window: &[NavShoeMessage], block: usize) -> SideBySide {
+    let mut filters = [warm.clone(), warm.clone()];
+    filters[0].set_map_sharing(MapSharing::Shared);
+    filters[1].set_map_sharing(MapSharing::DeepCopy);
+    let mut spent = [Duration::ZERO; 2];
+    let mut block_ratios = Vec::new();
+    for (k, chunk) in window.chunks(block).enumerate() {
+        let mut in_block = [Duration::ZERO; 2];
+        let mut estimates: [Vec<_>; 2] = Default::default();
+        for turn in 0..2 {
+            let f = (k + turn) % 2;
+            let begin = thread_cpu_time();
+            for m in chunk {
+                estimates[f].push(black_box(filters[f].update(m).expect("walk messages are valid")));
+            }
+            in_block[f] = thread_cpu_time() - begin;
+        }
+        assert_eq!(
+            estimates[0], estimates[1],
+            "deep copies changed the estimates in block {k}"
+        );
+        spent[0] += in_block[0];
+        spent[1] += in_block[1];
+        block_ratios.push(in_block[1].as_secs_f64() / in_block[0].as_secs_f64());
+    }
+    block_ratios.sort_by(f64::total_cmp);
+    let ms = |d: Duration| d.as_secs_f64() * 1e3 / window.len() as f64;
+    SideBySide {
+        shared: ms(spent[0]),
+        deep: ms(spent[1]),
+        block_ratios,
+    }
 }
