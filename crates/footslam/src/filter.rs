@@ -19,6 +19,7 @@ use crate::config::{FilterConfig, MapSharing, StartPose};
 use crate::counts::{FaceCounts, MapStore};
 use crate::estimate::{OffsetSum, Ring, weighted_centre, weighted_radius};
 use crate::hexgrid::{Crossing, HexGrid, PrismId};
+use crate::levels::Levels;
 use crate::message::NavShoeMessage;
 use crate::particle::{HEADING_SIGMA_SECONDS, MotionNoise, Particle, Step, StepNoise};
 use crate::path::{LineErrors, Rebuilt, rebuild, wrap_angle};
@@ -148,6 +149,8 @@ pub struct FootSlam {
     config: FilterConfig,
     grid: HexGrid,
     start: StartPose,
+    /// Which level a height is on: the building's own levels, or one floor height from the start.
+    levels: Levels,
     alpha: PriorAlpha,
     noise: MotionNoise,
     particles: Vec<Particle>,
@@ -214,6 +217,7 @@ impl FootSlam {
             alpha: PriorAlpha::new(prior.clone(), config.alpha0, config.pmwf.max(0.0)),
             rng: Xoshiro256PlusPlus::seed_from_u64(config.seed),
             grid,
+            levels: Levels::uniform(config.floor_height, start.level, start.z),
             start,
             noise,
             particles: Vec::new(),
@@ -351,7 +355,18 @@ impl FootSlam {
     }
 
     fn level_of(&self, z: f64) -> i32 {
-        self.start.level + ((z - self.start.z) / self.config.floor_height).round() as i32
+        self.levels.level_of(z)
+    }
+
+    /// The building's own levels for every level this filter reports (without them, levels are
+    /// one `floor_height` apart from the start's).
+    pub fn with_levels(mut self, levels: Levels) -> FootSlam {
+        self.levels = levels;
+        self
+    }
+
+    pub fn levels(&self) -> &Levels {
+        &self.levels
     }
 
     /// The real-time estimate after `m`, the particles' heading offsets summed in `offsets`.

@@ -5,6 +5,7 @@
 //! Layout, one file per concept:
 //! - [`hexgrid`]: the hexagonal-prism grid: point to prism, neighbours, exact segment traversal.
 //! - [`message`]: the once-per-second NavShoe message the filter consumes.
+//! - [`levels`]: the building's levels (elevations, heights): which floor a height is on.
 //! - [`prior_map`]: prior counters per prism (from a floor plan, a scan or an earlier walk).
 //! - [`config`]: the one configuration struct of the filter.
 //! - [`profile`]: per sensor grade and prior kind, the parameters of the paper's Table 4.
@@ -27,6 +28,7 @@ pub mod counts;
 pub mod estimate;
 pub mod filter;
 pub mod hexgrid;
+pub mod levels;
 pub mod message;
 pub mod particle;
 pub mod path;
@@ -39,6 +41,7 @@ pub mod validate;
 pub use config::{FilterConfig, MapSharing, StartPose};
 pub use filter::{Estimate, FilterMemory, FilterStats, FootSlam, InputError, ParticleView, PathPoint};
 pub use hexgrid::{Crossing, Face, HexGrid, PrismId};
+pub use levels::{Level, Levels, LevelsError};
 pub use message::{NavShoeMessage, Stairs};
 pub use prior_map::{PriorMap, PrismMap};
 pub use profile::{FilterFile, Profile};
