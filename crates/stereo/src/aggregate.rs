@@ -1,0 +1,354 @@
+//! Semi-global aggregation (Hirschmueller 2008): the matching cost of every pixel and disparity is summed with the
+//! cheapest smooth path to it along eight directions,
+//!
+//! L_r(p, d) = C(p, d) + min(L_r(p-r, d), L_r(p-r, d+-1) + P1, min_k L_r(p-r, k) + P2) - min_k L_r(p-r, k),
+//!
+//! where P2 shrinks where the grey level changes between p-r and p (a depth edge is likely there). The eight
+//! directions run in three sweeps: left-right and right-left along each row (rows in parallel), then the three
+//! directions coming from the row above, row after row downwards, then the three from the row below, upwards
+//! (within a row the pixels are in parallel). All arrays are u8/u16 with saturating arithmetic, so the inner
+//! loops over the disparities vectorise.
+
+use rayon::prelude::*;
+
+/// Penalties of the smoothness term.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Penalties {
+    /// For a change of disparity by one pixel.
+    pub p1: u16,
+    /// For a larger jump, where the grey level does not change.
+    pub p2: u16,
+    /// Grey-level step (8-bit units) at which P2 is halved: P2(p) = max(P1 + 1, P2 * g / (g + |I(p) - I(p-r)|)).
+    pub p2_gradient: u16,
+}
+
+/// Large enough never to win a minimum, small enough that adding P1 does not saturate into something meaningful.
+const SENTINEL: u16 = u16::MAX / 2;
+
+/// Pixels per parallel task within a row.
+const CHUNK: usize = 32;
+
+/// The summed path costs `S(p, d)` of all eight directions, `s[(y * width + x) * ndisp + d]`.
+///
+/// `cost` is the matching-cost volume in the same layout; `gray8` the left image's grey levels (8-bit) for the
+/// adaptive P2.
+pub fn aggregate(cost: &[u8], gray8: &[u8], width: usize, height: usize, ndisp: usize, pen: Penalties) -> Vec<u16> {
+    let n = ndisp;
+    let mut s = vec![0u16; width * height * n];
+    let p2_table = p2_table(pen);
+
+    // Left-right and right-left: each row on its own.
+    s.par_chunks_mut(width * n).enumerate().for_each(|(y, s_row)| {
+        let c_row = &cost[y * width * n..][..width * n];
+        let g_row = &gray8[y * width..][..width];
+        dispatch_horizontal(c_row, g_row, width, n, pen.p1, &p2_table, s_row);
+    });
+
+    // The three directions from the row above, then the three from the row below.
+    let stride = n + 2;
+    let mut prev = vec![SENTINEL; width * 3 * stride];
+    let mut cur = vec![SENTINEL; width * 3 * stride];
+    let mut prev_min = vec![0u16; width * 3];
+    let mut cur_min = vec![0u16; width * 3];
+    for downwards in [true, false] {
+        let rows: Vec<usize> = if downwards {
+            (0..height).collect()
+        } else {
+            (0..height).rev().collect()
+        };
+        for (i, &y) in rows.iter().enumerate() {
+            let c_row = &cost[y * width * n..][..width * n];
+            let s_row = &mut s[y * width * n..][..width * n];
+            let g_row = &gray8[y * width..][..width];
+            let from = (i > 0).then(|| {
+                let yp = rows[i - 1];
+                (&prev[..], &prev_min[..], &gray8[yp * width..][..width])
+            });
+            let ctx = RowContext {
+                cost: c_row,
+                gray: g_row,
+                from,
+                width,
+                ndisp: n,
+                p1: pen.p1,
+                p2_table: &p2_table,
+            };
+            s_row
+                .par_chunks_mut(CHUNK * n)
+                .zip(cur.par_chunks_mut(CHUNK * 3 * stride))
+                .zip(cur_min.par_chunks_mut(CHUNK * 3))
+                .enumerate()
+                .for_each(|(k, ((s_chunk, l_chunk), m_chunk))| {
+                    dispatch_vertical(&ctx, k * CHUNK, s_chunk, l_chunk, m_chunk);
+                });
+            std::mem::swap(&mut prev, &mut cur);
+            std::mem::swap(&mut prev_min, &mut cur_min);
+        }
+    }
+    s
+}
+
+/// P2 for every grey-level step 0..=255.
+fn p2_table(pen: Penalties) -> [u16; 256] {
+    let mut t = [0u16; 256];
+    let g = pen.p2_gradient.max(1) as u32;
+    for (step, v) in t.iter_mut().enumerate() {
+        let p2 = pen.p2 as u32 * g / (g + step as u32);
+        *v = (p2 as u16).max(pen.p1 + 1);
+    }
+    t
+}
+
+/// What the pixels of one row need from the row before it on the sweep.
+struct RowContext<'a> {
+    cost: &'a [u8],
+    gray: &'a [u8],
+    /// Path costs, their minima and the grey levels of the previous row; `None` on the first row.
+    from: Option<(&'a [u16], &'a [u16], &'a [u8])>,
+    width: usize,
+    ndisp: usize,
+    p1: u16,
+    p2_table: &'a [u16; 256],
+}
+
+fn dispatch_horizontal(
+    c_row: &[u8],
+    g_row: &[u8],
+    width: usize,
+    n: usize,
+    p1: u16,
+    p2: &[u16; 256],
+    s_row: &mut [u16],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above), the only feature the function is compiled for.
+        return unsafe { horizontal_avx2(c_row, g_row, width, n, p1, p2, s_row) };
+    }
+    horizontal(c_row, g_row, width, n, p1, p2, s_row)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn horizontal_avx2(c_row: &[u8], g_row: &[u8], width: usize, n: usize, p1: u16, p2: &[u16; 256], s_row: &mut [u16]) {
+    horizontal(c_row, g_row, width, n, p1, p2, s_row)
+}
+
+/// Both horizontal directions of one row; writes (not adds) the row of `S`.
+#[inline(always)]
+fn horizontal(c_row: &[u8], g_row: &[u8], width: usize, n: usize, p1: u16, p2: &[u16; 256], s_row: &mut [u16]) {
+    let stride = n + 2;
+    let mut a = vec![SENTINEL; stride];
+    let mut b = vec![SENTINEL; stride];
+    // Left to right.
+    let mut m = start(&c_row[..n], &mut a, &mut s_row[..n], false);
+    for x in 1..width {
+        let pen2 = p2[g_row[x].abs_diff(g_row[x - 1]) as usize];
+        m = step(
+            &c_row[x * n..][..n],
+            &a,
+            m,
+            p1,
+            pen2,
+            &mut b,
+            &mut s_row[x * n..][..n],
+            false,
+        );
+        std::mem::swap(&mut a, &mut b);
+    }
+    // Right to left.
+    let last = width - 1;
+    let mut m = start(&c_row[last * n..][..n], &mut a, &mut s_row[last * n..][..n], true);
+    for x in (0..last).rev() {
+        let pen2 = p2[g_row[x].abs_diff(g_row[x + 1]) as usize];
+        m = step(
+            &c_row[x * n..][..n],
+            &a,
+            m,
+            p1,
+            pen2,
+            &mut b,
+            &mut s_row[x * n..][..n],
+            true,
+        );
+        std::mem::swap(&mut a, &mut b);
+    }
+}
+
+fn dispatch_vertical(ctx: &RowContext, x0: usize, s_chunk: &mut [u16], l_chunk: &mut [u16], m_chunk: &mut [u16]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above), the only feature the function is compiled for.
+        return unsafe { vertical_avx2(ctx, x0, s_chunk, l_chunk, m_chunk) };
+    }
+    vertical(ctx, x0, s_chunk, l_chunk, m_chunk)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn vertical_avx2(ctx: &RowContext, x0: usize, s_chunk: &mut [u16], l_chunk: &mut [u16], m_chunk: &mut [u16]) {
+    vertical(ctx, x0, s_chunk, l_chunk, m_chunk)
+}
+
+/// The three directions from the previous row (from its pixel x-1, x and x+1) for pixels x0.. of a row; adds to
+/// the row of `S`.
+#[inline(always)]
+fn vertical(ctx: &RowContext, x0: usize, s_chunk: &mut [u16], l_chunk: &mut [u16], m_chunk: &mut [u16]) {
+    let n = ctx.ndisp;
+    let stride = n + 2;
+    let count = s_chunk.len() / n;
+    for i in 0..count {
+        let x = x0 + i;
+        let costs = &ctx.cost[x * n..][..n];
+        let sums = &mut s_chunk[i * n..][..n];
+        for dir in 0..3 {
+            let out = &mut l_chunk[(i * 3 + dir) * stride..][..stride];
+            let source = x as isize + dir as isize - 1;
+            m_chunk[i * 3 + dir] = match ctx.from {
+                Some((prev, prev_min, prev_gray)) if source >= 0 && (source as usize) < ctx.width => {
+                    let src = source as usize;
+                    let pen2 = ctx.p2_table[ctx.gray[x].abs_diff(prev_gray[src]) as usize];
+                    let l_prev = &prev[(src * 3 + dir) * stride..][..stride];
+                    step(costs, l_prev, prev_min[src * 3 + dir], ctx.p1, pen2, out, sums, true)
+                }
+                _ => start(costs, out, sums, true),
+            };
+        }
+    }
+}
+
+/// The first pixel of a path: its cost alone. Returns the minimum.
+#[inline(always)]
+fn start(costs: &[u8], out: &mut [u16], sums: &mut [u16], add: bool) -> u16 {
+    let n = costs.len();
+    let mut m = u16::MAX;
+    for ((o, s), &c) in out[1..=n].iter_mut().zip(sums.iter_mut()).zip(costs) {
+        let l = c as u16;
+        *o = l;
+        *s = if add { *s + l } else { l };
+        m = m.min(l);
+    }
+    m
+}
+
+/// One step along a path: the recurrence for all disparities of pixel p from the path costs `prev` of p - r.
+/// `prev` and `out` hold the disparities at 1..=n with SENTINEL at 0 and n + 1. Returns the minimum over d.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn step(
+    costs: &[u8],
+    prev: &[u16],
+    prev_min: u16,
+    p1: u16,
+    p2: u16,
+    out: &mut [u16],
+    sums: &mut [u16],
+    add: bool,
+) -> u16 {
+    let n = costs.len();
+    let jump = prev_min.saturating_add(p2);
+    let (below, same, above) = (&prev[0..n], &prev[1..=n], &prev[2..n + 2]);
+    let mut m = u16::MAX;
+    for (((((o, s), &c), &lo), &mid), &hi) in out[1..=n]
+        .iter_mut()
+        .zip(sums.iter_mut())
+        .zip(costs)
+        .zip(below)
+        .zip(same)
+        .zip(above)
+    {
+        let best = mid.min(lo.saturating_add(p1)).min(hi.saturating_add(p1)).min(jump);
+        let l = (c as u16 + best).wrapping_sub(prev_min);
+        *o = l;
+        *s = if add { s.wrapping_add(l) } else { l };
+        m = m.min(l);
+    }
+    m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Straightforward eight-direction SGM, pixel by pixel, to check the sweeps against.
+    fn reference(cost: &[u8], gray: &[u8], w: usize, h: usize, n: usize, pen: Penalties) -> Vec<u16> {
+        let table = p2_table(pen);
+        let mut s = vec![0u32; w * h * n];
+        for (dx, dy) in [
+            (1i32, 0i32),
+            (-1, 0),
+            (0, 1),
+            (0, -1),
+            (1, 1),
+            (-1, 1),
+            (1, -1),
+            (-1, -1),
+        ] {
+            let mut l = vec![0u32; w * h * n];
+            let ys: Vec<usize> = if dy >= 0 {
+                (0..h).collect()
+            } else {
+                (0..h).rev().collect()
+            };
+            let xs: Vec<usize> = if dx >= 0 {
+                (0..w).collect()
+            } else {
+                (0..w).rev().collect()
+            };
+            let order: Vec<(usize, usize)> = if dy == 0 {
+                ys.iter().flat_map(|&y| xs.iter().map(move |&x| (x, y))).collect()
+            } else {
+                ys.iter().flat_map(|&y| (0..w).map(move |x| (x, y))).collect()
+            };
+            for (x, y) in order {
+                let (px, py) = (x as i32 - dx, y as i32 - dy);
+                let p = y * w + x;
+                if px < 0 || py < 0 || px >= w as i32 || py >= h as i32 {
+                    for d in 0..n {
+                        l[p * n + d] = cost[p * n + d] as u32;
+                    }
+                    continue;
+                }
+                let q = py as usize * w + px as usize;
+                let prev = &l[q * n..q * n + n].to_vec();
+                let mn = *prev.iter().min().unwrap();
+                let p2 = table[gray[p].abs_diff(gray[q]) as usize] as u32;
+                for d in 0..n {
+                    let mut best = prev[d].min(mn + p2);
+                    if d > 0 {
+                        best = best.min(prev[d - 1] + pen.p1 as u32);
+                    }
+                    if d + 1 < n {
+                        best = best.min(prev[d + 1] + pen.p1 as u32);
+                    }
+                    l[p * n + d] = cost[p * n + d] as u32 + best - mn;
+                }
+            }
+            for i in 0..s.len() {
+                s[i] += l[i];
+            }
+        }
+        s.into_iter().map(|v| v as u16).collect()
+    }
+
+    #[test]
+    fn sweeps_equal_the_direct_recurrence() {
+        let (w, h, n) = (71, 13, 9);
+        let mut seed = 12345u64;
+        let mut next = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 33) as u32
+        };
+        let cost: Vec<u8> = (0..w * h * n).map(|_| (next() % 63) as u8).collect();
+        let gray: Vec<u8> = (0..w * h).map(|_| (next() % 256) as u8).collect();
+        let pen = Penalties {
+            p1: 7,
+            p2: 90,
+            p2_gradient: 12,
+        };
+        assert_eq!(
+            aggregate(&cost, &gray, w, h, n, pen),
+            reference(&cost, &gray, w, h, n, pen)
+        );
+    }
+}
