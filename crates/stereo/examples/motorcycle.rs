@@ -1,5 +1,5 @@
 //! Runs the matcher on the Middlebury Motorcycle pair in ../shared/data/stereo and prints its accuracy and time
-//! (for trying settings: `cargo run --release -p stereo --example motorcycle -- P1 P2 GRADIENT UNIQUENESS SPECKLE`).
+//! (for trying settings: `cargo run --release -p stereo --example motorcycle -- P1 P2 GRADIENT UNIQUENESS SPECKLE LR_TENTHS`).
 
 use std::path::Path;
 use std::time::Instant;
@@ -15,7 +15,8 @@ fn main() -> stereo::Result<()> {
     let truth = DisparityMap::read_pfm(&dir.join("motorcycle_disp0.pfm"))?;
     let mut params = SgmParams::new(calib.ndisp);
     let args: Vec<u32> = std::env::args().skip(1).filter_map(|a| a.parse().ok()).collect();
-    if let [p1, p2, g, u, sp, ..] = args[..] {
+    if let [p1, p2, g, u, sp, lr, ..] = args[..] {
+        params.lr_tolerance = lr as f32 / 10.0;
         params.penalties.p1 = p1 as u16;
         params.penalties.p2 = p2 as u16;
         params.penalties.p2_gradient = g as u16;

@@ -141,36 +141,18 @@ fn horizontal(c_row: &[u8], g_row: &[u8], width: usize, n: usize, p1: u16, p2: &
     let mut a = vec![SENTINEL; stride];
     let mut b = vec![SENTINEL; stride];
     // Left to right.
-    let mut m = start(&c_row[..n], &mut a, &mut s_row[..n], false);
+    let mut m = start::<false>(&c_row[..n], &mut a, &mut s_row[..n]);
     for x in 1..width {
         let pen2 = p2[g_row[x].abs_diff(g_row[x - 1]) as usize];
-        m = step(
-            &c_row[x * n..][..n],
-            &a,
-            m,
-            p1,
-            pen2,
-            &mut b,
-            &mut s_row[x * n..][..n],
-            false,
-        );
+        m = step::<false>(&c_row[x * n..][..n], &a, m, p1, pen2, &mut b, &mut s_row[x * n..][..n]);
         std::mem::swap(&mut a, &mut b);
     }
     // Right to left.
     let last = width - 1;
-    let mut m = start(&c_row[last * n..][..n], &mut a, &mut s_row[last * n..][..n], true);
+    let mut m = start::<true>(&c_row[last * n..][..n], &mut a, &mut s_row[last * n..][..n]);
     for x in (0..last).rev() {
         let pen2 = p2[g_row[x].abs_diff(g_row[x + 1]) as usize];
-        m = step(
-            &c_row[x * n..][..n],
-            &a,
-            m,
-            p1,
-            pen2,
-            &mut b,
-            &mut s_row[x * n..][..n],
-            true,
-        );
+        m = step::<true>(&c_row[x * n..][..n], &a, m, p1, pen2, &mut b, &mut s_row[x * n..][..n]);
         std::mem::swap(&mut a, &mut b);
     }
 }
@@ -209,9 +191,9 @@ fn vertical(ctx: &RowContext, x0: usize, s_chunk: &mut [u16], l_chunk: &mut [u16
                     let src = source as usize;
                     let pen2 = ctx.p2_table[ctx.gray[x].abs_diff(prev_gray[src]) as usize];
                     let l_prev = &prev[(src * 3 + dir) * stride..][..stride];
-                    step(costs, l_prev, prev_min[src * 3 + dir], ctx.p1, pen2, out, sums, true)
+                    step::<true>(costs, l_prev, prev_min[src * 3 + dir], ctx.p1, pen2, out, sums)
                 }
-                _ => start(costs, out, sums, true),
+                _ => start::<true>(costs, out, sums),
             };
         }
     }
@@ -219,13 +201,14 @@ fn vertical(ctx: &RowContext, x0: usize, s_chunk: &mut [u16], l_chunk: &mut [u16
 
 /// The first pixel of a path: its cost alone. Returns the minimum.
 #[inline(always)]
-fn start(costs: &[u8], out: &mut [u16], sums: &mut [u16], add: bool) -> u16 {
+fn start<const ADD: bool>(costs: &[u8], out: &mut [u16], sums: &mut [u16]) -> u16 {
     let n = costs.len();
+    let (out, sums) = (&mut out[1..=n], &mut sums[..n]);
     let mut m = u16::MAX;
-    for ((o, s), &c) in out[1..=n].iter_mut().zip(sums.iter_mut()).zip(costs) {
-        let l = c as u16;
-        *o = l;
-        *s = if add { *s + l } else { l };
+    for d in 0..n {
+        let l = costs[d] as u16;
+        out[d] = l;
+        sums[d] = if ADD { sums[d].wrapping_add(l) } else { l };
         m = m.min(l);
     }
     m
@@ -235,7 +218,7 @@ fn start(costs: &[u8], out: &mut [u16], sums: &mut [u16], add: bool) -> u16 {
 /// `prev` and `out` hold the disparities at 1..=n with SENTINEL at 0 and n + 1. Returns the minimum over d.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn step(
+fn step<const ADD: bool>(
     costs: &[u8],
     prev: &[u16],
     prev_min: u16,
@@ -243,24 +226,21 @@ fn step(
     p2: u16,
     out: &mut [u16],
     sums: &mut [u16],
-    add: bool,
 ) -> u16 {
     let n = costs.len();
     let jump = prev_min.saturating_add(p2);
     let (below, same, above) = (&prev[0..n], &prev[1..=n], &prev[2..n + 2]);
+    let (out, sums) = (&mut out[1..=n], &mut sums[..n]);
     let mut m = u16::MAX;
-    for (((((o, s), &c), &lo), &mid), &hi) in out[1..=n]
-        .iter_mut()
-        .zip(sums.iter_mut())
-        .zip(costs)
-        .zip(below)
-        .zip(same)
-        .zip(above)
-    {
-        let best = mid.min(lo.saturating_add(p1)).min(hi.saturating_add(p1)).min(jump);
-        let l = (c as u16 + best).wrapping_sub(prev_min);
-        *o = l;
-        *s = if add { s.wrapping_add(l) } else { l };
+    for d in 0..n {
+        let best = same[d]
+            .min(below[d].saturating_add(p1))
+            .min(above[d].saturating_add(p1))
+            .min(jump);
+        // best >= prev_min, so this does not wrap.
+        let l = (costs[d] as u16 + best).wrapping_sub(prev_min);
+        out[d] = l;
+        sums[d] = if ADD { sums[d].wrapping_add(l) } else { l };
         m = m.min(l);
     }
     m

@@ -13,25 +13,29 @@ pub const MAX_COST: u8 = ((2 * HALF_W + 1) * (2 * HALF_H + 1) - 1) as u8;
 
 /// Census bit strings of a grey image, row-major. Pixels outside the image repeat the border.
 pub fn census(gray: &[u16], width: usize, height: usize) -> Vec<u64> {
+    // A copy with the border repeated, so the window never needs a bounds test.
+    let (hw, hh) = (HALF_W as usize, HALF_H as usize);
+    let pw = width + 2 * hw;
+    let padded: Vec<u16> = (0..height + 2 * hh)
+        .flat_map(|py| {
+            let y = py.saturating_sub(hh).min(height - 1);
+            let row = &gray[y * width..][..width];
+            (0..pw).map(move |px| row[px.saturating_sub(hw).min(width - 1)])
+        })
+        .collect();
     let mut out = vec![0u64; width * height];
     out.par_chunks_mut(width).enumerate().for_each(|(y, row)| {
-        let rows: Vec<&[u16]> = (-HALF_H..=HALF_H)
-            .map(|dy| {
-                let yy = (y as isize + dy).clamp(0, height as isize - 1) as usize;
-                &gray[yy * width..][..width]
-            })
-            .collect();
-        let centre_row = rows[HALF_H as usize];
+        let window: [&[u16]; 7] = std::array::from_fn(|dy| &padded[(y + dy) * pw..][..pw]);
+        let centre_row = &window[hh][hw..][..width];
         for (x, bits) in row.iter_mut().enumerate() {
             let centre = centre_row[x];
             let mut b = 0u64;
-            for (dy, r) in rows.iter().enumerate() {
-                for dx in -HALF_W..=HALF_W {
-                    if dy == HALF_H as usize && dx == 0 {
-                        continue;
+            for (dy, r) in window.iter().enumerate() {
+                let r = &r[x..][..2 * hw + 1];
+                for (dx, &v) in r.iter().enumerate() {
+                    if dy != hh || dx != hw {
+                        b = (b << 1) | (v < centre) as u64;
                     }
-                    let xx = (x as isize + dx).clamp(0, width as isize - 1) as usize;
-                    b = (b << 1) | (r[xx] < centre) as u64;
                 }
             }
             *bits = b;
@@ -45,25 +49,46 @@ pub fn census(gray: &[u16], width: usize, height: usize) -> Vec<u64> {
 /// those disparities are all alike and the smoothness of the neighbours decides among them.
 pub fn cost_row(left: &[u64], right: &[u64], ndisp: usize, out: &mut [u8]) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("popcnt") {
-        // SAFETY: the CPU has POPCNT (checked just above), the only feature the function is compiled for.
-        return unsafe { cost_row_popcnt(left, right, ndisp, out) };
+    {
+        use std::arch::is_x86_feature_detected as has;
+        if has!("avx512f") && has!("avx512vpopcntdq") && has!("avx512bw") {
+            // SAFETY: the CPU has these features (checked just above), the only ones the function is compiled for.
+            return unsafe { cost_row_avx512(left, right, ndisp, out) };
+        }
+        if has!("avx2") && has!("popcnt") {
+            // SAFETY: as above.
+            return unsafe { cost_row_avx2(left, right, ndisp, out) };
+        }
     }
     cost_row_body(left, right, ndisp, out)
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "popcnt")]
-fn cost_row_popcnt(left: &[u64], right: &[u64], ndisp: usize, out: &mut [u8]) {
+#[target_feature(enable = "avx512f,avx512bw,avx512vpopcntdq")]
+fn cost_row_avx512(left: &[u64], right: &[u64], ndisp: usize, out: &mut [u8]) {
+    cost_row_body(left, right, ndisp, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,popcnt")]
+fn cost_row_avx2(left: &[u64], right: &[u64], ndisp: usize, out: &mut [u8]) {
     cost_row_body(left, right, ndisp, out)
 }
 
 #[inline(always)]
 fn cost_row_body(left: &[u64], right: &[u64], ndisp: usize, out: &mut [u8]) {
-    for (x, (costs, &l)) in out.chunks_exact_mut(ndisp).zip(left).enumerate() {
-        for (d, c) in costs.iter_mut().enumerate() {
-            let r = right[x.saturating_sub(d)];
-            *c = (l ^ r).count_ones() as u8;
+    let n = ndisp;
+    for (x, (costs, &l)) in out.chunks_exact_mut(n).zip(left).enumerate() {
+        if x + 1 >= n {
+            // right[x - d] for d = 0..n is right[x + 1 - n..=x] backwards.
+            let r = &right[x + 1 - n..=x];
+            for (c, &rv) in costs.iter_mut().zip(r.iter().rev()) {
+                *c = (l ^ rv).count_ones() as u8;
+            }
+        } else {
+            for (d, c) in costs.iter_mut().enumerate() {
+                *c = (l ^ right[x.saturating_sub(d)]).count_ones() as u8;
+            }
         }
     }
 }

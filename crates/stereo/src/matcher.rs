@@ -30,17 +30,18 @@ pub struct SgmParams {
 }
 
 impl SgmParams {
-    /// Defaults for `ndisp` disparities.
+    /// Defaults for `ndisp` disparities (P1, P2 and the left-right tolerance were chosen on the Motorcycle pair,
+    /// docs/stereo.md).
     pub fn new(ndisp: usize) -> SgmParams {
         SgmParams {
             ndisp,
             penalties: Penalties {
-                p1: 10,
-                p2: 120,
+                p1: 14,
+                p2: 160,
                 p2_gradient: 16,
             },
             uniqueness: 0,
-            lr_tolerance: 1.0,
+            lr_tolerance: 1.5,
             speckle_size: 100,
             speckle_step: 1.0,
             fill: false,

@@ -23,49 +23,77 @@ pub fn select(
     let mut map = DisparityMap::new(width, height);
     map.data.par_chunks_mut(width).enumerate().for_each(|(y, out)| {
         let s_row = &s[y * width * n..][..width * n];
-        let mut right_best = vec![u16::MAX; width];
-        let mut right_d = vec![0u16; width];
-        for (x, sums) in s_row.chunks_exact(n).enumerate() {
-            let (mut best, mut best_d) = (u16::MAX, 0usize);
-            for (d, &v) in sums.iter().enumerate() {
-                if v < best {
-                    best = v;
-                    best_d = d;
-                }
-                if d <= x && v < right_best[x - d] {
-                    right_best[x - d] = v;
-                    right_d[x - d] = d as u16;
-                }
-            }
-            if uniqueness > 0 {
-                let bound = best as u32 * (100 + uniqueness) / 100;
-                let rival = sums
-                    .iter()
-                    .enumerate()
-                    .any(|(d, &v)| d.abs_diff(best_d) > 1 && (v as u32) <= bound);
-                if rival {
-                    continue;
-                }
-            }
-            let mut d = best_d as f32;
-            if best_d > 0 && best_d + 1 < n {
-                let (a, b, c) = (sums[best_d - 1] as f32, best as f32, sums[best_d + 1] as f32);
-                let curvature = a - 2.0 * b + c;
-                if curvature > 0.0 {
-                    d += (a - c) / (2.0 * curvature);
-                }
-            }
-            out[x] = d;
-        }
-        for (x, d) in out.iter_mut().enumerate() {
-            if !d.is_finite() {
-                continue;
-            }
-            let xr = x as isize - d.round() as isize;
-            if xr >= 0 && (right_d[xr as usize] as f32 - *d).abs() > lr_tolerance {
-                *d = f32::INFINITY;
-            }
-        }
+        dispatch_row(s_row, n, uniqueness, lr_tolerance, out);
     });
     map
+}
+
+fn dispatch_row(s_row: &[u16], n: usize, uniqueness: u32, lr_tolerance: f32, out: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above), the only feature the function is compiled for.
+        return unsafe { select_row_avx2(s_row, n, uniqueness, lr_tolerance, out) };
+    }
+    select_row(s_row, n, uniqueness, lr_tolerance, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn select_row_avx2(s_row: &[u16], n: usize, uniqueness: u32, lr_tolerance: f32, out: &mut [f32]) {
+    select_row(s_row, n, uniqueness, lr_tolerance, out)
+}
+
+/// One row: `out` gets the left disparities (unknown where rejected).
+#[inline(always)]
+fn select_row(s_row: &[u16], n: usize, uniqueness: u32, lr_tolerance: f32, out: &mut [f32]) {
+    let width = out.len();
+    // Sums packed as (sum << 16 | d): one integer minimum gives the cheapest disparity (the smaller on ties)
+    // and vectorises.
+    let mut right_best = vec![u32::MAX; width];
+    for (x, sums) in s_row.chunks_exact(n).enumerate() {
+        let mut packed = u32::MAX;
+        for (d, &v) in sums.iter().enumerate() {
+            packed = packed.min((v as u32) << 16 | d as u32);
+        }
+        let (best, best_d) = ((packed >> 16) as u16, (packed & 0xFFFF) as usize);
+        if x + 1 >= n {
+            // right pixel x - d for d = 0..n is right_best[x + 1 - n..=x] backwards.
+            for (r, (d, &v)) in right_best[x + 1 - n..=x].iter_mut().rev().zip(sums.iter().enumerate()) {
+                *r = (*r).min((v as u32) << 16 | d as u32);
+            }
+        } else {
+            for (d, &v) in sums[..=x].iter().enumerate() {
+                let r = &mut right_best[x - d];
+                *r = (*r).min((v as u32) << 16 | d as u32);
+            }
+        }
+        if uniqueness > 0 {
+            let bound = best as u32 * (100 + uniqueness) / 100;
+            let rival = sums
+                .iter()
+                .enumerate()
+                .any(|(d, &v)| d.abs_diff(best_d) > 1 && (v as u32) <= bound);
+            if rival {
+                continue;
+            }
+        }
+        let mut d = best_d as f32;
+        if best_d > 0 && best_d + 1 < n {
+            let (a, b, c) = (sums[best_d - 1] as f32, best as f32, sums[best_d + 1] as f32);
+            let curvature = a - 2.0 * b + c;
+            if curvature > 0.0 {
+                d += (a - c) / (2.0 * curvature);
+            }
+        }
+        out[x] = d;
+    }
+    for (x, d) in out.iter_mut().enumerate() {
+        if !d.is_finite() {
+            continue;
+        }
+        let xr = x as isize - d.round() as isize;
+        if xr >= 0 && ((right_best[xr as usize] & 0xFFFF) as f32 - *d).abs() > lr_tolerance {
+            *d = f32::INFINITY;
+        }
+    }
 }
