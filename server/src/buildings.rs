@@ -243,9 +243,9 @@ pub async fn prior_hexagons(
     let level_of = |z: f64| {
         file.levels
             .iter()
-            .filter(|(_, e)| *e <= z + 1e-6)
-            .max_by(|a, b| a.1.total_cmp(&b.1))
-            .map(|(n, _)| *n)
+            .filter(|l| l.elevation <= z + 1e-6)
+            .max_by(|a, b| a.elevation.total_cmp(&b.elevation))
+            .map(|l| l.level)
     };
     let mut hexagons: Vec<Value> = Vec::new();
     let mut prisms: Vec<_> = file.map.counters.iter().collect();

@@ -125,6 +125,7 @@ mod tests {
             log_likelihood: 0.0,
             counts: store.new_map(),
             history: Default::default(),
+            floor: Default::default(),
         }
     }
 

@@ -26,6 +26,7 @@ use crate::path::{LineErrors, Rebuilt, rebuild, wrap_angle};
 use crate::prior_map::PriorMap;
 use crate::transition::PriorAlpha;
 use crate::validate::{check_against, check_fields};
+use crate::vertical::{Building, Floor, StairsAreas};
 
 /// The real-time estimate after one message.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -140,6 +141,12 @@ pub struct FilterStats {
     pub duplicates: u64,
     pub resamplings: u64,
     pub gaps: u64,
+    /// Messages whose stairs flag contradicted their height (the height decided: `vertical`).
+    #[serde(default)]
+    pub stairs_contradictions: u64,
+    /// Messages after which some particle moved too far to be traced and was relocated (`bounds`).
+    #[serde(default)]
+    pub relocations: u64,
 }
 
 /// The filter: particles, each with a pose, odometry errors, counts and history. `Clone` copies
@@ -151,6 +158,8 @@ pub struct FootSlam {
     start: StartPose,
     /// Which level a height is on: the building's own levels, or one floor height from the start.
     levels: Levels,
+    /// The prior's stairs areas, where levels change (None without a prior or stairs in it).
+    stairs: Option<Arc<StairsAreas>>,
     alpha: PriorAlpha,
     noise: MotionNoise,
     particles: Vec<Particle>,
@@ -218,6 +227,7 @@ impl FootSlam {
             rng: Xoshiro256PlusPlus::seed_from_u64(config.seed),
             grid,
             levels: Levels::uniform(config.floor_height, start.level, start.z),
+            stairs: prior.as_deref().and_then(StairsAreas::of).map(Arc::new),
             start,
             noise,
             particles: Vec::new(),
@@ -282,6 +292,10 @@ impl FootSlam {
                 log_likelihood: 0.0,
                 counts: self.maps.new_map(),
                 history: Default::default(),
+                floor: Floor {
+                    level: self.levels.level_of(self.start.z),
+                    on_stairs: false,
+                },
             };
             p.record(wrap_angle(m.heading + offset), &mut self.histories);
             particles.push(p);
@@ -313,11 +327,19 @@ impl FootSlam {
         if step.dt > GAP_SECONDS {
             self.stats.gaps += 1;
         }
+        if step.contradiction.is_some() {
+            self.stats.stairs_contradictions += 1;
+        }
+        let mut relocated = false;
         let mut total = 0.0;
         let mut offsets = OffsetSum::default();
         let fold = self.fold();
         let noise = StepNoise::new(&step, &self.noise);
         let keep = self.keeps_a_pose(&step);
+        let building = Building {
+            levels: &self.levels,
+            stairs: self.stairs.as_deref(),
+        };
         for i in 0..self.particles.len() {
             if let Some(ahead) = self.particles.get(i + PREFETCH_AHEAD) {
                 self.maps.prefetch(&ahead.counts);
@@ -325,7 +347,14 @@ impl FootSlam {
             let p = &mut self.particles[i];
             let from = p.pos;
             let offset = p.propagate(&step, &noise, &mut self.rng);
-            let factor = p.cross(&self.grid, from, &self.alpha, fold, &mut self.crossings, &mut self.maps);
+            let vertical = p.settle(from[2], &step, building);
+            let factor = if p.moved_too_far(from) {
+                p.relocate(&self.grid);
+                relocated = true;
+                vertical
+            } else {
+                vertical * p.cross(&self.grid, from, &self.alpha, fold, &mut self.crossings, &mut self.maps)
+            };
             if factor != 1.0 {
                 p.weight *= factor;
                 p.log_likelihood += factor.ln();
@@ -336,6 +365,7 @@ impl FootSlam {
             total += p.weight;
             offsets.add(p.weight, offset);
         }
+        self.stats.relocations += u64::from(relocated);
         let n = self.particles.len() as f64;
         let underflowed = !(total > 0.0 && total.is_finite());
         for p in self.particles.iter_mut() {

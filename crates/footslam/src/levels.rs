@@ -6,11 +6,35 @@
 //! boundary, and slabs between a floor-to-ceiling height and the next floor are allowed. Below the
 //! lowest and above the highest level the table goes on with that level's own height, so a filter
 //! without any building (one uniform level anchored at the start) reads exactly as before.
+//!
+//! The walking layer of a level (the prism layer holding its floor elevation) is one definition for
+//! the prior, which puts a level's floor counters there, and for the filter, which holds a
+//! particle's height at its floor's elevation on flat ground ([`Levels::floor_near`]).
 
 use serde::{Deserialize, Serialize};
 
+use crate::hexgrid::HexGrid;
+
 /// Two levels whose floor-to-ceiling spaces overlap by more than this are a broken plan, metres.
 pub const OVERLAP_TOLERANCE: f64 = 0.01;
+
+/// A height is on a floor (and snaps to it on flat ground) within this share of the distance to
+/// the next floor in its direction: a quarter of a 3 m floor, well above a few percent of stairs
+/// scale error plus centimetres of offset, well below a half landing.
+pub const SNAP_SHARE: f64 = 0.25;
+/// ... and never further than this from the floor, metres (a 6 m lobby's mezzanine is no floor).
+pub const SNAP_METRES: f64 = 0.75;
+
+/// The prism layer of a walker standing on a floor at `elevation`.
+pub fn walking_layer(grid: &HexGrid, elevation: f64) -> i32 {
+    grid.layer_of(elevation)
+}
+
+/// A level number from a count of floors, saturated: absurd heights give absurd levels, not an
+/// overflow.
+fn level_number(base: i32, floors: f64) -> i32 {
+    (f64::from(base) + floors.round()).clamp(f64::from(i32::MIN), f64::from(i32::MAX)) as i32
+}
 
 /// One level of a building.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -128,10 +152,10 @@ impl Levels {
         let lowest = self.levels[0];
         let highest = self.levels[self.levels.len() - 1];
         if z <= lowest.elevation {
-            return lowest.level - ((lowest.elevation - z) / lowest.height).round() as i32;
+            return level_number(lowest.level, -(lowest.elevation - z) / lowest.height);
         }
         if z >= highest.elevation {
-            return highest.level + ((z - highest.elevation) / highest.height).round() as i32;
+            return level_number(highest.level, (z - highest.elevation) / highest.height);
         }
         // Between two listed floors: the upper one from half-way up.
         let upper = self.levels.partition_point(|l| l.elevation <= z);
@@ -148,16 +172,35 @@ impl Levels {
         let lowest = self.levels[0];
         let highest = self.levels[self.levels.len() - 1];
         if level < lowest.level {
-            return lowest.elevation - f64::from(lowest.level - level) * lowest.height;
+            return lowest.elevation - (i64::from(lowest.level) - i64::from(level)) as f64 * lowest.height;
         }
         if level > highest.level {
-            return highest.elevation + f64::from(level - highest.level) * highest.height;
+            return highest.elevation + (i64::from(level) - i64::from(highest.level)) as f64 * highest.height;
         }
         match self.levels.binary_search_by_key(&level, |l| l.level) {
             Ok(i) => self.levels[i].elevation,
             // A level number missing between two listed ones: half-way, so `level_of` stays monotone.
             Err(i) => 0.5 * (self.levels[i - 1].elevation + self.levels[i].elevation),
         }
+    }
+
+    /// The level whose floor `z` is on, if it is near enough to snap to it: within [`SNAP_SHARE`]
+    /// of the distance to the neighbouring floor on its side, and [`SNAP_METRES`]. None on a half
+    /// landing or part-way up a flight.
+    pub fn floor_near(&self, z: f64) -> Option<i32> {
+        let level = self.level_of(z);
+        let floor = self.elevation(level);
+        let spacing = if z >= floor {
+            self.elevation(level.saturating_add(1)) - floor
+        } else {
+            floor - self.elevation(level.saturating_sub(1))
+        };
+        ((z - floor).abs() <= (SNAP_SHARE * spacing).min(SNAP_METRES)).then_some(level)
+    }
+
+    /// The prism layer a walker on `level` is in on `grid`: [`walking_layer`] of its elevation.
+    pub fn walking_layer(&self, grid: &HexGrid, level: i32) -> i32 {
+        walking_layer(grid, self.elevation(level))
     }
 
     /// The listed level `level`, if the building has it.
@@ -208,6 +251,36 @@ mod tests {
         assert_eq!(levels.level_of(10.9 + 3.8), 4, "above: the top floor's height goes on");
         assert!((levels.elevation(3) - 10.9).abs() < 1e-12);
         assert!((levels.elevation(5) - (10.9 + 7.6)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn heights_snap_to_a_floor_only_near_it() {
+        let levels = uneven();
+        // Stairs 3 % long over the 4.5 m flight and 5 cm of offset: still the first floor.
+        assert_eq!(levels.floor_near(4.5 * 1.03 + 0.05), Some(1));
+        assert_eq!(levels.floor_near(4.5 * 0.97 - 0.05), Some(1));
+        // A half landing of the 4.5 m flight, and of a 3.2 m one, is on no floor.
+        assert_eq!(levels.floor_near(2.25), None);
+        assert_eq!(levels.floor_near(4.5 + 1.6), None);
+        // A quarter of the 3.2 m floor above level 2 is 0.8 m, capped at 0.75 m.
+        assert_eq!(levels.floor_near(7.7 + 0.74), Some(2));
+        assert_eq!(levels.floor_near(7.7 + 0.76), None);
+        // Below the ground floor, the basement spacing is the ground floor's own height.
+        assert_eq!(levels.floor_near(-0.5), Some(0));
+    }
+
+    #[test]
+    fn absurd_heights_saturate_instead_of_overflowing() {
+        let levels = uneven();
+        assert_eq!(levels.level_of(1e300), i32::MAX);
+        assert_eq!(levels.level_of(-1e300), i32::MIN);
+        assert!(levels.elevation(i32::MAX).is_finite());
+        assert!(levels.elevation(i32::MIN).is_finite());
+        assert_eq!(
+            levels.floor_near(1e12),
+            None,
+            "far above the last level the table can number"
+        );
     }
 
     #[test]

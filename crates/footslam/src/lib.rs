@@ -16,6 +16,8 @@
 //! - [`counts`]: a particle's transition counts, a persistent copy-on-write trie of tiles.
 //! - [`ancestry`]: each particle's kept poses as an ancestry tree (shared past stored once).
 //! - [`estimate`]: weighted mean, circular heading and the 95 % radius of the cloud.
+//! - [`vertical`]: the vertical model: each particle's level, heights snapped to floors.
+//! - [`bounds`]: what a gap, a jump or a climb may cost one update.
 //! - [`validate`]: checks on incoming messages (bad input never panics).
 //! - [`synthetic`]: a small drifting walk for this crate's own tests and benchmarks.
 //!
@@ -23,6 +25,7 @@
 //! same estimates, bit for bit.
 
 pub mod ancestry;
+pub mod bounds;
 pub mod config;
 pub mod counts;
 pub mod estimate;
@@ -37,6 +40,7 @@ pub mod profile;
 pub mod synthetic;
 pub mod transition;
 pub mod validate;
+pub mod vertical;
 
 pub use config::{FilterConfig, MapSharing, StartPose};
 pub use filter::{Estimate, FilterMemory, FilterStats, FootSlam, InputError, ParticleView, PathPoint};

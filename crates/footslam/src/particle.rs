@@ -5,17 +5,21 @@
 //! grows with elapsed time and with the angle turned, plus the particle's own gyro scale error
 //! times the turn; the NavShoe displacement is rotated by the offset, scaled by the particle's
 //! step-scale error and blurred by a small additive noise that grows with the distance walked.
+//! Heights follow the vertical model ([`crate::vertical`]): the NavShoe's on stairs, the floor's
+//! elevation on flat ground. What a gap or a jump can add is bounded ([`crate::bounds`]).
 
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use crate::ancestry::{History, HistoryStore, Pose};
+use crate::bounds::{MAX_BLUR_METRES, MAX_HEADING_SIGMA, MAX_TRAVERSED_METRES};
 use crate::counts::{MapStore, TransitionCounts};
 use crate::filter::GAP_SECONDS;
 use crate::hexgrid::{Crossing, Face, HexGrid, PrismId};
 use crate::message::NavShoeMessage;
 use crate::path::wrap_angle;
 use crate::transition::{PriorAlpha, transition_factor};
+use crate::vertical::{Building, Contradiction, Floor, Vertical, classify};
 
 /// `sigma_heading` is the heading-offset random walk accumulated over this many seconds.
 pub const HEADING_SIGMA_SECONDS: f64 = 3600.0;
@@ -30,6 +34,10 @@ pub struct Step {
     pub dheading: f64,
     /// Seconds since the last fused message.
     pub dt: f64,
+    /// A climb or flat ground (the height decides, see [`crate::vertical`]).
+    pub vertical: Vertical,
+    /// How the stairs flag contradicts the height, if it does.
+    pub contradiction: Option<Contradiction>,
 }
 
 /// A step shorter than this, horizontally and vertically, is a foot standing still.
@@ -40,12 +48,16 @@ const STILL_RADIANS: f64 = 0.05;
 impl Step {
     /// What the NavShoe reported from `from` to `to`.
     pub fn between(from: &NavShoeMessage, to: &NavShoeMessage) -> Step {
+        let dz = to.z - from.z;
+        let (vertical, contradiction) = classify(dz, to.stairs);
         Step {
             dx: to.x - from.x,
             dy: to.y - from.y,
-            dz: to.z - from.z,
+            dz,
             dheading: wrap_angle(to.heading - from.heading),
             dt: to.t - from.t,
+            vertical,
+            contradiction,
         }
     }
 
@@ -85,14 +97,19 @@ impl StepNoise {
         let dt = step.dt.max(0.0);
         // The offset drifts with time and with every turn (gyro scale-factor error).
         let turn = step.dheading.abs();
-        let heading = (noise.heading_per_sqrt_s.powi(2) * dt + (noise.turn * turn).powi(2)).sqrt();
+        // Beyond a half turn of spread the heading is unknown either way (a gap of hours).
+        let heading = (noise.heading_per_sqrt_s.powi(2) * dt + (noise.turn * turn).powi(2))
+            .sqrt()
+            .min(MAX_HEADING_SIGMA);
         // Position noise grows with the distance walked (a standing foot does not jitter across
         // faces); across a gap it also grows with the time nobody heard from the unit. (Without
         // noise on the centimetre steps of a unit at rest the mean error without a prior grew
         // from 0.74 to 1.22 m on the long walk: those steps keep the cloud from collapsing during stops.)
         let distance = step.dx.hypot(step.dy);
+        // The noise of a long gap is bounded: the cloud is widened once around the last fix, by at
+        // most a room's size, whatever the gap (`bounds`).
         let gap = if dt > GAP_SECONDS { dt } else { 0.0 };
-        let blur = noise.step_per_sqrt_m * (distance + gap).sqrt();
+        let blur = (noise.step_per_sqrt_m * (distance + gap).sqrt()).min(MAX_BLUR_METRES);
         StepNoise { heading, blur }
     }
 }
@@ -113,6 +130,8 @@ pub struct Particle {
     pub log_likelihood: f64,
     pub counts: TransitionCounts,
     pub history: History,
+    /// The level the particle last stood on (vertical model).
+    pub floor: Floor,
 }
 
 fn normal<R: Rng>(rng: &mut R) -> f64 {
@@ -133,6 +152,30 @@ impl Particle {
         // that spans two separate stores waits for them to reach the cache.
         self.pos = [x, y, self.pos[2] + step.dz];
         (sin, cos)
+    }
+
+    /// Sets the height after `step` from `from_z` by the vertical model; returns the weight factor
+    /// of a level change (1 but off the stairs).
+    pub fn settle(&mut self, from_z: f64, step: &Step, building: Building) -> f64 {
+        let (z, factor) = self.floor.settle(from_z, step.dz, step.vertical, self.prism, building);
+        self.pos[2] = z;
+        factor
+    }
+
+    /// Whether the move from `from` is too long to trace prism by prism (a jump across a gap): see
+    /// [`Self::relocate`].
+    pub fn moved_too_far(&self, from: [f64; 3]) -> bool {
+        let d = [self.pos[0] - from[0], self.pos[1] - from[1], self.pos[2] - from[2]];
+        // Finite positions give a finite or infinite distance, never NaN.
+        (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() > MAX_TRAVERSED_METRES
+    }
+
+    /// Puts the particle in the prism of its position without tracing the way there and without
+    /// counting any crossing: bounded work for a move no one saw (the cost of a trace grows with its
+    /// length).
+    pub fn relocate(&mut self, grid: &HexGrid) {
+        self.prism = grid.prism_of(self.pos);
+        self.entered_by = None;
     }
 
     /// Traces the segment from `from` to the current position through the grid, counts every

@@ -9,8 +9,12 @@ use crate::filter::InputError;
 use crate::message::NavShoeMessage;
 
 /// Fastest plausible displacement of a walking or running responder, metres per second. A jump of
-/// more than `MAX_SPEED * max(dt, 1 s)` is rejected.
+/// more than `MAX_SPEED * clamp(dt, 1 s, MAX_JUMP_SECONDS)` is rejected.
 pub const MAX_SPEED: f64 = 10.0;
+
+/// However long a gap, a unit is not believed to have moved further than in this many seconds at
+/// [`MAX_SPEED`] (36 km: no building is larger), so positions stay where the grid can number them.
+pub const MAX_JUMP_SECONDS: f64 = 3600.0;
 
 /// Headings may exceed pi by this much through rounding in the sender.
 const HEADING_SLACK: f64 = 1e-9;
@@ -44,7 +48,7 @@ pub fn check_against(last: &NavShoeMessage, m: &NavShoeMessage) -> Result<(), In
     }
     let seconds = m.t - last.t;
     let metres = ((m.x - last.x).powi(2) + (m.y - last.y).powi(2) + (m.z - last.z).powi(2)).sqrt();
-    if metres > MAX_SPEED * seconds.max(1.0) {
+    if metres > MAX_SPEED * seconds.clamp(1.0, MAX_JUMP_SECONDS) {
         return Err(InputError::Jump { metres, seconds });
     }
     Ok(())

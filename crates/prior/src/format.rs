@@ -3,19 +3,26 @@
 //! ```text
 //! magic "LNTPRIOR" | version u16 | flags u16 (bit 0 grid, bit 1 geo-reference)
 //! grid: radius, layer_height, z_origin f64 | georef: lat, lon, height, rotation_deg f64
-//! levels u32, then per level: number i32, elevation f64 | name: length u32, UTF-8
+//! levels u32, then per level: number i32, elevation f64, height f64 | name: length u32, UTF-8
 //! prisms u64, then per prism (sorted by layer, r, q): q, r, layer i32, 8 counters f32
 //! CRC-32 (IEEE) u32 of everything before it
 //! ```
+//!
+//! Version 1 had no level heights (12 bytes a level); it is still read, each height taken from the
+//! levels around it ([`heights_from_elevations`]).
 
 use floorplan::GeoReference;
-use footslam::{HexGrid, PriorMap, PrismId};
+use footslam::{HexGrid, Level, PriorMap, PrismId};
 
 use crate::PriorError;
 
 pub const MAGIC: &[u8; 8] = b"LNTPRIOR";
-pub const VERSION: u16 = 1;
+pub const VERSION: u16 = 2;
+/// The first version, without level heights: still read.
+pub const VERSION_WITHOUT_HEIGHTS: u16 = 1;
 const PRISM_BYTES: usize = 12 + 32;
+/// The height a version-1 file's only level is read with, metres.
+pub const DEFAULT_LEVEL_HEIGHT: f64 = 3.0;
 
 /// A prior with what the server and the pictures need around it.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -23,8 +30,8 @@ pub struct PriorFile {
     /// Building name.
     pub name: String,
     pub georef: Option<GeoReference>,
-    /// (level number, elevation in metres) of each level of the plan.
-    pub levels: Vec<(i32, f64)>,
+    /// Each level of the plan: number, floor elevation and height (metres), in plan order.
+    pub levels: Vec<Level>,
     pub map: PriorMap,
 }
 
@@ -34,7 +41,15 @@ impl PriorFile {
         PriorFile {
             name: plan.name.clone(),
             georef: plan.georef.clone(),
-            levels: plan.levels.iter().map(|l| (l.level, l.elevation)).collect(),
+            levels: plan
+                .levels
+                .iter()
+                .map(|l| Level {
+                    level: l.level,
+                    elevation: l.elevation,
+                    height: l.height,
+                })
+                .collect(),
             map,
         }
     }
@@ -61,9 +76,10 @@ pub fn write_prior(file: &PriorFile) -> Vec<u8> {
         out.extend_from_slice(&v.to_le_bytes());
     }
     out.extend_from_slice(&(file.levels.len() as u32).to_le_bytes());
-    for (n, e) in &file.levels {
-        out.extend_from_slice(&n.to_le_bytes());
-        out.extend_from_slice(&e.to_le_bytes());
+    for l in &file.levels {
+        out.extend_from_slice(&l.level.to_le_bytes());
+        out.extend_from_slice(&l.elevation.to_le_bytes());
+        out.extend_from_slice(&l.height.to_le_bytes());
     }
     out.extend_from_slice(&(file.name.len() as u32).to_le_bytes());
     out.extend_from_slice(file.name.as_bytes());
@@ -92,9 +108,9 @@ pub fn read_prior(bytes: &[u8]) -> Result<PriorFile, PriorError> {
     }
     let mut r = Reader { bytes, at: MAGIC.len() };
     let version = u16::from_le_bytes(r.take()?);
-    if version != VERSION {
+    if version != VERSION && version != VERSION_WITHOUT_HEIGHTS {
         return Err(bad(format!(
-            "version {version} is not supported (this build reads version {VERSION})"
+            "version {version} is not supported (this build reads versions {VERSION_WITHOUT_HEIGHTS} and {VERSION})"
         )));
     }
     if bytes.len() < 4 {
@@ -128,10 +144,21 @@ pub fn read_prior(bytes: &[u8]) -> Result<PriorFile, PriorError> {
         rotation_deg,
     });
     let n_levels = u32::from_le_bytes(r.take()?) as usize;
-    r.need(n_levels.saturating_mul(12), "level table")?;
-    let levels = (0..n_levels)
-        .map(|_| Ok((i32::from_le_bytes(r.take()?), r.f64()?)))
+    let with_heights = version != VERSION_WITHOUT_HEIGHTS;
+    let level_bytes = if with_heights { 20 } else { 12 };
+    r.need(n_levels.saturating_mul(level_bytes), "level table")?;
+    let mut levels = (0..n_levels)
+        .map(|_| {
+            Ok(Level {
+                level: i32::from_le_bytes(r.take()?),
+                elevation: r.f64()?,
+                height: if with_heights { r.f64()? } else { f64::NAN },
+            })
+        })
         .collect::<Result<Vec<_>, PriorError>>()?;
+    if !with_heights {
+        heights_from_elevations(&mut levels);
+    }
     let name_len = u32::from_le_bytes(r.take()?) as usize;
     r.need(name_len, "building name")?;
     let name = String::from_utf8(r.bytes[r.at..r.at + name_len].to_vec())
@@ -170,6 +197,23 @@ pub fn read_prior(bytes: &[u8]) -> Result<PriorFile, PriorError> {
         levels,
         map,
     })
+}
+
+/// Heights for levels known by their elevations only (version-1 files): each level reaches the
+/// next level's floor, the top one is as high as the one below it, a single level
+/// [`DEFAULT_LEVEL_HEIGHT`].
+pub fn heights_from_elevations(levels: &mut [Level]) {
+    let mut order: Vec<usize> = (0..levels.len()).collect();
+    order.sort_by(|&a, &b| levels[a].elevation.total_cmp(&levels[b].elevation));
+    for k in 0..order.len() {
+        let here = levels[order[k]].elevation;
+        let height = match (order.get(k + 1), k.checked_sub(1).map(|j| order[j])) {
+            (Some(&above), _) => levels[above].elevation - here,
+            (None, Some(below)) => here - levels[below].elevation,
+            (None, None) => DEFAULT_LEVEL_HEIGHT,
+        };
+        levels[order[k]].height = height;
+    }
 }
 
 struct Reader<'a> {

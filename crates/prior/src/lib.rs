@@ -13,6 +13,7 @@
 //! - [`build`]: the pipeline, in parallel over waypoints, and the prism counters;
 //! - [`combine`]: plan prior plus learned maps, weighted;
 //! - [`format`]: the versioned binary prior file;
+//! - [`levels`]: the plan's and the prior file's levels as the filter's `footslam::Levels`;
 //! - [`render`]: PNG pictures (the paper's Figures 5, 6 and 8).
 //!
 //! Counter scale: a prism's eight counters sum to [`PriorConfig::counter_total`] (100): a known
@@ -27,12 +28,14 @@ pub mod diffusion;
 pub mod format;
 pub mod inspect;
 pub mod lattice;
+pub mod levels;
 pub mod render;
 pub mod waypoints;
 
 pub use build::build_from_plan;
 pub use combine::{combine, try_combine};
 pub use format::{PriorFile, read_prior, write_prior};
+pub use levels::{levels_of, plan_levels};
 
 use footslam::HexGrid;
 

@@ -82,7 +82,8 @@ pub fn collect(
     for (region, kind) in lattice.regions.iter().enumerate() {
         match *kind {
             Region::Level { level, elevation, .. } => {
-                let layer = grid.layer_of(elevation);
+                // The layer the filter holds a walker on this level in (one definition for both).
+                let layer = footslam::levels::walking_layer(grid, elevation);
                 let walls = level_segments(plan, level);
                 let forbidden = not_allowed(plan, level);
                 for &(q, r, c) in &hexes {
