@@ -12,7 +12,16 @@ export class Api {
 
   // GET a JSON resource; errors carry the server's message and the HTTP status.
   async get(path) {
-    const response = await fetch(`${this.base}/api/v1${path}`, { headers: this.headers() });
+    return this.request(path, { headers: this.headers() });
+  }
+
+  // POST a JSON body, JSON answer.
+  async post(path, body) {
+    return this.request(path, { method: 'POST', headers: this.headers({ 'Content-Type': 'application/json' }), body: JSON.stringify(body) });
+  }
+
+  async request(path, init) {
+    const response = await fetch(`${this.base}/api/v1${path}`, init);
     if (!response.ok) {
       let message = response.statusText;
       try { message = (await response.json()).message ?? message; } catch { /* not JSON */ }

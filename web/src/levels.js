@@ -1,5 +1,6 @@
-// The level bar: show all levels, one level, or all up to a level (a cut-away). Listeners get
-// the set of visible level numbers and the height range they cover.
+// The level bar: show all levels, one level, or all up to a level (a cut-away), each level with
+// the number of responders on it. Listeners get the set of visible level numbers and the
+// height range they cover.
 
 // Metres of a level's top that the point-cloud cut-away leaves out (ceilings, the slab above).
 const CEILING_CUT = 0.5;
@@ -11,14 +12,33 @@ export class LevelBar {
     this.mode = 'all';
     this.level = null;
     this.listeners = [];
+    this.counts = new Map();
   }
 
-  setLevels(levels) {
+  // New levels, shown as `mode` (one floor first: the ground floor, else the lowest).
+  setLevels(levels, mode = 'only') {
     this.levels = levels;
-    this.mode = 'all';
-    this.level = null;
+    const ground = levels.find((l) => l.level === 0) ?? [...levels].sort((a, b) => a.level - b.level)[0];
+    this.mode = ground ? mode : 'all';
+    this.level = ground && mode !== 'all' ? ground.level : null;
     this.render();
     this.emit();
+  }
+
+  name(level) {
+    const l = this.levels.find((x) => x.level === level);
+    return l?.name || `Level ${level}`;
+  }
+
+  // Responders per level: written into the buttons in place.
+  setCounts(counts) {
+    this.counts = counts;
+    for (const span of this.nav.querySelectorAll('.count')) {
+      const n = counts.get(Number(span.dataset.level)) ?? 0;
+      const text = n ? String(n) : '';
+      if (span.textContent !== text) span.textContent = text;
+      span.title = `${n} responder${n === 1 ? '' : 's'}`;
+    }
   }
 
   onChange(listener) {
@@ -61,22 +81,28 @@ export class LevelBar {
     for (const l of [...this.levels].reverse()) {
       const only = this.button(l.name || `Level ${l.level}`, this.mode === 'only' && this.level === l.level, () => this.select('only', l.level));
       Object.assign(only.dataset, { mode: 'only', level: l.level });
+      const count = document.createElement('span');
+      count.className = 'count';
+      count.dataset.level = l.level;
+      only.append(count);
       only.title = `Show only ${l.name}`;
       const upto = this.button('≤', this.mode === 'upto' && this.level === l.level, () => this.select('upto', l.level));
       Object.assign(upto.dataset, { mode: 'upto', level: l.level });
       upto.title = `Show all levels up to ${l.name}`;
       const row = document.createElement('div');
-      row.style.display = 'flex';
-      row.style.gap = '4px';
-      only.style.flex = '1';
+      row.className = 'level';
       row.append(only, upto);
       this.nav.append(row);
     }
+    this.setCounts(this.counts);
   }
 
   button(text, on, click) {
     const b = document.createElement('button');
-    b.textContent = text;
+    const name = document.createElement('span');
+    name.className = 'name';
+    name.textContent = text;
+    b.append(name);
     b.classList.toggle('on', on);
     b.addEventListener('click', click);
     return b;

@@ -1,12 +1,14 @@
-// The commander's viewer: sign in with a token, pick a building and an incident, and watch the
-// building (point cloud and floor plan), the responders live, or a replay.
+// The commander's viewer: sign in with a token, pick a building and an incident, and watch one
+// floor from above (or the building in 3D) with the responders live, or a replay; the status
+// board beside it says who needs attention.
 
-import * as THREE from 'three';
 import { Api } from './api.js';
 import { View } from './scene.js';
 import { buildPlan } from './plan.js';
 import { LevelBar } from './levels.js';
 import { Responders } from './responders.js';
+import { Board, ago, timeOfDay } from './board.js';
+import { NoMotionAlarms } from './alarms.js';
 import { LiveStream } from './live.js';
 import { Replay } from './replay.js';
 import { PriorOverlay } from './prior.js';
@@ -14,6 +16,8 @@ import { PriorOverlay } from './prior.js';
 const $ = (id) => document.getElementById(id);
 const params = new URLSearchParams(window.location.search);
 const TOKEN_KEY = 'lantern.token';
+// Zoom when a responder is chosen on the board: metres across the view.
+const CLOSE_UP_M = 14;
 
 // What the browser tests read (and what an operator can inspect in the console).
 const lantern = { timing: {}, plan: null, errors: [] };
@@ -26,7 +30,11 @@ async function signIn(token) {
   return { api, buildings };
 }
 
+let stopApp = null;
+
 function showLogin(message = '') {
+  stopApp?.();
+  stopApp = null;
   $('app').hidden = true;
   $('login').hidden = false;
   $('login-error').textContent = message;
@@ -61,27 +69,48 @@ async function start({ api, buildings }) {
   };
   const view = new View($('view'));
   const levelBar = new LevelBar($('levels'));
-  const responders = new Responders(view, $('responders'), (level) => levelBar.select('only', level));
-  const prior = new PriorOverlay(api, view.scene);
+  const responders = new Responders(view);
+  const alarms = new NoMotionAlarms(api, responders, () => board.schedule());
+  const board = new Board($('responders'), $('side-title'), responders, {
+    select: (r) => choose(r),
+    acknowledge: (r) => alarms.acknowledge(r).catch((error) => lantern.errors.push(`acknowledge: ${error.message}`)),
+    follow: (r) => responders.follow(r.id),
+    levelName: (level) => levelBar.name(level),
+  });
+  const prior = new PriorOverlay(api, view.scene, () => view.invalidate());
   const replay = new Replay(api, responders, {
     toggle: $('replay-toggle'), play: $('replay-play'), time: $('replay-time'), speed: $('replay-speed'), clock: $('replay-clock'),
+    banner: $('replay-banner'), bannerClock: $('replay-banner-clock'), back: $('replay-back'),
+  }, (active) => {
+    $('app').classList.toggle('replaying', active);
+    lantern.mode = active ? 'replay' : 'live';
+    showLink();
   });
-  Object.assign(lantern, { api, view, levelBar, responders, replay, prior });
-  let planGroups = new Map();
-  let planBounds = new THREE.Box3();
+  Object.assign(lantern, { api, view, levelBar, responders, board, alarms, replay, prior, mode: 'live' });
+  let plan = null;
   let show = 'both';
   let live = null;
+  let hasCloud = false;
 
   // Cloud / walls / both, and the level selection, decide what is drawn.
   const applyVisibility = () => {
     const levels = levelBar.visible();
-    for (const [level, group] of planGroups) group.visible = show !== 'cloud' && levels.has(level);
+    for (const [level, group] of plan?.groups ?? []) group.visible = show !== 'cloud' && levels.has(level);
     view.setPointCloudVisible(show !== 'walls');
-    view.clipHeights(levelBar.heightRange(), planBounds);
+    if (plan) view.clipHeights(levelBar.heightRange(), plan.bounds);
     responders.setVisibleLevels(levels);
     prior.setVisibleLevels(levels);
+    const note = $('view-note');
+    note.hidden = !(show === 'cloud' && !hasCloud);
+    note.textContent = 'This building has no point cloud: only its plan can be shown (Walls).';
   };
-  levelBar.onChange(applyVisibility);
+  // Choosing a floor frames it.
+  levelBar.onChange(() => {
+    applyVisibility();
+    if (!plan) return;
+    const box = levelBar.mode === 'only' ? plan.levelBounds.get(levelBar.level) : plan.bounds;
+    if (box && !responders.following) view.frameBox(box);
+  });
   for (const button of document.querySelectorAll('[data-show]')) {
     button.addEventListener('click', () => {
       show = button.dataset.show;
@@ -89,28 +118,60 @@ async function start({ api, buildings }) {
       applyVisibility();
     });
   }
+  for (const button of document.querySelectorAll('[data-view]')) {
+    button.addEventListener('click', () => setViewMode(button.dataset.view));
+  }
+  function setViewMode(mode) {
+    view.setMode(mode);
+    document.querySelectorAll('[data-view]').forEach((b) => b.classList.toggle('on', b.dataset.view === mode));
+  }
+  lantern.setViewMode = setViewMode;
   $('edl').addEventListener('change', () => view.setEDL($('edl').checked));
-  $('budget').addEventListener('change', () => { view.potree.pointBudget = Number($('budget').value); });
+  $('budget').addEventListener('change', () => view.setMaxPoints(Number($('budget').value)));
   $('prior').addEventListener('change', () => prior.setEnabled($('prior').checked));
+  const noMotion = $('no-motion');
+  const wantedSeconds = Number(params.get('nomotion'));
+  if (wantedSeconds > 0) alarms.setSeconds(wantedSeconds);
+  noMotion.value = alarms.seconds;
+  noMotion.addEventListener('change', () => alarms.setSeconds(Number(noMotion.value)));
+  // Narrow screens: the options and the board fold away.
+  $('more').addEventListener('click', () => {
+    const open = $('options').classList.toggle('open');
+    $('more').setAttribute('aria-expanded', String(open));
+  });
+  $('side-toggle').addEventListener('click', () => {
+    const folded = $('side').classList.toggle('folded');
+    $('side-toggle').setAttribute('aria-expanded', String(!folded));
+  });
+
+  // A row chosen on the board: selected, its floor shown, centred and zoomed in.
+  function choose(r) {
+    responders.select(r.id);
+    const p = responders.replaying ? r.replayed : r.state;
+    if (!p) return;
+    if (!levelBar.visible().has(p.level) || levelBar.mode !== 'only') levelBar.select('only', p.level);
+    view.centreOn({ x: p.x, y: p.y, z: p.z }, CLOSE_UP_M);
+    lantern.timing.chosenAt = performance.now();
+  }
 
   async function loadBuilding(id) {
     const started = performance.now();
-    for (const group of planGroups.values()) view.scene.remove(group);
+    for (const group of plan?.groups.values() ?? []) view.scene.remove(group);
     view.removePointClouds();
-    const [building, plan] = await Promise.all([api.get(`/buildings/${id}`), api.get(`/buildings/${id}/plan`)]);
-    const built = buildPlan(plan);
-    planGroups = built.groups;
-    planBounds = built.bounds;
-    for (const group of planGroups.values()) view.scene.add(group);
-    lantern.plan = { counts: built.counts, levels: built.levels };
-    levelBar.setLevels(building.levels?.length ? building.levels : built.levels);
-    frame(planBounds);
+    const [building, geojson] = await Promise.all([api.get(`/buildings/${id}`), api.get(`/buildings/${id}/plan`)]);
+    plan = buildPlan(geojson);
+    for (const group of plan.groups.values()) view.scene.add(group);
+    lantern.plan = { counts: plan.counts, levels: plan.levels, rooms: plan.rooms.length };
+    responders.setRooms(plan.rooms);
+    hasCloud = Boolean(building.has_pointcloud);
+    // One floor first, framed.
+    levelBar.setLevels(building.levels?.length ? building.levels : plan.levels);
     // The first frame with the building in it.
     await nextFrame();
     lantern.timing.firstBuildingFrameMs = performance.now() - started;
     lantern.timing.firstBuildingFrameSinceLoadMs = performance.now();
-    prior.load(id, built.levels);
-    if (building.has_pointcloud) {
+    prior.load(id, plan.levels);
+    if (hasCloud) {
       try {
         await view.loadPointCloud(api.pointCloudRequests(id));
         applyVisibility();
@@ -119,14 +180,6 @@ async function start({ api, buildings }) {
       }
     }
     lantern.buildingLoaded = id;
-  }
-
-  // Puts the whole building in view from the south-west, above.
-  function frame(bounds) {
-    if (bounds.isEmpty()) return;
-    const center = bounds.getCenter(new THREE.Vector3());
-    const size = bounds.getSize(new THREE.Vector3()).length();
-    view.lookAt([center.x - size * 0.55, center.y - size * 0.75, center.z + size * 0.6], [center.x, center.y, center.z]);
   }
 
   async function loadIncidents(building) {
@@ -144,20 +197,68 @@ async function start({ api, buildings }) {
     responders.clear();
     replay.setIncident(incident || null);
     lantern.incident = incident || null;
+    alarms.setIncident(incident || null);
     if (!incident) return;
+    const received = (state, at) => {
+      responders.upsert(state, at);
+      alarms.check(responders.items.get(state.id));
+    };
     live = new LiveStream(api.liveUrl(incident), {
       onSnapshot: (message, at) => {
-        for (const state of message.responders ?? []) responders.upsert(state, at);
+        for (const state of message.responders ?? []) received(state, at);
       },
-      onUpdate: (state, at) => responders.upsert(state, at),
-      onStatus: (status) => {
-        $('link').textContent = status === 'up' ? 'live' : status;
-        $('link').classList.toggle('up', status === 'up');
-        lantern.link = status;
+      onUpdate: received,
+      onStatus: () => showLink(),
+      checkToken: () => api.get(`/incidents/${encodeURIComponent(incident)}`).then(() => true, (error) => error.status !== 401 && error.status !== 403),
+      onRefused: () => {
+        sessionStorage.removeItem(TOKEN_KEY);
+        showLogin('The server refused this token for the live stream (revoked, or the server was restarted with new tokens). Sign in again.');
       },
     });
     lantern.live = live;
   }
+
+  // The badge says "live" only while updates arrive; otherwise a banner says since when not.
+  function showLink(now = Date.now()) {
+    const link = $('link');
+    const banner = $('banner');
+    if (lantern.mode === 'replay') {
+      link.textContent = 'replay';
+      link.className = 'link replay';
+      banner.hidden = true;
+      return;
+    }
+    const state = live ? live.state(now) : 'offline';
+    lantern.link = state;
+    const text = { live: 'live', quiet: 'no updates', connecting: 'connecting', down: 'down', refused: 'refused', offline: 'offline' }[state];
+    if (link.textContent !== text) link.textContent = text;
+    link.className = `link ${state === 'live' ? 'up' : state}`;
+    let last = live?.lastUpdateAt ?? null;
+    for (const r of responders.items.values()) if (r.lastFix != null && (last == null || r.lastFix > last)) last = r.lastFix;
+    let message = '';
+    if (live && state !== 'live') {
+      const since = last == null ? 'No update received yet' : `No update since ${timeOfDay(last)} (${ago(now - last)} ago)`;
+      const why = { quiet: 'connected, the units are silent', connecting: 'connecting', down: 'connection lost, retrying' }[state] ?? '';
+      message = `${since}${why ? ` · ${why}` : ''}`;
+    }
+    banner.hidden = !message;
+    if (banner.textContent !== message) banner.textContent = message;
+  }
+
+  // Once a second: "12 s ago", escalation, the link's honesty, the level counts. No frame is
+  // drawn unless something on the canvas changed.
+  const ticker = setInterval(() => {
+    board.render();
+    levelBar.setCounts(responders.countByLevel());
+    showLink();
+  }, 1000);
+  responders.onChange(() => levelBar.setCounts(responders.countByLevel()));
+  stopApp = () => {
+    clearInterval(ticker);
+    live?.close();
+    replay.stop();
+    view.dispose();
+  };
 
   const buildingSelect = $('building');
   buildingSelect.replaceChildren(...buildings.map((b) => new Option(b.name ?? `Building ${b.id}`, b.id)));

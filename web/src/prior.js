@@ -7,9 +7,11 @@ const COLD = new THREE.Color(0x1b2a6b);
 const HOT = new THREE.Color(0xffd23f);
 
 export class PriorOverlay {
-  constructor(api, scene) {
+  // `redraw()` asks the view for a frame (it draws only on demand).
+  constructor(api, scene, redraw = () => {}) {
     this.api = api;
     this.scene = scene;
+    this.redraw = redraw;
     this.meshes = new Map();
     this.enabled = false;
     this.visibleLevels = null;
@@ -70,6 +72,7 @@ export class PriorOverlay {
     for (const [level, mesh] of this.meshes) {
       mesh.visible = this.enabled && (!this.visibleLevels || this.visibleLevels.has(level));
     }
+    this.redraw();
   }
 
   clear() {

@@ -1,88 +1,156 @@
-// Responders in the 3D view and in the side list: marker with heading, callsign label in the
-// team colour, trail, 95 % uncertainty disc, a stale mark after 5 s without a message, and the
-// list's "follow" and "go to level" actions.
+// Responders on the view: a fixed-size icon (the team's shape in the responder's own colour,
+// an arrow for the heading) over the true-size 95 % circle, breadcrumb trails that fade with
+// age, and callsign labels grouped where they would overlap. The same icons serve the plan and
+// the 3D view. Their status (fresh, late, lost, no motion) is worked out here for the board.
 
 import * as THREE from 'three';
-import { CSS2DObject } from 'three/examples/jsm/renderers/CSS2DRenderer.js';
+import { Assignments, outline } from './colours.js';
+import { LabelLayer, groupByDistance } from './labels.js';
+import { roomAt } from './plan.js';
 
-export const STALE_MS = 5000;
-const TRAIL_POINTS = 200;
-const PALETTE = [0xe6194b, 0x3cb44b, 0x4363d8, 0xf58231, 0x911eb4, 0x42d4f4, 0xf032e6, 0xbfef45, 0xfabed4, 0xffe119];
+// Escalation: amber after LATE_MS without a fix, red after LOST_MS.
+export const LATE_MS = 5000;
+export const LOST_MS = 30_000;
+// Icon size on screen (CSS px, across), at every zoom.
+const ICON_PX = 22;
+// Breadcrumbs kept per responder (at 1 Hz: more than five hours).
+const MAX_BREADCRUMBS = 20_000;
+// A breadcrumb fades to its floor over this many seconds of age.
+const FADE_S = 600;
+const FADE_FLOOR = 0.15;
+// Render order: circles over the cloud and the plan, trails over circles, icons over all.
+const ORDER = { disc: 5, trail: 7, halo: 9, icon: 10 };
 
-// The same team always gets the same colour.
-export function teamColour(team) {
-  let h = 0;
-  for (const c of String(team ?? '')) h = (h * 31 + c.charCodeAt(0)) >>> 0;
-  return PALETTE[h % PALETTE.length];
+const STATUS_COLOUR = { late: 0xffb020, lost: 0xff3b30, alarm: 0xff3b30, selected: 0xffffff, ok: 0x10141a, none: 0x10141a };
+
+const overlayMaterial = (options) => new THREE.MeshBasicMaterial({ transparent: true, depthTest: false, depthWrite: false, side: THREE.DoubleSide, ...options });
+
+function shapeGeometry(points, scale = 1) {
+  const shape = new THREE.Shape(points.map(([x, y]) => new THREE.Vector2(x * scale, y * scale)));
+  return new THREE.ShapeGeometry(shape);
 }
 
-const hex = (c) => `#${c.toString(16).padStart(6, '0')}`;
+const ARROW = [[0.95, 0.5], [1.75, 0], [0.95, -0.5]];
+
+// Seconds a responder has stood within `metres` of its last position, from its breadcrumbs
+// ([x, y, z, level, t], oldest first; t the unit's clock), not counting before `since`.
+export function stillSeconds(points, metres, since = -Infinity) {
+  const n = points.length;
+  if (n < 2) return 0;
+  const last = points[n - 1];
+  let first = n - 1;
+  for (let i = n - 2; i >= 0; i -= 1) {
+    const p = points[i];
+    if (p[4] < since || Math.hypot(p[0] - last[0], p[1] - last[1]) > metres || p[3] !== last[3]) break;
+    first = i;
+  }
+  return last[4] - points[first][4];
+}
 
 class Responder {
-  constructor(state, scene) {
+  constructor(state, scene, colour, shape) {
     this.id = state.id;
-    this.colour = teamColour(state.team);
-    const material = new THREE.MeshStandardMaterial({ color: this.colour, emissive: this.colour, emissiveIntensity: 0.35 });
-    this.marker = new THREE.Group();
-    const body = new THREE.Mesh(new THREE.CylinderGeometry(0.25, 0.25, 1.7, 16), material);
-    body.rotation.x = Math.PI / 2;
-    body.position.z = 0.85;
-    const nose = new THREE.Mesh(new THREE.ConeGeometry(0.18, 0.5, 12), material);
-    nose.rotation.z = -Math.PI / 2;
-    nose.position.set(0.45, 0, 1.4);
-    this.heading = new THREE.Group();
-    this.heading.add(body, nose);
-    this.disc = new THREE.Mesh(
-      new THREE.CircleGeometry(1, 48),
-      new THREE.MeshBasicMaterial({ color: this.colour, transparent: true, opacity: 0.22, depthWrite: false, side: THREE.DoubleSide }),
-    );
-    this.disc.position.z = 0.05;
-    this.labelElement = document.createElement('div');
-    this.labelElement.className = 'label';
-    this.labelElement.dataset.responder = state.id;
-    this.labelElement.style.setProperty('--team', hex(this.colour));
-    this.label = new CSS2DObject(this.labelElement);
-    this.label.position.z = 2.1;
-    this.marker.add(this.heading, this.disc, this.label);
+    this.colour = colour;
+    this.shape = shape;
+    this.group = new THREE.Group();
+    this.disc = new THREE.Mesh(new THREE.CircleGeometry(1, 48), overlayMaterial({ color: colour, opacity: 0.2 }));
+    const ring = new THREE.BufferGeometry().setFromPoints(outline(['circle', 0, 0], 64).map(([x, y]) => new THREE.Vector3(x, y, 0)));
+    this.ring = new THREE.LineLoop(ring, new THREE.LineBasicMaterial({ color: colour, transparent: true, opacity: 0.95, depthTest: false }));
+    this.disc.renderOrder = ORDER.disc;
+    this.ring.renderOrder = ORDER.disc;
+    // The icon: scaled every frame to ICON_PX on screen; turned by the heading.
+    this.icon = new THREE.Group();
+    this.halo = new THREE.Mesh(shapeGeometry(outline(shape), 1.45), overlayMaterial({ color: STATUS_COLOUR.ok, opacity: 0.95 }));
+    this.halo.renderOrder = ORDER.halo;
+    const body = new THREE.Mesh(shapeGeometry(outline(shape)), overlayMaterial({ color: colour }));
+    const arrow = new THREE.Mesh(shapeGeometry(ARROW), overlayMaterial({ color: colour }));
+    const arrowBack = new THREE.Mesh(shapeGeometry([[0.75, 0.78], [2.05, 0], [0.75, -0.78]]), overlayMaterial({ color: STATUS_COLOUR.ok, opacity: 0.95 }));
+    body.renderOrder = ORDER.icon;
+    arrow.renderOrder = ORDER.icon;
+    arrowBack.renderOrder = ORDER.halo;
+    this.arrowBack = arrowBack;
+    this.icon.add(this.halo, arrowBack, body, arrow);
+    this.group.add(this.disc, this.ring, this.icon);
+    // Breadcrumbs: one buffer drawn as dots and as a line; alpha in the colour (fading by age).
+    this.breadcrumbs = [];
     this.trailGeometry = new THREE.BufferGeometry();
-    this.trailGeometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(TRAIL_POINTS * 3), 3));
-    this.trail = new THREE.Line(this.trailGeometry, new THREE.LineBasicMaterial({ color: this.colour, transparent: true, opacity: 0.8 }));
-    this.trail.frustumCulled = false;
-    scene.add(this.marker, this.trail);
+    this.allocateTrail(256);
+    const trailColour = new THREE.Color(colour);
+    this.trailColour = trailColour;
+    this.dots = new THREE.Points(this.trailGeometry, new THREE.PointsMaterial({ size: 4, sizeAttenuation: false, vertexColors: true, transparent: true, depthTest: false, depthWrite: false }));
+    this.line = new THREE.Line(this.trailGeometry, new THREE.LineBasicMaterial({ vertexColors: true, transparent: true, depthTest: false, depthWrite: false }));
+    for (const o of [this.dots, this.line]) {
+      o.frustumCulled = false;
+      o.renderOrder = ORDER.trail;
+    }
+    scene.add(this.group, this.dots, this.line);
+    this.status = 'none';
   }
 
-  // Places the marker (and its disc) at a state or a replayed trail point.
+  allocateTrail(capacity) {
+    this.capacity = capacity;
+    this.trailGeometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(capacity * 3), 3));
+    this.trailGeometry.setAttribute('color', new THREE.BufferAttribute(new Float32Array(capacity * 4), 4));
+  }
+
+  // Places the icon and its circle at a state or a replayed point.
   place(p) {
-    this.marker.position.set(p.x, p.y, p.z);
-    this.heading.rotation.z = p.heading ?? 0;
+    this.group.position.set(p.x, p.y, p.z + 0.05);
+    this.icon.rotation.z = p.heading ?? 0;
     const r = Math.max(p.radius95 ?? 0.5, 0.1);
     this.disc.scale.set(r, r, 1);
+    this.ring.scale.set(r, r, 1);
     this.level = p.level;
+    this.shown = p;
   }
 
-  // Trail as [[x, y, z, level, t], ...], drawn a little above the floor.
-  setTrail(points) {
-    const last = points.slice(-TRAIL_POINTS);
-    const array = this.trailGeometry.attributes.position.array;
-    last.forEach((p, i) => array.set([p[0], p[1], p[2] + 0.1], i * 3));
-    this.trailGeometry.setDrawRange(0, last.length);
-    this.trailGeometry.attributes.position.needsUpdate = true;
+  // Adds the points of a live trail ([x, y, z, level, t], oldest first) that are newer than
+  // the newest kept, so the whole incident's walk stays drawn, not just the server's last 60.
+  extendBreadcrumbs(trail) {
+    const newest = this.breadcrumbs.at(-1)?.[4] ?? -Infinity;
+    for (const p of trail) if (p[4] > newest) this.breadcrumbs.push(p);
+    if (this.breadcrumbs.length > MAX_BREADCRUMBS) this.breadcrumbs.splice(0, this.breadcrumbs.length - MAX_BREADCRUMBS);
   }
 
-  // Sets the label's text only when it changes: a write is a new text node and a layout.
-  setLabel(text) {
-    if (this.labelText === text) return;
-    this.labelText = text;
-    this.labelElement.textContent = text;
+  // Draws `points` ([x, y, z, level, t]) with alpha falling with age relative to `now` (seconds).
+  drawTrail(points, now = points.at(-1)?.[4] ?? 0) {
+    if (points.length > this.capacity) {
+      let capacity = this.capacity;
+      while (capacity < points.length) capacity *= 2;
+      this.allocateTrail(capacity);
+    }
+    const position = this.trailGeometry.attributes.position;
+    const colour = this.trailGeometry.attributes.color;
+    const c = this.trailColour;
+    for (let i = 0; i < points.length; i += 1) {
+      const p = points[i];
+      position.array.set([p[0], p[1], p[2] + 0.08], i * 3);
+      const alpha = Math.max(FADE_FLOOR, 1 - (now - p[4]) / FADE_S);
+      colour.array.set([c.r, c.g, c.b, alpha], i * 4);
+    }
+    this.trailGeometry.setDrawRange(0, points.length);
+    position.needsUpdate = true;
+    colour.needsUpdate = true;
+  }
+
+  // The halo and the arrow's edge: dark normally, amber or red when escalated, white selected.
+  setEmphasis(key) {
+    if (this.emphasis === key) return;
+    this.emphasis = key;
+    this.halo.material.color.setHex(STATUS_COLOUR[key]);
+    this.arrowBack.material.color.setHex(STATUS_COLOUR[key]);
+  }
+
+  setVisible(visible) {
+    this.group.visible = visible;
+    this.dots.visible = visible;
+    this.line.visible = visible;
   }
 
   dispose(scene) {
-    scene.remove(this.marker, this.trail);
-    this.labelElement.remove();
-    this.item?.remove();
-    this.item = null;
+    scene.remove(this.group, this.dots, this.line);
     // Geometries and materials hold GPU buffers until disposed.
-    for (const object of [this.marker, this.trail]) {
+    for (const object of [this.group, this.dots, this.line]) {
       object.traverse((o) => {
         o.geometry?.dispose();
         o.material?.dispose();
@@ -92,147 +160,252 @@ class Responder {
 }
 
 export class Responders {
-  constructor(view, list, onGoToLevel) {
+  constructor(view) {
     this.view = view;
-    this.list = list;
-    this.onGoToLevel = onGoToLevel;
     this.items = new Map();
+    this.assign = new Assignments();
     this.visibleLevels = null;
+    this.selected = null;
     this.following = null;
     this.replaying = false;
-    // For the browser tests: when each responder's marker last moved on screen (ms, epoch).
+    this.rooms = [];
+    this.listeners = [];
+    this.labels = new LabelLayer(view.overlay, 'label');
+    this.roomLabels = new LabelLayer(view.overlay, 'room-label');
+    // For the browser tests and the latency figures: when each responder's icon last moved on
+    // screen (ms, epoch), when its update arrived, and the seqs drawn.
     this.movedAt = new Map();
     this.receivedAt = new Map();
+    this.drawnSeqs = new Map();
     this.pendingMoves = new Set();
-    this.listDirty = false;
-    view.beforeFrame.push(() => this.frame());
-    // A move counts as drawn once the frame with it has been rendered.
+    this.scratch = new THREE.Vector3();
+    view.beforeFrame.push(() => this.scale());
     view.afterFrame.push(() => this.drawn());
+  }
+
+  // Something changed that the board shows (listeners redraw it, not every frame).
+  onChange(listener) {
+    this.listeners.push(listener);
+  }
+
+  changed() {
+    for (const listener of this.listeners) listener();
+  }
+
+  setRooms(rooms) {
+    this.rooms = rooms;
+    this.view.invalidate();
+  }
+
+  roomOf(p) {
+    return p ? roomAt(this.rooms, p.level, p.x, p.y) : null;
   }
 
   // A state from the live stream (snapshot or update); `receivedAt` is the local clock.
   upsert(state, receivedAt = Date.now()) {
     let r = this.items.get(state.id);
     if (!r) {
-      r = new Responder(state, this.view.scene);
+      r = new Responder(state, this.view.scene, this.assign.colour(state.id), this.assign.shape(state.team));
       this.items.set(state.id, r);
+      r.place(state);
+      r.setVisible(!this.replaying && (!this.visibleLevels || this.visibleLevels.has(state.level)));
     }
     r.state = state;
     this.receivedAt.set(state.id, receivedAt);
-    // Staleness counts from the server's message time, never later than now on our clock.
-    r.lastSeen = Math.min(state.last_message_at ?? receivedAt, receivedAt);
+    // A fix counts from the server's message time, never later than now on our clock.
+    r.lastFix = state.last_message_at == null ? null : Math.min(state.last_message_at, receivedAt);
+    r.extendBreadcrumbs(state.trail ?? []);
     if (!this.replaying) {
       r.place(state);
-      r.setTrail(state.trail ?? []);
+      r.setVisible(!this.visibleLevels || this.visibleLevels.has(state.level));
+      r.drawTrail(r.breadcrumbs);
       this.pendingMoves.add(state.id);
+      this.view.invalidate();
     }
-    // The list is redrawn once per frame however many updates came in (50 responders: 50 a second).
-    this.listDirty = true;
+    this.changed();
   }
 
-  // Replay: puts every responder at its position at the replayed time.
+  // Replay: every responder where it was at the replayed time; `positions`: id -> { point,
+  // trail, now } (trail [x, y, z, level, at-seconds] up to that time, `now` in the same seconds).
   showReplay(positions) {
-    for (const [id, p] of positions) {
-      const r = this.items.get(id);
-      if (!r) continue;
-      r.place(p);
-      r.setTrail(p.trail);
-      this.pendingMoves.add(id);
+    for (const r of this.items.values()) {
+      const p = positions.get(r.id);
+      r.setVisible(Boolean(p));
+      r.replayed = p?.point ?? null;
+      if (!p) continue;
+      r.place(p.point);
+      r.drawTrail(p.trail, p.now);
+      this.pendingMoves.add(r.id);
     }
+    this.applyVisibility();
+    this.view.invalidate();
+    this.changed();
   }
 
   // Back to live: the last live state of each responder.
   showLive() {
     for (const r of this.items.values()) {
+      r.replayed = null;
       r.place(r.state);
-      r.setTrail(r.state.trail ?? []);
+      r.drawTrail(r.breadcrumbs);
     }
+    this.applyVisibility();
+    this.view.invalidate();
+    this.changed();
   }
 
   clear() {
     for (const r of this.items.values()) r.dispose(this.view.scene);
     this.items.clear();
+    this.assign = new Assignments();
+    this.selected = null;
     this.following = null;
-    this.listDirty = true;
+    this.labels.clear();
+    this.view.invalidate();
+    this.changed();
   }
 
   setVisibleLevels(levels) {
     this.visibleLevels = levels;
+    this.applyVisibility();
+  }
+
+  applyVisibility() {
+    for (const r of this.items.values()) {
+      const present = !this.replaying || r.replayed;
+      r.setVisible(Boolean(present) && (!this.visibleLevels || this.visibleLevels.has(r.level)));
+    }
+    this.view.invalidate();
+  }
+
+  select(id) {
+    this.selected = id;
+    this.view.invalidate();
+    this.changed();
   }
 
   follow(id) {
     this.following = this.following === id ? null : id;
-    this.listDirty = true;
+    this.changed();
+    this.view.invalidate();
   }
 
-  frame() {
-    const now = Date.now();
+  // Status at `now` (ms): 'none' (no fix yet), 'ok', 'late' (amber), 'lost' (red); in replay 'replay'.
+  status(r, now = Date.now()) {
+    if (this.replaying) return 'replay';
+    if (r.lastFix == null) return 'none';
+    const age = now - r.lastFix;
+    if (age > LOST_MS) return 'lost';
+    if (age > LATE_MS) return 'late';
+    return 'ok';
+  }
+
+  // Re-evaluates every responder's status (once a second, and when data arrives); redraws
+  // only when an icon's emphasis changed.
+  tick(now = Date.now()) {
+    let redraw = false;
     for (const r of this.items.values()) {
-      const shown = !this.visibleLevels || this.visibleLevels.has(r.level);
-      r.marker.visible = shown;
-      r.trail.visible = shown;
-      r.labelElement.style.display = shown ? '' : 'none';
-      const stale = !this.replaying && now - r.lastSeen > STALE_MS;
-      if (stale !== r.stale) {
-        r.stale = stale;
-        r.labelElement.classList.toggle('stale', stale);
-        this.listDirty = true;
+      r.status = this.status(r, now);
+      const key = this.selected === r.id ? 'selected' : r.alarm ? 'alarm' : ({ late: 'late', lost: 'lost' }[r.status] ?? 'ok');
+      if (key !== r.emphasis) {
+        r.setEmphasis(key);
+        redraw = true;
       }
-      r.setLabel(r.state.callsign ?? r.id);
     }
-    if (this.listDirty) this.renderList();
-    // Follow: keep the camera's offset, move its target onto the responder.
+    if (redraw) this.view.invalidate();
+  }
+
+  // Per responder on each level shown: counts for the level bar.
+  countByLevel() {
+    const counts = new Map();
+    for (const r of this.items.values()) {
+      if (this.replaying && !r.replayed) continue;
+      counts.set(r.level, (counts.get(r.level) ?? 0) + 1);
+    }
+    return counts;
+  }
+
+  // Before each frame: icons to their fixed screen size; the followed responder centred.
+  scale() {
     const followed = this.items.get(this.following);
     if (followed) {
-      const target = followed.marker.position;
-      const offset = this.view.camera.position.clone().sub(this.view.controls.target);
-      this.view.controls.target.copy(target);
+      const target = followed.group.position;
+      const controls = this.view.controls;
+      const offset = this.view.camera.position.clone().sub(controls.target);
+      controls.target.copy(target);
       this.view.camera.position.copy(target).add(offset);
+    }
+    for (const r of this.items.values()) {
+      if (!r.group.visible) continue;
+      const s = (ICON_PX / 2) * this.view.metresPerPixel(r.group.position);
+      r.icon.scale.set(s, s, 1);
     }
   }
 
+  // After each frame: labels where the icons were drawn; moves counted as on screen.
   drawn() {
+    this.placeLabels();
     if (this.pendingMoves.size === 0) return;
     const now = Date.now();
-    for (const id of this.pendingMoves) this.movedAt.set(id, now);
+    for (const id of this.pendingMoves) {
+      this.movedAt.set(id, now);
+      const seq = this.items.get(id)?.state?.seq;
+      if (seq == null) continue;
+      const seqs = this.drawnSeqs.get(id) ?? [];
+      if (seqs.at(-1) !== seq) seqs.push(seq);
+      if (seqs.length > 5000) seqs.shift();
+      this.drawnSeqs.set(id, seqs);
+    }
     this.pendingMoves.clear();
   }
 
-  // Each responder keeps its list item; only its texts and classes change.
-  renderList() {
-    this.listDirty = false;
+  // Callsign labels, the most urgent first; icons closer than a label's reach share one label.
+  placeLabels() {
+    const rank = { alarm: 0, lost: 1, late: 2, none: 3, ok: 4, replay: 4 };
+    const shown = [];
     for (const r of this.items.values()) {
-      if (!r.item) r.item = this.listItem(r);
-      const s = r.state;
-      const { item } = r;
-      setText(item.name, s.callsign ?? r.id);
-      setText(item.team, `${s.team ?? ''}${r.stale ? ' · stale' : ''}`);
-      setText(item.meta, `level ${s.level} · ±${(s.radius95 ?? 0).toFixed(1)} m${s.converged ? '' : ' · converging'}`);
-      item.li.classList.toggle('stale', Boolean(r.stale));
-      item.follow.classList.toggle('on', this.following === r.id);
-      if (item.li.parentNode !== this.list) this.list.append(item.li);
+      if (!r.group.visible) continue;
+      const at = this.view.toScreen(r.group.position, this.scratch);
+      if (!at) continue;
+      shown.push({ id: r.id, r, x: at.x, y: at.y, rank: r.alarm ? 0 : rank[r.status] ?? 4 });
     }
+    shown.sort((a, b) => a.rank - b.rank || String(a.r.state.callsign).localeCompare(String(b.r.state.callsign)));
+    for (const group of groupByDistance(shown)) {
+      const [first] = group.members;
+      const callsign = (m) => m.r.state.callsign ?? m.id;
+      let text = callsign(first);
+      if (group.members.length > 1) {
+        const room = this.roomOf(first.r.shown);
+        text = `${group.members.length} ${room?.name ? `at ${room.name}` : 'here'}`;
+      }
+      this.labels.show(`r:${first.id}`, text, group.x, group.y, (element) => {
+        const single = group.members.length === 1;
+        if (single) element.dataset.responder = first.id;
+        else delete element.dataset.responder;
+        const members = group.members.map((m) => m.id).join(' ');
+        if (element.dataset.members !== members) element.dataset.members = members;
+        element.title = group.members.map(callsign).join(', ');
+        element.style.setProperty('--team', `#${first.r.colour.toString(16).padStart(6, '0')}`);
+        element.classList.toggle('group', !single);
+        element.classList.toggle('late', first.r.status === 'late');
+        element.classList.toggle('lost', first.r.status === 'lost');
+        element.classList.toggle('alarm', Boolean(first.r.alarm));
+        element.classList.toggle('selected', group.members.some((m) => m.id === this.selected));
+        // Near the right edge the label goes to the icon's left, so it is not cut off.
+        element.classList.toggle('left', group.x > this.view.width - 130);
+      });
+    }
+    this.labels.finish();
+    // Room names of the levels shown, where the room is wide enough on screen for its name.
+    for (const room of this.rooms) {
+      if (!room.name || (this.visibleLevels && !this.visibleLevels.has(room.level))) continue;
+      const at = this.view.toScreen(this.scratch.set(...room.at));
+      if (!at) continue;
+      const xs = room.ring.map((p) => p[0]);
+      const metres = Math.max(...xs) - Math.min(...xs);
+      if (metres / this.view.metresPerPixel(this.scratch.set(...room.at)) < 8 * room.name.length) continue;
+      this.roomLabels.show(`${room.level}:${room.name}`, room.name, at.x, at.y);
+    }
+    this.roomLabels.finish();
   }
-
-  listItem(r) {
-    const li = document.createElement('li');
-    li.dataset.responder = r.id;
-    li.style.setProperty('--team', hex(r.colour));
-    const title = document.createElement('div');
-    title.innerHTML = '<strong></strong> <span class="meta"></span>';
-    const meta = document.createElement('div');
-    meta.className = 'meta';
-    const follow = document.createElement('button');
-    follow.textContent = 'Follow';
-    follow.addEventListener('click', () => this.follow(r.id));
-    const go = document.createElement('button');
-    go.textContent = 'Go to level';
-    go.addEventListener('click', () => this.onGoToLevel(r.level, r));
-    li.append(title, meta, follow, go);
-    return { li, name: title.querySelector('strong'), team: title.querySelector('.meta'), meta, follow, remove: () => li.remove() };
-  }
-}
-
-function setText(element, text) {
-  if (element.textContent !== text) element.textContent = text;
 }

@@ -1,51 +1,155 @@
-// The 3D view: renderer, z-up camera with orbit controls, the Potree point cloud (budget, EDL,
-// level clipping) and the render loop. Everything else adds objects to `scene`.
+// The view: renderer, the plan camera (top-down, orthographic, north up: the default) and the
+// 3D camera (perspective, orbiting), the Potree point cloud (budget, EDL, level clipping), and
+// drawing on demand: a frame is drawn only when the camera moves, data arrives or point-cloud
+// nodes finish loading, so an idle page draws nothing (software GL has no time to spare).
 
 import * as THREE from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
-import { CSS2DRenderer } from 'three/examples/jsm/renderers/CSS2DRenderer.js';
 import { Potree, PotreeRenderer, ClipMode, createClipBox, PointSizeType, PointShape } from 'potree-core';
 
 // potree-core's ColorEncoding.SRGB (the enum is not exported by the package).
 const SRGB = 1;
+// The point budget follows the frame time while frames follow each other (camera moving):
+// fewer points above SLOW_MS a frame, more again below FAST_MS, never under MIN_POINTS.
+const SLOW_MS = 45;
+const FAST_MS = 25;
+const MIN_POINTS = 100_000;
+// While point-cloud nodes load, look again this often (ms) instead of every frame.
+const LOADING_POLL_MS = 120;
 
 export class View {
   constructor(container) {
+    this.draw = this.draw.bind(this);
     this.container = container;
     this.scene = new THREE.Scene();
     this.scene.background = new THREE.Color(0x10141a);
-    this.camera = new THREE.PerspectiveCamera(55, 1, 0.1, 2000);
-    this.camera.up.set(0, 0, 1);
-    this.camera.position.set(30, -30, 30);
-    this.renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+    this.perspective = new THREE.PerspectiveCamera(55, 1, 0.1, 2000);
+    this.perspective.up.set(0, 0, 1);
+    this.perspective.position.set(30, -30, 30);
+    this.plan = new THREE.OrthographicCamera(-1, 1, 1, -1, 0.1, 2000);
+    this.plan.up.set(0, 1, 0);
+    // No multisampling: in software GL it multiplies the fill cost.
+    this.renderer = new THREE.WebGLRenderer({ antialias: false, preserveDrawingBuffer: true });
     this.renderer.setPixelRatio(Math.min(window.devicePixelRatio, 2));
     container.appendChild(this.renderer.domElement);
-    this.labels = new CSS2DRenderer();
-    Object.assign(this.labels.domElement.style, { position: 'absolute', top: '0', left: '0', pointerEvents: 'none' });
-    container.appendChild(this.labels.domElement);
-    this.controls = new OrbitControls(this.camera, this.renderer.domElement);
-    this.controls.enableDamping = true;
+    this.overlay = document.createElement('div');
+    this.overlay.className = 'overlay';
+    container.appendChild(this.overlay);
+    this.planControls = new OrbitControls(this.plan, this.renderer.domElement);
+    Object.assign(this.planControls, { enableRotate: false, screenSpacePanning: true, zoomToCursor: true });
+    this.planControls.mouseButtons = { LEFT: THREE.MOUSE.PAN, MIDDLE: THREE.MOUSE.DOLLY, RIGHT: THREE.MOUSE.PAN };
+    this.planControls.touches = { ONE: THREE.TOUCH.PAN, TWO: THREE.TOUCH.DOLLY_PAN };
+    this.orbitControls = new OrbitControls(this.perspective, this.renderer.domElement);
+    for (const controls of [this.planControls, this.orbitControls]) {
+      controls.addEventListener('change', () => this.invalidate());
+    }
     this.scene.add(new THREE.HemisphereLight(0xffffff, 0x334455, 2.2));
     this.potree = new Potree();
-    this.potree.pointBudget = 1_000_000;
+    this.maxPoints = 1_000_000;
+    this.potree.pointBudget = this.maxPoints;
     this.potreeRenderer = new PotreeRenderer({ edl: { enabled: true, strength: 0.6, radius: 1.2 } });
     this.pointClouds = [];
     this.beforeFrame = [];
     this.afterFrame = [];
     this.frames = 0;
+    this.frameMs = [];
+    this.loadedCount = 0;
+    this.pending = false;
+    this.setMode('plan');
     new ResizeObserver(() => this.resize()).observe(container);
     this.resize();
-    this.loop = this.loop.bind(this);
-    requestAnimationFrame(this.loop);
+  }
+
+  get camera() {
+    return this.mode === 'plan' ? this.plan : this.perspective;
+  }
+
+  get controls() {
+    return this.mode === 'plan' ? this.planControls : this.orbitControls;
+  }
+
+  // 'plan' (top-down) or '3d'.
+  setMode(mode) {
+    this.mode = mode;
+    this.planControls.enabled = mode === 'plan';
+    this.orbitControls.enabled = mode !== 'plan';
+    this.invalidate();
+  }
+
+  // Asks for one frame (several calls before it is drawn still draw one).
+  invalidate() {
+    if (this.pending) return;
+    this.pending = true;
+    requestAnimationFrame(this.draw);
   }
 
   resize() {
     const { clientWidth: w, clientHeight: h } = this.container;
     if (w === 0 || h === 0) return;
-    this.camera.aspect = w / h;
-    this.camera.updateProjectionMatrix();
+    this.width = w;
+    this.height = h;
+    this.perspective.aspect = w / h;
+    this.perspective.updateProjectionMatrix();
+    this.setPlanExtent(this.planHalfHeight ?? 10);
     this.renderer.setSize(w, h);
-    this.labels.setSize(w, h);
+    this.invalidate();
+  }
+
+  // The plan camera's frustum: `halfHeight` metres above and below the centre at zoom 1.
+  setPlanExtent(halfHeight) {
+    this.planHalfHeight = halfHeight;
+    const aspect = (this.width ?? 1) / (this.height ?? 1);
+    Object.assign(this.plan, { top: halfHeight, bottom: -halfHeight, left: -halfHeight * aspect, right: halfHeight * aspect });
+    this.plan.updateProjectionMatrix();
+  }
+
+  // Metres per screen pixel at a point (fixed-size icons are scaled by it).
+  metresPerPixel(position) {
+    if (this.mode === 'plan') return (this.plan.top - this.plan.bottom) / this.plan.zoom / (this.height || 1);
+    const distance = Math.max(this.perspective.position.distanceTo(position), 0.1);
+    return (2 * distance * Math.tan(THREE.MathUtils.degToRad(this.perspective.fov / 2))) / (this.height || 1);
+  }
+
+  // Screen position in CSS pixels of a world point, or null when behind the camera.
+  toScreen(position, out = new THREE.Vector3()) {
+    out.copy(position).project(this.camera);
+    if (out.z > 1) return null;
+    return { x: ((out.x + 1) / 2) * this.width, y: ((1 - out.y) / 2) * this.height };
+  }
+
+  // Frames a box: from above (plan) or from the south-west, above (3D).
+  frameBox(box) {
+    if (box.isEmpty()) return;
+    const center = box.getCenter(new THREE.Vector3());
+    const size = box.getSize(new THREE.Vector3());
+    const aspect = (this.width ?? 1) / (this.height ?? 1);
+    this.setPlanExtent(Math.max(size.y / 2, size.x / 2 / aspect) * 1.1 + 0.5);
+    this.plan.zoom = 1;
+    this.plan.position.set(center.x, center.y, box.max.z + 50);
+    this.plan.updateProjectionMatrix();
+    this.planControls.target.set(center.x, center.y, box.min.z);
+    this.planControls.update();
+    const length = size.length();
+    this.perspective.position.set(center.x - length * 0.55, center.y - length * 0.75, center.z + length * 0.6);
+    this.orbitControls.target.copy(center);
+    this.orbitControls.update();
+    this.invalidate();
+  }
+
+  // Centres the current camera on a point; `metres` across in the plan view (zoomed), or
+  // that distance away in 3D.
+  centreOn(point, metres = 12) {
+    const offset = this.plan.position.clone().sub(this.planControls.target);
+    this.planControls.target.set(point.x, point.y, point.z);
+    this.plan.position.copy(this.planControls.target).add(offset);
+    this.plan.zoom = Math.max((this.planHalfHeight * 2) / metres, 0.05);
+    this.plan.updateProjectionMatrix();
+    this.planControls.update();
+    const view = this.perspective.position.clone().sub(this.orbitControls.target).setLength(metres * 1.2);
+    this.orbitControls.target.copy(point);
+    this.perspective.position.copy(point).add(view);
+    this.orbitControls.update();
+    this.invalidate();
   }
 
   // Loads a Potree 2.0 octree through `requests` (a potree-core RequestManager).
@@ -63,6 +167,7 @@ export class View {
     cloud.material.outputColorEncoding = SRGB;
     this.scene.add(cloud);
     this.pointClouds.push(cloud);
+    this.invalidate();
     return cloud;
   }
 
@@ -72,14 +177,24 @@ export class View {
       cloud.dispose();
     }
     this.pointClouds = [];
+    this.invalidate();
   }
 
   setPointCloudVisible(visible) {
     for (const cloud of this.pointClouds) cloud.visible = visible;
+    this.invalidate();
   }
 
   setEDL(enabled) {
     this.potreeRenderer.setEDL({ enabled });
+    this.invalidate();
+  }
+
+  // The largest point budget; the budget drawn adapts below it to the frame time.
+  setMaxPoints(points) {
+    this.maxPoints = points;
+    this.potree.pointBudget = points;
+    this.invalidate();
   }
 
   // Shows only points between two heights (the selected levels), or all when `range` is null.
@@ -97,6 +212,7 @@ export class View {
       cloud.material.clipMode = ClipMode.CLIP_OUTSIDE;
       cloud.material.setClipBoxes([box]);
     }
+    this.invalidate();
   }
 
   // Number of octree nodes whose points are loaded, over all clouds.
@@ -108,24 +224,64 @@ export class View {
     return n;
   }
 
-  // Aims the camera at `target` from `position` (both [x, y, z]).
-  lookAt(position, target) {
-    this.camera.position.set(...position);
-    this.controls.target.set(...target);
-    this.controls.update();
+  nodesLoading() {
+    return this.pointClouds.reduce((n, cloud) => n + (cloud.pcoGeometry.numNodesLoading ?? 0), 0);
   }
 
-  loop(time) {
-    requestAnimationFrame(this.loop);
+  // Aims the 3D camera at `target` from `position` (both [x, y, z]) and shows the 3D view.
+  lookAt(position, target) {
+    if (this.mode !== '3d') this.setMode('3d');
+    this.perspective.position.set(...position);
+    this.orbitControls.target.set(...target);
+    this.orbitControls.update();
+    this.invalidate();
+  }
+
+  draw(time) {
+    this.pending = false;
+    const started = performance.now();
+    if (this.lastDraw !== undefined && this.chained) this.adaptBudget(started - this.lastDraw);
+    // Damping: the controls keep moving for a few frames after the hand lets go.
+    const moving = this.controls.update();
     for (const step of this.beforeFrame) step(time);
-    this.controls.update();
     // No cloud drawn (walls only, or none loaded): skip potree and its eye-dome pass, which would
     // render the scene into its target and composite it for nothing (half the frame rate in software GL).
     const clouds = this.pointClouds.filter((cloud) => cloud.visible);
-    if (clouds.length) this.potreeRenderer.updateAndRender(this.potree, clouds, this.camera, this.renderer, this.scene);
+    let result = null;
+    if (clouds.length) result = this.potreeRenderer.updateAndRender(this.potree, clouds, this.camera, this.renderer, this.scene);
     else this.renderer.render(this.scene, this.camera);
-    this.labels.render(this.scene, this.camera);
     this.frames += 1;
     for (const step of this.afterFrame) step(time);
+    this.lastDraw = started;
+    this.chained = moving || this.pending;
+    if (moving) this.invalidate();
+    // Nodes still loading, or loaded since the last frame: look again soon, not every frame.
+    const loaded = clouds.length ? this.loadedNodes() : 0;
+    if (clouds.length && (this.nodesLoading() > 0 || loaded !== this.loadedCount || result?.exceededMaxLoadsToGPU)) {
+      clearTimeout(this.poll);
+      this.poll = setTimeout(() => this.invalidate(), LOADING_POLL_MS);
+    }
+    this.loadedCount = loaded;
+  }
+
+  // Stops drawing and takes the canvas and the labels off the page.
+  dispose() {
+    clearTimeout(this.poll);
+    this.draw = () => {};
+    this.planControls.dispose();
+    this.orbitControls.dispose();
+    this.renderer.dispose();
+    this.renderer.domElement.remove();
+    this.overlay.remove();
+  }
+
+  // Called with the time between two frames drawn one after the other.
+  adaptBudget(ms) {
+    this.frameMs.push(ms);
+    if (this.frameMs.length > 120) this.frameMs.shift();
+    if (!this.pointClouds.length) return;
+    const budget = this.potree.pointBudget;
+    if (ms > SLOW_MS) this.potree.pointBudget = Math.max(MIN_POINTS, Math.round(budget * 0.8));
+    else if (ms < FAST_MS) this.potree.pointBudget = Math.min(this.maxPoints, Math.round(budget * 1.1));
   }
 }
