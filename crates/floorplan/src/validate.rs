@@ -137,6 +137,50 @@ fn check_levels(plan: &FloorPlan, issues: &mut Vec<Issue>) {
             issues.push(error(name, Some(l.level), "the level number is used twice".into()));
         }
     }
+    check_level_stack(plan, issues);
+}
+
+/// Two levels overlap when one's floor-to-ceiling space reaches more than this into the next one's,
+/// metres (rounding in a plan's elevations).
+pub const LEVEL_OVERLAP_TOLERANCE: f64 = 0.01;
+
+/// Levels stacked by elevation must rise with their numbers and not overlap. A gap between one
+/// level's height and the next floor (a slab, a plenum) is allowed: a height belongs to the level
+/// whose floor is nearest (docs/formats.md, "Floor plan").
+fn check_level_stack(plan: &FloorPlan, issues: &mut Vec<Issue>) {
+    let mut levels: Vec<&crate::Level> = plan
+        .levels
+        .iter()
+        .filter(|l| l.elevation.is_finite() && l.height.is_finite() && l.height > 0.0)
+        .collect();
+    levels.sort_by(|a, b| a.elevation.total_cmp(&b.elevation).then(a.level.cmp(&b.level)));
+    for pair in levels.windows(2) {
+        let (lower, upper) = (pair[0], pair[1]);
+        if lower.level == upper.level {
+            continue; // reported above as a number used twice
+        }
+        let top = lower.elevation + lower.height;
+        if top > upper.elevation + LEVEL_OVERLAP_TOLERANCE {
+            issues.push(error(
+                Some(format!("level '{}'", lower.name)),
+                Some(lower.level),
+                format!(
+                    "level {} ({:.2} m to {:.2} m) overlaps level {} '{}' (floor at {:.2} m)",
+                    lower.level, lower.elevation, top, upper.level, upper.name, upper.elevation
+                ),
+            ));
+        }
+        if upper.level < lower.level {
+            issues.push(error(
+                Some(format!("level '{}'", upper.name)),
+                Some(upper.level),
+                format!(
+                    "level {} (floor at {:.2} m) is above level {} (floor at {:.2} m): level numbers must rise with elevation",
+                    upper.level, upper.elevation, lower.level, lower.elevation
+                ),
+            ));
+        }
+    }
 }
 
 fn level_known(plan: &FloorPlan, level: i32) -> bool {

@@ -57,6 +57,12 @@ pub struct FilterConfig {
     /// particle's own errors (docs/footslam.md, "Memory"). The poses of diverging lines are
     /// most of a filter's memory otherwise.
     pub history_every: u32,
+    /// Start position uncertainty (metres, one sigma on each horizontal axis) a tool uses when the
+    /// start pose does not give one: a unit aligned by hand at a door. The filter itself takes the
+    /// start pose's own `sigma_xy`.
+    pub start_sigma_xy: f64,
+    /// Start heading uncertainty (radians, one sigma), likewise: about 15 degrees at a door.
+    pub start_sigma_heading: f64,
 }
 
 impl Default for FilterConfig {
@@ -79,6 +85,8 @@ impl Default for FilterConfig {
             converged_radius: 2.0,
             floors_alike: true,
             history_every: 8,
+            start_sigma_xy: 0.5,
+            start_sigma_heading: 15f64.to_radians(),
         }
     }
 }
@@ -101,6 +109,25 @@ pub struct StartPose {
 }
 
 impl StartPose {
+    /// Problems with the start uncertainty, each named (a negative or non-finite sigma).
+    pub fn problems(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        for (name, v, unit) in [
+            ("sigma_xy", self.sigma_xy, "metres"),
+            ("sigma_heading", self.sigma_heading, "radians"),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                out.push(format!("start `{name}` = {v} must be a number of {unit} of at least 0"));
+            }
+        }
+        for (name, v) in [("x", self.x), ("y", self.y), ("z", self.z), ("heading", self.heading)] {
+            if !v.is_finite() {
+                out.push(format!("start `{name}` = {v} must be a finite number"));
+            }
+        }
+        out
+    }
+
     /// A start pose known exactly (no start uncertainty).
     pub fn exact(x: f64, y: f64, z: f64, heading: f64, level: i32) -> StartPose {
         StartPose {
@@ -133,6 +160,14 @@ impl FilterConfig {
         }
         if self.layers_per_floor == 0 {
             out.push("`layers_per_floor` must be at least 1".to_string());
+        }
+        for (name, v) in [
+            ("start_sigma_xy", self.start_sigma_xy),
+            ("start_sigma_heading", self.start_sigma_heading),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                out.push(format!("`{name}` = {v} must be a number of at least 0"));
+            }
         }
         out
     }

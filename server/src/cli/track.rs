@@ -25,6 +25,12 @@ pub struct Args {
     /// Level of the start pose.
     #[arg(long, default_value_t = 0, allow_hyphen_values = true)]
     level: i32,
+    /// Start uncertainty: XY,HEADING (metres on each horizontal axis, radians; one sigma). Without
+    /// it, the configuration's `start_sigma_xy` and `start_sigma_heading` (config/filter.toml: 0.5 m
+    /// and 15 degrees, a unit aligned by hand at a door); `--start-sigma 0,0` for an exactly known
+    /// start.
+    #[arg(long, value_name = "XY,HEADING", value_parser = parse_start_sigma)]
+    start_sigma: Option<[f64; 2]>,
     /// Prior map file (from `lantern prior build`).
     #[arg(long)]
     prior: Option<PathBuf>,
@@ -72,6 +78,30 @@ fn parse_start(s: &str) -> Result<[f64; 4], String> {
         out[i] = p.trim().parse().map_err(|e| format!("start {name} `{p}`: {e}"))?;
         if !out[i].is_finite() {
             return Err(format!("start {name} is not finite"));
+        }
+    }
+    Ok(out)
+}
+
+fn parse_start_sigma(s: &str) -> Result<[f64; 2], String> {
+    let parts: Vec<&str> = s.split(',').collect();
+    if parts.len() != 2 {
+        return Err(format!(
+            "expected XY,HEADING (2 numbers: metres, radians), got {} parts",
+            parts.len()
+        ));
+    }
+    let mut out = [0.0f64; 2];
+    for (i, (p, name)) in parts.iter().zip(["XY", "HEADING"]).enumerate() {
+        out[i] = p
+            .trim()
+            .parse()
+            .map_err(|e| format!("start sigma {name} `{}`: {e}", p.trim()))?;
+        if !(out[i].is_finite() && out[i] >= 0.0) {
+            return Err(format!(
+                "start sigma {name} = {} must be a finite number of at least 0",
+                p.trim()
+            ));
         }
     }
     Ok(out)
@@ -135,27 +165,43 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "none"
     };
     let config = filter_config(&file, &args.grade, prior_kind, args.particles, args.seed)?;
-    let prior = match &args.prior {
+    // The building's levels come with its prior; without one, from the configuration.
+    let (prior, levels) = match &args.prior {
         Some(p) => {
             let bytes = std::fs::read(p).with_context(|| format!("reading prior {}", p.display()))?;
             let file = prior::read_prior(&bytes).with_context(|| format!("prior {}", p.display()))?;
-            Some(Arc::new(file.map))
+            let levels = if file.levels.is_empty() {
+                None
+            } else {
+                Some(prior::levels_of(&file).with_context(|| format!("the levels of prior {}", p.display()))?)
+            };
+            (Some(Arc::new(file.map)), levels)
         }
-        None => None,
+        None => (None, None),
     };
     let messages = read_walk(&args.walk, args.skip_bad_lines)?;
     let [x, y, z, heading] = args.start;
+    let [sigma_xy, sigma_heading] = args
+        .start_sigma
+        .unwrap_or([config.start_sigma_xy, config.start_sigma_heading]);
     let start = StartPose {
         x,
         y,
         z,
         heading,
         level: args.level,
-        sigma_xy: 0.0,
-        sigma_heading: 0.0,
+        sigma_xy,
+        sigma_heading,
     };
+    let problems = start.problems();
+    if !problems.is_empty() {
+        bail!("start pose: {}", problems.join("; "));
+    }
     let config_used = config.clone();
     let mut slam = FootSlam::new(config, start.clone(), prior.clone());
+    if let Some(levels) = levels {
+        slam = slam.with_levels(levels);
+    }
     let plan = match &args.rerun_plan {
         Some(p) => Some(recording::read_plan(p)?),
         None => None,
