@@ -5,10 +5,7 @@
 use std::path::Path;
 use std::time::Instant;
 
-use rayon::prelude::*;
-use stereo::aggregate::aggregate;
 use stereo::census::{census, cost_row};
-use stereo::select::select;
 use stereo::{Image, SgmParams, match_pair};
 
 fn main() {
@@ -61,34 +58,30 @@ fn run(left: &Image, right: &Image, ndisp: usize, threads: usize, name: &str, re
             best = best.min(t.elapsed().as_secs_f64());
             best_cpu = best_cpu.min(cpu_seconds() - cpu);
         }
-        // Stage by stage, once.
+        // The census alone, once: the rest of the time is costs, aggregation and selection, streamed row by row.
         let t = Instant::now();
-        let cl = census(&left.gray, w, h);
-        let cr = census(&right.gray, w, h);
+        std::hint::black_box((census(&left.gray, w, h), census(&right.gray, w, h)));
         let t_census = t.elapsed().as_secs_f64();
+        // The costs alone, every row into one buffer (as the sweeps use them).
+        let cl = census(&left.gray, w, h);
+        let cr: Vec<u64> = census(&right.gray, w, h).chunks(w).flat_map(|r| r.iter().rev().copied()).collect();
+        let mut row = vec![0u8; w * ndisp];
         let t = Instant::now();
-        let mut cost = vec![0u8; w * h * ndisp];
-        cost.par_chunks_mut(w * ndisp).enumerate().for_each(|(y, row)| cost_row(&cl[y * w..][..w], &cr[y * w..][..w], ndisp, row));
+        for y in 0..h {
+            cost_row(&cl[y * w..][..w], &cr[y * w..][..w], 0, ndisp, &mut row);
+            std::hint::black_box(&row);
+        }
         let t_cost = t.elapsed().as_secs_f64();
-        let gray8: Vec<u8> = left.gray.iter().map(|&g| (g >> 8) as u8).collect();
-        let t = Instant::now();
-        let s = aggregate(&cost, &gray8, w, h, ndisp, params.penalties);
-        let t_agg = t.elapsed().as_secs_f64();
-        let t = Instant::now();
-        std::hint::black_box(select(&s, w, h, ndisp, 0, 1.0));
-        let t_sel = t.elapsed().as_secs_f64();
         let mpix = (w * h) as f64 / 1e6;
         println!(
             "{name}: {w}x{h}, {ndisp} disparities, 8 paths, {threads} thread(s): {:.3} s = {:.1} Mpix/s, {:.0} Mpix*disp/s \
-             (CPU time {:.3} s; census {:.3} s, costs {:.3} s, aggregation {:.3} s, selection {:.3} s)",
+             (CPU time {:.3} s; census {:.3} s; one pass of costs {:.3} s)",
             best,
             mpix / best,
             mpix * ndisp as f64 / best,
             best_cpu,
             t_census,
             t_cost,
-            t_agg,
-            t_sel
         );
     });
 }

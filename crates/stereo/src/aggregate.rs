@@ -4,10 +4,10 @@
 //! L_r(p, d) = C(p, d) + min(L_r(p-r, d), L_r(p-r, d+-1) + P1, min_k L_r(p-r, k) + P2) - min_k L_r(p-r, k),
 //!
 //! where P2 shrinks where the grey level changes between p-r and p (a depth edge is likely there). The eight
-//! directions run in three sweeps: left-right and right-left along each row (rows in parallel), then the three
-//! directions coming from the row above, row after row downwards, then the three from the row below, upwards
-//! (within a row the pixels are in parallel). All arrays are u8/u16 with saturating arithmetic, so the inner
-//! loops over the disparities vectorise.
+//! directions run in two sweeps over the rows: downwards left-to-right and the three directions from the row above,
+//! upwards right-to-left and the three from the row below; within a row the horizontal direction runs beside the
+//! pixels of the other three, which go in parallel chunks. All arrays are u8/u16 with saturating arithmetic, so
+//! the inner loops over the disparities vectorise.
 
 use rayon::prelude::*;
 
@@ -28,23 +28,40 @@ const SENTINEL: u16 = u16::MAX / 2;
 /// Pixels per parallel task within a row.
 const CHUNK: usize = 32;
 
-/// The summed path costs `S(p, d)` of all eight directions, `s[(y * width + x) * ndisp + d]`.
-///
-/// `cost` is the matching-cost volume in the same layout; `gray8` the left image's grey levels (8-bit) for the
-/// adaptive P2.
+/// The summed path costs `S(p, d)` of all eight directions, `s[(y * width + x) * ndisp + d]`, from a whole cost
+/// volume in the same layout (for tests and benchmarks; the matcher streams with [`aggregate_rows`]).
 pub fn aggregate(cost: &[u8], gray8: &[u8], width: usize, height: usize, ndisp: usize, pen: Penalties) -> Vec<u16> {
     let n = ndisp;
     let mut s = vec![0u16; width * height * n];
-    let p2_table = p2_table(pen);
-
-    // Left-right and right-left: each row on its own.
-    s.par_chunks_mut(width * n).enumerate().for_each(|(y, s_row)| {
-        let c_row = &cost[y * width * n..][..width * n];
-        let g_row = &gray8[y * width..][..width];
-        dispatch_horizontal(c_row, g_row, width, n, pen.p1, &p2_table, s_row);
+    aggregate_rows(cost, gray8, width, height, n, pen, |y, row| {
+        s[y * width * n..][..width * n].copy_from_slice(row)
     });
+    s
+}
 
-    // The three directions from the row above, then the three from the row below.
+/// Streams the eight directions over the image: `cost` is the matching-cost volume, `cost[(y * width + x) *
+/// ndisp + d]`, and `on_row(y, sums)` receives each row's summed path costs once all eight directions are in,
+/// bottom row first.
+///
+/// The downward sweep runs left-to-right and the three directions from the row above and keeps their sums (the
+/// only whole-image array, u16); the upward sweep adds right-to-left and the three directions from the row below
+/// and hands the finished row on while the next is aggregated.
+pub fn aggregate_rows<R>(
+    cost: &[u8],
+    gray8: &[u8],
+    width: usize,
+    height: usize,
+    ndisp: usize,
+    pen: Penalties,
+    mut on_row: R,
+) where
+    R: FnMut(usize, &[u16]) + Send,
+{
+    let n = ndisp;
+    let row_len = width * n;
+    let table = p2_table(pen);
+    let mut s = vec![0u16; width * height * n];
+    let mut horizontal_sums = vec![0u16; row_len];
     let stride = n + 2;
     let mut prev = vec![SENTINEL; width * 3 * stride];
     let mut cur = vec![SENTINEL; width * 3 * stride];
@@ -57,8 +74,7 @@ pub fn aggregate(cost: &[u8], gray8: &[u8], width: usize, height: usize, ndisp: 
             (0..height).rev().collect()
         };
         for (i, &y) in rows.iter().enumerate() {
-            let c_row = &cost[y * width * n..][..width * n];
-            let s_row = &mut s[y * width * n..][..width * n];
+            let c_row = &cost[y * row_len..][..row_len];
             let g_row = &gray8[y * width..][..width];
             let from = (i > 0).then(|| {
                 let yp = rows[i - 1];
@@ -71,21 +87,52 @@ pub fn aggregate(cost: &[u8], gray8: &[u8], width: usize, height: usize, ndisp: 
                 width,
                 ndisp: n,
                 p1: pen.p1,
-                p2_table: &p2_table,
+                p2_table: &table,
             };
-            s_row
-                .par_chunks_mut(CHUNK * n)
-                .zip(cur.par_chunks_mut(CHUNK * 3 * stride))
-                .zip(cur_min.par_chunks_mut(CHUNK * 3))
-                .enumerate()
-                .for_each(|(k, ((s_chunk, l_chunk), m_chunk))| {
-                    dispatch_vertical(&ctx, k * CHUNK, s_chunk, l_chunk, m_chunk);
-                });
+            // Upwards, row y + 1 is complete: hand it on while row y is aggregated.
+            let (before, after) = s.split_at_mut((y + 1) * row_len);
+            let s_row = &mut before[y * row_len..];
+            let finished = (!downwards && i > 0).then(|| &after[..row_len]);
+            let on_row = &mut on_row;
+            let horizontal_sums = &mut horizontal_sums;
+            let (cur_rows, cur_mins) = (&mut cur, &mut cur_min);
+            rayon::join(
+                || {
+                    if let Some(row) = finished {
+                        on_row(y + 1, row);
+                    }
+                },
+                || {
+                    rayon::join(
+                        || dispatch_horizontal(&ctx, downwards, horizontal_sums),
+                        || {
+                            s_row
+                                .par_chunks_mut(CHUNK * n)
+                                .zip(cur_rows.par_chunks_mut(CHUNK * 3 * stride))
+                                .zip(cur_mins.par_chunks_mut(CHUNK * 3))
+                                .enumerate()
+                                .for_each(|(k, ((s_chunk, l_chunk), m_chunk))| {
+                                    dispatch_vertical(&ctx, k * CHUNK, s_chunk, l_chunk, m_chunk);
+                                })
+                        },
+                    );
+                    s_row
+                        .par_chunks_mut(CHUNK * n)
+                        .zip(horizontal_sums.par_chunks(CHUNK * n))
+                        .for_each(|(s, h)| {
+                            for (a, &b) in s.iter_mut().zip(h) {
+                                *a = a.wrapping_add(b);
+                            }
+                        });
+                },
+            );
             std::mem::swap(&mut prev, &mut cur);
             std::mem::swap(&mut prev_min, &mut cur_min);
         }
     }
-    s
+    if height > 0 {
+        on_row(0, &s[..row_len]);
+    }
 }
 
 /// P2 for every grey-level step 0..=255.
@@ -111,49 +158,45 @@ struct RowContext<'a> {
     p2_table: &'a [u16; 256],
 }
 
-fn dispatch_horizontal(
-    c_row: &[u8],
-    g_row: &[u8],
-    width: usize,
-    n: usize,
-    p1: u16,
-    p2: &[u16; 256],
-    s_row: &mut [u16],
-) {
+fn dispatch_horizontal(ctx: &RowContext, rightwards: bool, out: &mut [u16]) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2 (checked just above), the only feature the function is compiled for.
-        return unsafe { horizontal_avx2(c_row, g_row, width, n, p1, p2, s_row) };
+        return unsafe { horizontal_avx2(ctx, rightwards, out) };
     }
-    horizontal(c_row, g_row, width, n, p1, p2, s_row)
+    horizontal(ctx, rightwards, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn horizontal_avx2(c_row: &[u8], g_row: &[u8], width: usize, n: usize, p1: u16, p2: &[u16; 256], s_row: &mut [u16]) {
-    horizontal(c_row, g_row, width, n, p1, p2, s_row)
+fn horizontal_avx2(ctx: &RowContext, rightwards: bool, out: &mut [u16]) {
+    horizontal(ctx, rightwards, out)
 }
 
-/// Both horizontal directions of one row; writes (not adds) the row of `S`.
+/// One horizontal direction along a row (left to right, or right to left); writes (not adds) `out`.
 #[inline(always)]
-fn horizontal(c_row: &[u8], g_row: &[u8], width: usize, n: usize, p1: u16, p2: &[u16; 256], s_row: &mut [u16]) {
+fn horizontal(ctx: &RowContext, rightwards: bool, out: &mut [u16]) {
+    let (n, w) = (ctx.ndisp, ctx.width);
     let stride = n + 2;
     let mut a = vec![SENTINEL; stride];
     let mut b = vec![SENTINEL; stride];
-    // Left to right.
-    let mut m = start::<false>(&c_row[..n], &mut a, &mut s_row[..n]);
-    for x in 1..width {
-        let pen2 = p2[g_row[x].abs_diff(g_row[x - 1]) as usize];
-        m = step::<false>(&c_row[x * n..][..n], &a, m, p1, pen2, &mut b, &mut s_row[x * n..][..n]);
+    let first = if rightwards { 0 } else { w - 1 };
+    let mut m = start::<false>(&ctx.cost[first * n..][..n], &mut a, &mut out[first * n..][..n]);
+    let mut xp = first;
+    for i in 1..w {
+        let x = if rightwards { i } else { w - 1 - i };
+        let pen2 = ctx.p2_table[ctx.gray[x].abs_diff(ctx.gray[xp]) as usize];
+        m = step::<false>(
+            &ctx.cost[x * n..][..n],
+            &a,
+            m,
+            ctx.p1,
+            pen2,
+            &mut b,
+            &mut out[x * n..][..n],
+        );
         std::mem::swap(&mut a, &mut b);
-    }
-    // Right to left.
-    let last = width - 1;
-    let mut m = start::<true>(&c_row[last * n..][..n], &mut a, &mut s_row[last * n..][..n]);
-    for x in (0..last).rev() {
-        let pen2 = p2[g_row[x].abs_diff(g_row[x + 1]) as usize];
-        m = step::<true>(&c_row[x * n..][..n], &a, m, p1, pen2, &mut b, &mut s_row[x * n..][..n]);
-        std::mem::swap(&mut a, &mut b);
+        xp = x;
     }
 }
 

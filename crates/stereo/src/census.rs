@@ -44,50 +44,54 @@ pub fn census(gray: &[u16], width: usize, height: usize) -> Vec<u64> {
     out
 }
 
-/// The matching costs of one row: `out[x * ndisp + d]` is the Hamming distance of left pixel x and right pixel
-/// x - d. Where x - d falls left of the right image, the cost of the right image's first column is used, so that
-/// those disparities are all alike and the smoothness of the neighbours decides among them.
-pub fn cost_row(left: &[u64], right: &[u64], ndisp: usize, out: &mut [u8]) {
+/// The matching costs of pixels x0, x0 + 1, .. of one row: `left` is the left census row, `right_reversed` the
+/// right census row from its last pixel to its first (so that right pixel x - d, d = 0, 1, .., is a forward
+/// slice, which vectorises); `out[(x - x0) * ndisp + d]` is the Hamming distance of left pixel x and right pixel
+/// x - d.
+pub fn cost_row(left: &[u64], right_reversed: &[u64], x0: usize, ndisp: usize, out: &mut [u8]) {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::is_x86_feature_detected as has;
         if has!("avx512f") && has!("avx512vpopcntdq") && has!("avx512bw") {
             // SAFETY: the CPU has these features (checked just above), the only ones the function is compiled for.
-            return unsafe { cost_row_avx512(left, right, ndisp, out) };
+            return unsafe { cost_row_avx512(left, right_reversed, x0, ndisp, out) };
         }
         if has!("avx2") && has!("popcnt") {
             // SAFETY: as above.
-            return unsafe { cost_row_avx2(left, right, ndisp, out) };
+            return unsafe { cost_row_avx2(left, right_reversed, x0, ndisp, out) };
         }
     }
-    cost_row_body(left, right, ndisp, out)
+    cost_row_body(left, right_reversed, x0, ndisp, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512bw,avx512vpopcntdq")]
-fn cost_row_avx512(left: &[u64], right: &[u64], ndisp: usize, out: &mut [u8]) {
-    cost_row_body(left, right, ndisp, out)
+fn cost_row_avx512(left: &[u64], right_reversed: &[u64], x0: usize, ndisp: usize, out: &mut [u8]) {
+    cost_row_body(left, right_reversed, x0, ndisp, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,popcnt")]
-fn cost_row_avx2(left: &[u64], right: &[u64], ndisp: usize, out: &mut [u8]) {
-    cost_row_body(left, right, ndisp, out)
+fn cost_row_avx2(left: &[u64], right_reversed: &[u64], x0: usize, ndisp: usize, out: &mut [u8]) {
+    cost_row_body(left, right_reversed, x0, ndisp, out)
 }
 
 #[inline(always)]
-fn cost_row_body(left: &[u64], right: &[u64], ndisp: usize, out: &mut [u8]) {
+fn cost_row_body(left: &[u64], right_reversed: &[u64], x0: usize, ndisp: usize, out: &mut [u8]) {
     let n = ndisp;
-    for (x, (costs, &l)) in out.chunks_exact_mut(n).zip(left).enumerate() {
+    let last = right_reversed.len() - 1;
+    for (i, costs) in out.chunks_exact_mut(n).enumerate() {
+        let x = x0 + i;
+        let l = left[x];
         if x + 1 >= n {
-            // right[x - d] for d = 0..n is right[x + 1 - n..=x] backwards.
-            let r = &right[x + 1 - n..=x];
-            for (c, &rv) in costs.iter_mut().zip(r.iter().rev()) {
+            // right pixel x - d is right_reversed[last - x + d]
+            let r = &right_reversed[last - x..][..n];
+            for (c, &rv) in costs.iter_mut().zip(r) {
                 *c = (l ^ rv).count_ones() as u8;
             }
         } else {
             for (d, c) in costs.iter_mut().enumerate() {
-                *c = (l ^ right[x.saturating_sub(d)]).count_ones() as u8;
+                *c = (l ^ right_reversed[(last - x + d).min(last)]).count_ones() as u8;
             }
         }
     }
@@ -103,7 +107,15 @@ mod tests {
         let gray: Vec<u16> = (0..w * h).map(|i| ((i * 7919) % 251) as u16 * 257).collect();
         let c = census(&gray, w, h);
         let mut costs = vec![0u8; w * 4];
-        cost_row(&c[4 * w..5 * w], &c[4 * w..5 * w], 4, &mut costs);
+        let row = &c[4 * w..5 * w];
+        let reversed: Vec<u64> = row.iter().rev().copied().collect();
+        cost_row(row, &reversed, 0, 4, &mut costs);
+        for x in 0..w {
+            for d in 0..4 {
+                let expected = (row[x] ^ row[x.saturating_sub(d)]).count_ones() as u8;
+                assert_eq!(costs[x * 4 + d], expected, "x {x} d {d}");
+            }
+        }
         for x in 0..w {
             assert_eq!(costs[x * 4], 0, "d = 0 against itself");
             assert!(costs[x * 4..x * 4 + 4].iter().all(|&v| v <= MAX_COST));

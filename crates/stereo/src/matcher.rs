@@ -1,13 +1,13 @@
 //! Semi-global matching of a rectified pair, end to end: census costs, eight-direction aggregation, sub-pixel
 //! winner-takes-all with the left-right check, speckle removal and (optionally) hole filling.
 
-use crate::aggregate::{Penalties, aggregate};
+use crate::aggregate::{Penalties, aggregate_rows};
 use crate::census::{census, cost_row};
 use crate::disparity::DisparityMap;
 use crate::error::{Result, StereoError};
 use crate::fill::fill_holes;
 use crate::image::Image;
-use crate::select::select;
+use crate::select::select_row;
 use crate::speckle::remove_speckles;
 use rayon::prelude::*;
 
@@ -57,16 +57,19 @@ pub fn match_pair(left: &Image, right: &Image, params: &SgmParams) -> Result<Dis
     check(left, right, params)?;
     let (w, h, n) = (left.width, left.height, params.ndisp);
     let census_left = census(&left.gray, w, h);
-    let census_right = census(&right.gray, w, h);
+    // Each row of the right census backwards: the costs then read it forwards.
+    let mut census_right = census(&right.gray, w, h);
+    census_right.par_chunks_mut(w).for_each(|row| row.reverse());
     let mut cost = vec![0u8; w * h * n];
     cost.par_chunks_mut(w * n).enumerate().for_each(|(y, row)| {
-        cost_row(&census_left[y * w..][..w], &census_right[y * w..][..w], n, row);
+        cost_row(&census_left[y * w..][..w], &census_right[y * w..][..w], 0, n, row);
     });
     let gray8: Vec<u8> = left.gray.iter().map(|&g| (g >> 8) as u8).collect();
-    let sums = aggregate(&cost, &gray8, w, h, n, params.penalties);
-    drop(cost);
-    let mut map = select(&sums, w, h, n, params.uniqueness, params.lr_tolerance);
-    drop(sums);
+    let mut map = DisparityMap::new(w, h);
+    let rows = &mut map.data;
+    aggregate_rows(&cost, &gray8, w, h, n, params.penalties, |y, sums| {
+        select_row(sums, n, params.uniqueness, params.lr_tolerance, &mut rows[y * w..][..w]);
+    });
     remove_speckles(&mut map, params.speckle_size, params.speckle_step);
     if params.fill {
         fill_holes(&mut map);
@@ -100,7 +103,7 @@ fn check(left: &Image, right: &Image, params: &SgmParams) -> Result<()> {
             pen.p1, pen.p2
         )));
     }
-    let bytes = left.width as u128 * left.height as u128 * n as u128 * 3;
+    let bytes = left.width as u128 * left.height as u128 * n as u128 * 2;
     if bytes > 8 << 30 {
         return Err(StereoError::Params(format!(
             "{}x{} pixels with {n} disparities need {} GiB; use fewer disparities or smaller images",

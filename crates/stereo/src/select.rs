@@ -23,29 +23,30 @@ pub fn select(
     let mut map = DisparityMap::new(width, height);
     map.data.par_chunks_mut(width).enumerate().for_each(|(y, out)| {
         let s_row = &s[y * width * n..][..width * n];
-        dispatch_row(s_row, n, uniqueness, lr_tolerance, out);
+        select_row(s_row, n, uniqueness, lr_tolerance, out);
     });
     map
 }
 
-fn dispatch_row(s_row: &[u16], n: usize, uniqueness: u32, lr_tolerance: f32, out: &mut [f32]) {
+/// One row of [`select`]: `s_row` holds the row's summed costs, `out` gets its disparities.
+pub fn select_row(s_row: &[u16], n: usize, uniqueness: u32, lr_tolerance: f32, out: &mut [f32]) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU has AVX2 (checked just above), the only feature the function is compiled for.
         return unsafe { select_row_avx2(s_row, n, uniqueness, lr_tolerance, out) };
     }
-    select_row(s_row, n, uniqueness, lr_tolerance, out)
+    select_row_body(s_row, n, uniqueness, lr_tolerance, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn select_row_avx2(s_row: &[u16], n: usize, uniqueness: u32, lr_tolerance: f32, out: &mut [f32]) {
-    select_row(s_row, n, uniqueness, lr_tolerance, out)
+    select_row_body(s_row, n, uniqueness, lr_tolerance, out)
 }
 
 /// One row: `out` gets the left disparities (unknown where rejected).
 #[inline(always)]
-fn select_row(s_row: &[u16], n: usize, uniqueness: u32, lr_tolerance: f32, out: &mut [f32]) {
+fn select_row_body(s_row: &[u16], n: usize, uniqueness: u32, lr_tolerance: f32, out: &mut [f32]) {
     let width = out.len();
     // Sums packed as (sum << 16 | d): one integer minimum gives the cheapest disparity (the smaller on ties)
     // and vectorises.
