@@ -7,6 +7,8 @@
 // colour as the only cue.
 
 export const PALETTE_SIZE = 100;
+// OKLab lightness of the added colours: dark blues and purples vanish on the dark background.
+const MIN_LIGHTNESS = 0.65;
 
 // Okabe-Ito, black left out (the viewer's background is dark) and blue lightened to stand out on it.
 const OKABE_ITO = [0xe69f00, 0x56b4e9, 0x009e73, 0xf0e442, 0x3d8fe0, 0xd55e00, 0xcc79a7, 0xffffff];
@@ -67,6 +69,9 @@ function buildPalette() {
   for (let h = 0; h < 360; h += 6) {
     for (const s of [0.45, 0.7, 0.95]) for (const l of [0.5, 0.62, 0.74, 0.86]) candidates.push(fromHsl(h, s, l));
   }
+  const light = candidates.filter((c) => views(c)[0][0] >= MIN_LIGHTNESS);
+  candidates.length = 0;
+  candidates.push(...light);
   const seen = candidates.map(views);
   const palette = [...OKABE_ITO];
   const nearest = seen.map((v) => Math.min(...palette.map((p) => minOver(v, views(p)))));

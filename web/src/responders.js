@@ -205,7 +205,7 @@ export class Responders {
   upsert(state, receivedAt = Date.now()) {
     let r = this.items.get(state.id);
     if (!r) {
-      r = new Responder(state, this.view.scene, this.assign.colour(state.id), this.assign.shape(state.team));
+      r = new Responder(state, this.view.overlayScene, this.assign.colour(state.id), this.assign.shape(state.team));
       this.items.set(state.id, r);
       r.place(state);
       r.setVisible(!this.replaying && (!this.visibleLevels || this.visibleLevels.has(state.level)));
@@ -255,7 +255,7 @@ export class Responders {
   }
 
   clear() {
-    for (const r of this.items.values()) r.dispose(this.view.scene);
+    for (const r of this.items.values()) r.dispose(this.view.overlayScene);
     this.items.clear();
     this.assign = new Assignments();
     this.selected = null;

@@ -44,6 +44,9 @@ export class View {
       controls.addEventListener('change', () => this.invalidate());
     }
     this.scene.add(new THREE.HemisphereLight(0xffffff, 0x334455, 2.2));
+    // Icons, circles and trails: drawn after the point cloud (whose eye-dome pass composites
+    // over everything drawn with it), so no point ever hides a responder.
+    this.overlayScene = new THREE.Scene();
     this.potree = new Potree();
     this.maxPoints = 1_000_000;
     this.potree.pointBudget = this.maxPoints;
@@ -250,6 +253,10 @@ export class View {
     let result = null;
     if (clouds.length) result = this.potreeRenderer.updateAndRender(this.potree, clouds, this.camera, this.renderer, this.scene);
     else this.renderer.render(this.scene, this.camera);
+    this.renderer.autoClear = false;
+    this.renderer.clearDepth();
+    this.renderer.render(this.overlayScene, this.camera);
+    this.renderer.autoClear = true;
     this.frames += 1;
     for (const step of this.afterFrame) step(time);
     this.lastDraw = started;
@@ -275,13 +282,15 @@ export class View {
     this.overlay.remove();
   }
 
-  // Called with the time between two frames drawn one after the other.
+  // Called with the time between two frames drawn one after the other: a slow frame cuts the
+  // budget in proportion at once (at 2 frames/s there is no time to creep down), fast frames
+  // let it grow back slowly.
   adaptBudget(ms) {
     this.frameMs.push(ms);
     if (this.frameMs.length > 120) this.frameMs.shift();
     if (!this.pointClouds.length) return;
     const budget = this.potree.pointBudget;
-    if (ms > SLOW_MS) this.potree.pointBudget = Math.max(MIN_POINTS, Math.round(budget * 0.8));
+    if (ms > SLOW_MS) this.potree.pointBudget = Math.max(MIN_POINTS, Math.round(budget * Math.max(0.25, SLOW_MS / ms)));
     else if (ms < FAST_MS) this.potree.pointBudget = Math.min(this.maxPoints, Math.round(budget * 1.1));
   }
 }

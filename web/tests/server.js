@@ -11,7 +11,7 @@ import { fileURLToPath } from 'node:url';
 const here = path.dirname(fileURLToPath(import.meta.url));
 export const WEB = path.resolve(here, '..');
 export const ROOT = path.resolve(WEB, '..');
-export const TOKENS = { operator: 'test-operator-token', commander: 'test-commander-token', field: 'test-field-token' };
+export const TOKENS = { admin: 'test-admin-token', operator: 'test-operator-token', commander: 'test-commander-token', field: 'test-field-token' };
 
 function freePort() {
   return new Promise((resolve, reject) => {

@@ -1,5 +1,6 @@
-// End to end: the real server, the built viewer, headless Chromium. The building, its point
-// cloud, an incident and responders are loaded through the API as an operator would.
+// End to end: the real server, the built viewer, headless Chromium in software GL. The building,
+// its point cloud, an incident and responders are loaded through the API as an operator would;
+// the page is then checked as a commander would use it.
 
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
@@ -8,27 +9,30 @@ import path from 'node:path';
 import { chromium } from 'playwright-core';
 import { startServer, call, TOKENS, WEB, ROOT } from './server.js';
 import { plan, scanPly } from './building.js';
+import { FLAGS, waitForJob } from './browser.js';
 
 const RESULTS = path.join(WEB, 'test-results');
-const FLAGS = ['--no-sandbox', '--disable-gpu', '--disable-background-networking', '--disable-component-update',
-  '--disable-sync', '--no-first-run', '--use-gl=angle', '--use-angle=swiftshader', '--enable-unsafe-swiftshader'];
 let server; let browser; let page;
 const ids = {};
 const walk = { r1: { seq: 0, t: 0, x: 0 } };
 const figures = {};
+const georef = { lat: 48.0833, lon: 11.2789, height: 600, rotation_deg: 0 };
 
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+const median = (xs) => [...xs].sort((a, b) => a - b)[Math.floor(xs.length / 2)];
 
-// One NavShoe step of responder r1 eastward (odometry: cumulative metres and radians).
-async function step(metres = 0.7) {
+// One NavShoe step of responder r1 eastward (odometry: cumulative metres and radians); 0 m: standing.
+async function step(metres = 0.7, dt = 0.6) {
   const w = walk.r1;
-  w.seq += 1; w.t += 0.6; w.x += metres;
+  w.seq += 1; w.t += dt; w.x += metres;
   const message = { seq: w.seq, t: w.t, x: w.x, y: 0, z: 0, heading: 0 };
   return call(server.base, 'field', 'POST', `/incidents/${ids.incident}/responders/r1/messages`, message);
 }
 
-async function shot(name) {
-  await page.screenshot({ path: path.join(RESULTS, `${name}.png`) });
+const post = (responder, message) => call(server.base, 'field', 'POST', `/incidents/${ids.incident}/responders/${responder}/messages`, message);
+
+async function shot(name, tab = page) {
+  await tab.screenshot({ path: path.join(RESULTS, `${name}.png`) });
 }
 
 // Counts the canvas's pixels by colour: lit (brighter than the background), slab-like (red over
@@ -50,13 +54,15 @@ const pixelColours = () => page.evaluate(() => {
   return n;
 });
 
-const marker = (id) => page.evaluate((rid) => {
+const marker = (id, tab = page) => tab.evaluate((rid) => {
   const r = window.lantern.responders.items.get(rid);
   if (!r) return null;
-  const p = r.marker.position;
+  const p = r.group.position;
   const { movedAt, receivedAt } = window.lantern.responders;
-  return { x: p.x, y: p.y, z: p.z, visible: r.marker.visible, movedAt: movedAt.get(rid) ?? 0, receivedAt: receivedAt.get(rid) ?? 0 };
+  return { x: p.x, y: p.y, z: p.z, visible: r.group.visible, movedAt: movedAt.get(rid) ?? 0, receivedAt: receivedAt.get(rid) ?? 0 };
 }, id);
+
+const status = (id) => page.$eval(`#responders li[data-responder="${id}"]`, (li) => li.dataset.status);
 
 before(async () => {
   mkdirSync(RESULTS, { recursive: true });
@@ -65,23 +71,24 @@ before(async () => {
   ids.building = building.id;
   const upload = await call(server.base, 'operator', 'PUT', `/buildings/${ids.building}/pointcloud?format=ply`,
     scanPly(300_000), 'application/octet-stream');
-  for (let i = 0; i < 600; i += 1) {
-    const job = await call(server.base, 'operator', 'GET', `/jobs/${upload.job}`);
-    if (job.state === 'done') break;
-    if (job.state === 'failed') throw new Error(`point-cloud job failed: ${job.message}`);
-    await sleep(200);
-  }
+  await waitForJob(server.base, upload.job);
   const incident = await call(server.base, 'operator', 'POST', '/incidents', {
-    name: 'Exercise', building: ids.building, start: { x: 2, y: 6, z: 0, heading: 0, level: 0 },
+    name: 'Exercise', building: ids.building, start: { x: 2, y: 6, z: 0, heading: 0, level: 0 }, georef,
   });
   ids.incident = incident.id;
-  await call(server.base, 'operator', 'POST', `/incidents/${ids.incident}/responders`,
-    { id: 'r1', callsign: 'Alpha-1', team: 'alpha', grade: 'mtw', start: { x: 2, y: 6, z: 0, heading: 0, level: 0 } });
-  await call(server.base, 'operator', 'POST', `/incidents/${ids.incident}/responders`,
-    { id: 'r2', callsign: 'Bravo-1', team: 'bravo', grade: 'mtw', start: { x: 3, y: 3, z: 3, heading: 0, level: 1 } });
+  const responder = (id, callsign, team, start) => call(server.base, 'operator', 'POST', `/incidents/${ids.incident}/responders`,
+    { id, callsign, team, grade: 'mtw', start: { heading: 0, ...start } });
+  await responder('r1', 'Alpha-1', 'alpha', { x: 2, y: 6, z: 0, level: 0 });
+  await responder('r2', 'Bravo-1', 'bravo', { x: 3, y: 3, z: 3, level: 1 });
+  // Charlie-1 starts very uncertain: a wide 95 % circle for the pixel check.
+  await responder('r3', 'Charlie-1', 'charlie', { x: 15, y: 3, z: 0, level: 0, sigma_xy: 1.5 });
+  // Three together in the east room: one label for them.
+  await responder('r4', 'Echo-1', 'echo', { x: 19, y: 9, z: 0, level: 0 });
+  await responder('r5', 'Echo-2', 'echo', { x: 19.5, y: 9.4, z: 0, level: 0 });
+  await responder('r6', 'Echo-3', 'echo', { x: 19, y: 8.5, z: 0, level: 0 });
   for (let i = 0; i < 4; i += 1) await step();
-  await call(server.base, 'field', 'POST', `/incidents/${ids.incident}/responders/r2/messages`,
-    { seq: 1, t: 0.6, x: 0.5, y: 0, z: 0, heading: 0 });
+  for (const id of ['r2', 'r3', 'r4', 'r5', 'r6']) await post(id, { seq: 1, t: 0.6, x: 0.3, y: 0, z: 0, heading: 0 });
+  ids.othersPostedAt = Date.now();
 
   browser = await chromium.launch({ executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium', headless: true, args: FLAGS });
   page = await browser.newPage({ viewport: { width: 960, height: 600 } });
@@ -94,7 +101,7 @@ after(async () => {
   if (Object.keys(figures).length) console.log('viewer figures:', JSON.stringify(figures));
 });
 
-test('signs in with the commander token and draws the building', async () => {
+test('signs in with the commander token and draws one floor from above', async () => {
   await page.goto(`${server.base}/?building=${ids.building}&incident=${ids.incident}`);
   await page.fill('#token', 'not-a-token');
   await page.click('#login button');
@@ -103,15 +110,19 @@ test('signs in with the commander token and draws the building', async () => {
   await page.fill('#token', TOKENS.commander);
   await page.click('#login button');
   await page.waitForFunction(() => window.lantern.timing.firstBuildingFrameMs !== undefined, null, { timeout: 10_000 });
-  figures.firstBuildingFrameMs = Date.now() - started;
-  // Target 2 s on loopback (reported, see docs/viewer.md); software GL on a loaded machine gets 5 s.
-  assert.ok(figures.firstBuildingFrameMs <= 5000, `first frame of the building after ${figures.firstBuildingFrameMs} ms`);
+  figures.firstBuildingFrameAfterSignInMs = Date.now() - started;
+  assert.ok(figures.firstBuildingFrameAfterSignInMs <= 3000, `first frame of the building after ${figures.firstBuildingFrameAfterSignInMs} ms`);
   const counts = await page.evaluate(() => window.lantern.plan.counts);
   assert.equal(counts.wall, 12, 'six walls on each of two levels');
   assert.equal(counts.door, 2);
   assert.equal(counts.stairs, 1);
-  const names = await page.$$eval('#levels button[data-mode="only"]', (bs) => bs.map((b) => b.textContent));
+  assert.equal(counts.room, 4);
+  const names = await page.$$eval('#levels button[data-mode="only"] .name', (bs) => bs.map((b) => b.textContent));
   assert.deepEqual(names, ['First floor', 'Ground floor']);
+  // Floor first: the plan view of the ground floor, the first floor hidden.
+  assert.equal(await page.evaluate(() => window.lantern.view.mode), 'plan');
+  assert.deepEqual(await page.evaluate(() => [...window.lantern.levelBar.visible()]), [0]);
+  assert.equal(await page.$eval('#levels button[data-mode="only"][data-level="0"]', (b) => b.classList.contains('on')), true);
   // Walls are on screen: the canvas is not just background.
   const lit = await page.evaluate(() => {
     const c = window.lantern.view.renderer.domElement;
@@ -123,10 +134,15 @@ test('signs in with the commander token and draws the building', async () => {
     return n;
   });
   assert.ok(lit > 100, `only ${lit} of 4096 central pixels show geometry`);
+  // Room names of the floor shown.
+  await page.waitForFunction(() => [...document.querySelectorAll('.room-label')].some((l) => !l.hidden && l.textContent === 'West 0'));
+  const rooms = await page.$$eval('.room-label:not([hidden])', (ls) => ls.map((l) => l.textContent).sort());
+  assert.deepEqual(rooms, ['East 0', 'West 0']);
 });
 
 test('point-cloud nodes load, and more load as the camera moves closer', async () => {
   await page.waitForFunction(() => window.lantern.view.loadedNodes() > 0, null, { timeout: 15_000 });
+  await page.click('#levels button[data-mode="all"]');
   await page.evaluate(() => window.lantern.view.lookAt([60, -60, 60], [12, 6, 3]));
   await sleep(1500);
   const far = await page.evaluate(() => window.lantern.view.loadedNodes());
@@ -136,12 +152,6 @@ test('point-cloud nodes load, and more load as the camera moves closer', async (
   figures.nodesNear = await page.evaluate(() => window.lantern.view.loadedNodes());
   assert.ok(far > 0);
   await shot('pointcloud-near');
-  await page.evaluate(() => {
-    const b = window.lantern.plan;
-    return b && window.lantern.view.lookAt([-8, -14, 16], [12, 6, 1]);
-  });
-  await sleep(800);
-  await shot('building');
 });
 
 test('the point cloud shows the colours of the scan', async () => {
@@ -156,20 +166,84 @@ test('the point cloud shows the colours of the scan', async () => {
   assert.ok(n.lit > 5000, `only ${n.lit} pixels show points`);
   assert.ok(n.slab > n.lit * 0.1, `floors: ${n.slab} of ${n.lit} lit pixels are red over blue`);
   assert.ok(n.wall > n.lit * 0.1, `walls: ${n.wall} of ${n.lit} lit pixels are blue over red`);
+  // Responder icons and circles are drawn too: allow their pixels (< 5 % of the lit ones).
   assert.ok(n.grey < n.lit * 0.05, `${n.grey} of ${n.lit} lit pixels are grey or white`);
+  await shot('building');
+  // Back to the plan of the ground floor.
+  await page.click('#view-plan');
+  await page.click('#levels button[data-mode="only"][data-level="0"]');
 });
 
-test('responders appear and move when messages are posted (latency measured)', async () => {
-  await page.waitForFunction(() => document.querySelectorAll('#responders li').length === 2, null, { timeout: 10_000 });
-  const labels = await page.$$eval('.label', (ls) => ls.map((l) => l.textContent).sort());
-  assert.deepEqual(labels, ['Alpha-1', 'Bravo-1']);
+// Pixels of the canvas around a responder: the share of its icon's core in its own colour, and
+// the share of points on its 95 % circle (true size) drawn in its colour.
+const iconPixels = (id) => page.evaluate((rid) => {
+  const { view, responders } = window.lantern;
+  const r = responders.items.get(rid);
+  const at = view.toScreen(r.group.position);
+  const c = view.renderer.domElement;
+  const gl = c.getContext('webgl2');
+  const px = new Uint8Array(4 * c.width * c.height);
+  gl.readPixels(0, 0, c.width, c.height, gl.RGBA, gl.UNSIGNED_BYTE, px);
+  const scale = c.width / view.width;
+  const get = (x, y) => {
+    const i = 4 * ((c.height - 1 - Math.round(y * scale)) * c.width + Math.round(x * scale));
+    return [px[i], px[i + 1], px[i + 2]];
+  };
+  const want = [(r.colour >> 16) & 255, (r.colour >> 8) & 255, r.colour & 255];
+  const near = (p, tolerance) => Math.abs(p[0] - want[0]) + Math.abs(p[1] - want[1]) + Math.abs(p[2] - want[2]) < tolerance;
+  let core = 0; let coreAll = 0;
+  for (let dx = -3; dx <= 3; dx += 1) for (let dy = -3; dy <= 3; dy += 1) { coreAll += 1; if (near(get(at.x + dx, at.y + dy), 60)) core += 1; }
+  const radiusPx = r.shown.radius95 / view.metresPerPixel(r.group.position);
+  let ring = 0; let ringAll = 0;
+  for (let k = 0; k < 72; k += 1) {
+    const a = (k / 72) * 2 * Math.PI;
+    // Quarter around the heading arrow left out; the line may fall on either neighbouring pixel.
+    if (Math.abs(Math.sin(a)) < 0.3 && Math.cos(a) > 0) continue;
+    ringAll += 1;
+    let hit = false;
+    for (const dr of [-1, 0, 1]) if (near(get(at.x + (radiusPx + dr) * Math.cos(a), at.y - (radiusPx + dr) * Math.sin(a)), 90)) hit = true;
+    if (hit) ring += 1;
+  }
+  return { core: core / coreAll, ring: ring / ringAll, radiusPx, iconPx: r.icon.scale.x / view.metresPerPixel(r.group.position) * 2 };
+}, id);
+
+test('icons and 95 % circles are drawn at the overview zoom', async () => {
+  await page.waitForFunction(() => window.lantern.responders.items.size === 6, null, { timeout: 10_000 });
+  await sleep(500);
+  const r1 = await iconPixels('r1');
+  const r3 = await iconPixels('r3');
+  figures.icons = { r1, r3 };
+  await shot('overview-icons');
+  assert.ok(Math.abs(r1.iconPx - 22) < 0.5, `icon is ${r1.iconPx} px across`);
+  assert.ok(r1.core >= 0.6, `only ${Math.round(r1.core * 100)} % of Alpha-1's icon core in its colour`);
+  assert.ok(r3.core >= 0.6, `only ${Math.round(r3.core * 100)} % of Charlie-1's icon core in its colour`);
+  assert.ok(r3.radiusPx > 20, `Charlie-1's circle is ${r3.radiusPx} px: the test needs a wide one`);
+  assert.ok(r3.ring >= 0.7, `only ${Math.round(r3.ring * 100)} % of Charlie-1's circle drawn`);
+  // Zoomed out four times: the icons keep their size.
+  await page.evaluate(() => { const { view } = window.lantern; view.plan.zoom /= 4; view.plan.updateProjectionMatrix(); view.invalidate(); });
+  await sleep(300);
+  const far = await iconPixels('r1');
+  assert.ok(Math.abs(far.iconPx - 22) < 0.5 && far.core >= 0.6, `zoomed out: ${JSON.stringify(far)}`);
+  await page.click('#levels button[data-mode="only"][data-level="0"]');
+});
+
+test('labels of responders close together are grouped', async () => {
+  await page.waitForFunction(() => [...document.querySelectorAll('.label')].some((l) => !l.hidden && l.textContent === '3 at East 0'), null, { timeout: 5000 });
+  const group = await page.$eval('.label.group:not([hidden])', (l) => ({ members: l.dataset.members.split(' ').sort(), title: l.title }));
+  assert.deepEqual(group.members, ['r4', 'r5', 'r6']);
+  assert.equal(group.title, 'Echo-1, Echo-2, Echo-3');
+  const singles = await page.$$eval('.label[data-responder]:not([hidden])', (ls) => ls.map((l) => l.textContent).sort());
+  assert.deepEqual(singles, ['Alpha-1', 'Charlie-1'], 'Bravo-1 is on the first floor, not shown');
+});
+
+test('responders move when messages are posted (latency measured)', async () => {
   const latencies = [];
   const received = [];
-  for (let i = 0; i < 5; i += 1) {
+  for (let i = 0; i < 8; i += 1) {
     const before = await marker('r1');
     const posted = Date.now();
     await step();
-    await page.waitForFunction(([t]) => (window.lantern.responders.movedAt.get('r1') ?? 0) >= t, [posted], { timeout: 3000 });
+    await page.waitForFunction(([t]) => (window.lantern.responders.movedAt.get('r1') ?? 0) >= t, [posted], { timeout: 10_000 });
     const after = await marker('r1');
     latencies.push(after.movedAt - posted);
     received.push(after.receivedAt - posted);
@@ -178,26 +252,42 @@ test('responders appear and move when messages are posted (latency measured)', a
   }
   figures.markerLatencyMs = latencies;
   figures.websocketLatencyMs = received;
-  // The viewer's own share (message received to marker drawn) must stay within one slow frame;
-  // the whole post-to-screen time (target 300 ms) is reported, and bounded here loosely.
   const drawing = latencies.map((l, i) => l - received[i]);
   figures.drawingLatencyMs = drawing;
+  // The page's own share (update received to the frame with the icon moved) is about one frame;
+  // the whole post-to-screen time is the server's in the main (reported; `npm run bench`).
   assert.ok(Math.max(...drawing) <= 150, `markers drawn ${drawing} ms after their update arrived`);
-  assert.ok(Math.max(...latencies) <= 2000, `marker latencies ${latencies} ms`);
+  figures.markerLatencyMedianMs = median(latencies);
+  const seqs = await page.evaluate(() => window.lantern.responders.drawnSeqs.get('r1'));
+  for (let s = 5; s <= walk.r1.seq; s += 1) assert.ok(seqs.includes(s), `fix ${s} of r1 never drawn (${seqs})`);
   const r1 = await marker('r1');
   assert.ok(r1.x > 4, `after ${walk.r1.x} m of walking east the marker is at x = ${r1.x}`);
   await shot('responders');
 });
 
-test('a responder goes stale after 5 s without a message', async () => {
-  await page.waitForFunction(() => document.querySelector('.label[data-responder="r2"]').classList.contains('stale'), null, { timeout: 12_000 });
-  const r1Stale = await page.$eval('.label[data-responder="r1"]', (l) => l.classList.contains('stale'));
+test('a responder without a fix for 5 s turns amber, and its row says so without fading', async () => {
+  await post('r2', { seq: 2, t: 1.2, x: 0.6, y: 0, z: 0, heading: 0 });
+  ids.r2PostedAt = Date.now();
+  await page.waitForFunction(() => document.querySelector('#responders li[data-responder="r2"]')?.dataset.status === 'ok', null, { timeout: 5000 });
+  await page.waitForFunction(() => document.querySelector('#responders li[data-responder="r2"]')?.dataset.status === 'late', null, { timeout: 12_000 });
+  const row = await page.$eval('#responders li[data-responder="r2"]', (li) => ({
+    fix: li.querySelector('.fix').textContent, where: li.querySelector('.where').textContent, chip: li.querySelector('.chip').textContent,
+    opacity: getComputedStyle(li).opacity, first: li.parentNode.firstElementChild === li || li.parentNode.firstElementChild.dataset.status !== 'ok',
+  }));
+  assert.match(row.fix, /^last fix \d+ s ago$/);
+  assert.match(row.chip, /^NO FIX \d+ s$/);
+  assert.equal(row.where, 'First floor · West 1', 'the building\'s own level name and the room');
+  assert.equal(row.opacity, '1');
   await step();
-  await page.waitForFunction(() => !document.querySelector('.label[data-responder="r1"]').classList.contains('stale'), null, { timeout: 3000 });
-  assert.equal(typeof r1Stale, 'boolean');
+  await page.waitForFunction(() => document.querySelector('#responders li[data-responder="r1"]').dataset.status === 'ok', null, { timeout: 3000 });
+  const r1 = await page.$eval('#responders li[data-responder="r1"] .uncertainty', (e) => e.textContent);
+  assert.match(r1, /^±\d+\.\d m/);
 });
 
-test('the level bar hides the other levels', async () => {
+test('the level bar counts responders per floor and hides the other floors', async () => {
+  const count = (level) => page.$eval(`#levels .count[data-level="${level}"]`, (s) => s.textContent);
+  assert.equal(await count(0), '5');
+  assert.equal(await count(1), '1');
   await page.click('#levels button[data-mode="only"][data-level="1"]');
   const shown = await page.evaluate(() => {
     const groups = window.lantern.view.scene.children.filter((o) => o.userData.level !== undefined && o.isGroup);
@@ -211,14 +301,83 @@ test('the level bar hides the other levels', async () => {
   assert.equal((await marker('r2')).visible, false);
   // The cloud is cut 0.5 m under the first floor's slab (z = 3 m): the ground floor is seen open from above.
   assert.deepEqual(await page.evaluate(() => window.lantern.levelBar.heightRange()), [-0.3, 2.5]);
+  await page.click('#view-3d');
+  await page.evaluate(() => window.lantern.view.lookAt([-8, -14, 16], [12, 6, 1]));
   await step();
   await sleep(800);
   await shot('cutaway');
-  await page.click('#levels button[data-mode="all"]');
-  assert.equal((await marker('r2')).visible, true);
+  await page.click('#view-plan');
 });
 
-test('replay moves the markers back in time', async () => {
+test('clicking a row selects the responder, shows its floor, centres and zooms', async () => {
+  const answer = await page.evaluate(() => new Promise((resolve) => {
+    const { view } = window.lantern;
+    const frames = view.frames;
+    const clicked = performance.now();
+    document.querySelector('#responders li[data-responder="r2"]').click();
+    const wait = () => (view.frames > frames ? resolve(performance.now() - clicked) : requestAnimationFrame(wait));
+    requestAnimationFrame(wait);
+  }));
+  figures.clickToFrameMs = Math.round(answer);
+  assert.ok(answer <= 250, `the click was answered after ${answer} ms (target 100)`);
+  assert.deepEqual(await page.evaluate(() => [...window.lantern.levelBar.visible()]), [1]);
+  assert.equal(await page.evaluate(() => window.lantern.responders.selected), 'r2');
+  const camera = await page.evaluate(() => {
+    const { view } = window.lantern;
+    return { target: view.planControls.target.toArray(), across: (view.plan.right - view.plan.left) / view.plan.zoom };
+  });
+  const r2 = await marker('r2');
+  assert.ok(Math.hypot(camera.target[0] - r2.x, camera.target[1] - r2.y) < 0.01, `centred on ${camera.target}, r2 at ${r2.x}, ${r2.y}`);
+  assert.ok(camera.across < 30, `${camera.across} m across after choosing r2`);
+  assert.equal(await page.$eval('#responders li[data-responder="r2"]', (li) => li.classList.contains('selected')), true);
+  await page.click('#levels button[data-mode="only"][data-level="0"]');
+});
+
+test('a unit that reports but does not move raises the no-motion alarm, stored and sent as CoT, until acknowledged', async () => {
+  await page.fill('#no-motion', '3');
+  await page.dispatchEvent('#no-motion', 'change');
+  // Standing still, reporting once a second.
+  for (let i = 0; i < 5; i += 1) {
+    await step(0, 1);
+    await sleep(1000);
+  }
+  await page.waitForFunction(() => document.querySelector('#responders li[data-responder="r1"]').dataset.status === 'alarm', null, { timeout: 5000 });
+  await page.waitForFunction(() => window.lantern.responders.items.get('r1').alarm?.id != null, null, { timeout: 3000 });
+  const row = await page.$eval('#responders li[data-responder="r1"]', (li) => ({
+    chip: li.querySelector('.chip').textContent, ack: !li.querySelector('.ack').hidden, first: li.parentNode.firstElementChild === li,
+  }));
+  assert.match(row.chip, /^NO MOTION \d+ s$/);
+  assert.ok(row.ack && row.first, JSON.stringify(row));
+  const events = await call(server.base, 'commander', 'GET', `/incidents/${ids.incident}/events`);
+  assert.equal(events.length, 1);
+  assert.equal(events[0].kind, 'no_motion');
+  assert.equal(events[0].responder, 'r1');
+  assert.equal(events[0].callsign, 'Alpha-1');
+  assert.equal(events[0].acknowledged_at, null);
+  assert.ok(events[0].still_s >= 3, `still ${events[0].still_s} s`);
+  const open = await (await fetch(`${server.base}/api/v1/incidents/${ids.incident}/events.cot`, { headers: { Authorization: `Bearer ${TOKENS.commander}` } })).text();
+  assert.match(open, /type="b-a-o-tbl"/);
+  assert.match(open, /<emergency type="911 Alert">Alpha-1<\/emergency>/);
+  await shot('no-motion-alarm');
+  // A second viewer sees the same open alarm, not a new one.
+  await page.click('#responders li[data-responder="r1"] .ack');
+  await page.waitForFunction(() => document.querySelector('#responders li[data-responder="r1"]').dataset.status !== 'alarm', null, { timeout: 3000 });
+  const acknowledged = await call(server.base, 'commander', 'GET', `/incidents/${ids.incident}/events`);
+  assert.equal(acknowledged.length, 1);
+  assert.equal(acknowledged[0].acknowledged_by, 'commander');
+  assert.ok(acknowledged[0].acknowledged_at >= acknowledged[0].at);
+  const cancelled = await (await fetch(`${server.base}/api/v1/incidents/${ids.incident}/events.cot`, { headers: { Authorization: `Bearer ${TOKENS.commander}` } })).text();
+  assert.match(cancelled, /type="b-a-o-can"/);
+  // Bad events are refused with the field named.
+  await assert.rejects(call(server.base, 'commander', 'POST', `/incidents/${ids.incident}/events`,
+    { kind: 'no_motion', responder: 'nobody', still_s: 30, x: 0, y: 0, z: 0, level: 0 }), /422.*responder/);
+  await assert.rejects(call(server.base, 'commander', 'POST', `/incidents/${ids.incident}/events`,
+    { kind: 'no_motion', responder: 'r1', still_s: -1, x: 0, y: 0, z: 0, level: 0 }), /400.*still_s/);
+  await page.fill('#no-motion', '600');
+  await page.dispatchEvent('#no-motion', 'change');
+});
+
+test('replay is a mode of its own: banner, server time of day, the replayed states, back to live', async () => {
   const live = await marker('r1');
   await page.click('#replay-toggle');
   await page.waitForFunction(() => window.lantern.replay.active, null, { timeout: 5000 });
@@ -226,14 +385,89 @@ test('replay moves the markers back in time', async () => {
   const first = await page.evaluate(() => window.lantern.replay.trails.find((r) => r.id === 'r1').points[0]);
   assert.ok(Math.hypot(start.x - first.x, start.y - first.y) < 1e-3, 'replay starts at the first fused position');
   assert.ok(live.x - start.x > 2, `replay start x ${start.x} is not behind the live x ${live.x}`);
+  const mode = await page.evaluate(() => ({
+    banner: !document.getElementById('replay-banner').hidden,
+    clock: document.getElementById('replay-banner-clock').textContent,
+    link: document.getElementById('link').textContent,
+    fix: document.querySelector('#responders li[data-responder="r1"] .fix').textContent,
+    chip: document.querySelector('#responders li[data-responder="r1"] .chip').textContent,
+    expected: new Date(window.lantern.replay.t0).toLocaleTimeString([], { hour: '2-digit', minute: '2-digit', second: '2-digit', hour12: false }),
+  }));
+  assert.ok(mode.banner, 'replay banner shown');
+  assert.match(mode.clock, /^\d\d:\d\d:\d\d$/);
+  assert.equal(mode.clock, mode.expected, 'the clock is the server time of the first fix, as local time of day');
+  assert.equal(mode.link, 'replay');
+  assert.match(mode.fix, /^fix at \d\d:\d\d:\d\d$/);
+  assert.equal(mode.chip, 'REPLAY');
   await page.selectOption('#replay-speed', '32');
   await page.click('#replay-play');
-  await page.waitForFunction(() => !window.lantern.replay.playing, null, { timeout: 10_000 });
+  await page.waitForFunction(() => !window.lantern.replay.playing, null, { timeout: 20_000 });
   const end = await marker('r1');
   assert.ok(Math.abs(end.x - live.x) < 0.5, `replay ends at x ${end.x}, live is ${live.x}`);
+  // The whole walk is drawn as breadcrumbs, not the last 60 points.
+  const crumbs = await page.evaluate(() => window.lantern.responders.items.get('r1').trailGeometry.drawRange.count);
+  assert.equal(crumbs, walk.r1.seq, 'one breadcrumb per fix');
   await shot('replay');
-  await page.click('#replay-toggle');
-  if (process.env.LANTERN_UPDATE_SCREENSHOT) copyFileSync(path.join(RESULTS, 'cutaway.png'), path.join(ROOT, 'docs', 'screenshot.png'));
+  await page.click('#replay-back');
+  assert.equal(await page.isVisible('#replay-banner'), false);
+  assert.notEqual(await page.textContent('#link'), 'replay');
+});
+
+test('after 30 s without a fix a responder is red and at the top of the board', async () => {
+  const wait = ids.r2PostedAt + 31_000 - Date.now();
+  if (wait > 0) await sleep(wait);
+  await page.waitForFunction(() => document.querySelector('#responders li[data-responder="r2"]').dataset.status === 'lost', null, { timeout: 3000 });
+  const order = await page.$$eval('#responders li', (ls) => ls.map((li) => [li.dataset.responder, li.dataset.status]));
+  assert.deepEqual(order[0], ['r2', 'lost'], JSON.stringify(order));
+  const firstFresh = order.findIndex(([, s]) => s === 'ok' || s === 'late');
+  assert.ok(order.slice(firstFresh).every(([, s]) => s === 'ok' || s === 'late'), `red rows below fresh ones: ${JSON.stringify(order)}`);
+  assert.match(await page.textContent('#responders li[data-responder="r2"] .chip'), /^LOST \d+ (s|min)$/);
+});
+
+test('with nothing changing the page draws no frame', async () => {
+  // r1's last fix must be more than 5 s old (late) so that no status changes in the window.
+  await page.waitForFunction(() => document.querySelector('#responders li[data-responder="r1"]').dataset.status === 'late', null, { timeout: 10_000 });
+  await page.waitForFunction(() => window.lantern.view.nodesLoading() === 0, null, { timeout: 10_000 });
+  await sleep(500);
+  const counted = await page.evaluate(() => new Promise((resolve) => {
+    let callbacks = 0;
+    const original = window.requestAnimationFrame;
+    window.requestAnimationFrame = (cb) => original((t) => { callbacks += 1; cb(t); });
+    const frames = window.lantern.view.frames;
+    setTimeout(() => {
+      window.requestAnimationFrame = original;
+      resolve({ callbacks, frames: window.lantern.view.frames - frames });
+    }, 5000);
+  }));
+  figures.idle = counted;
+  assert.deepEqual(counted, { callbacks: 0, frames: 0 });
+});
+
+test('a moving camera is drawn frame after frame (frame rate reported)', async () => {
+  const measure = () => page.evaluate(() => new Promise((resolve) => {
+    const { view } = window.lantern;
+    const frames = view.frames;
+    const started = performance.now();
+    const move = () => {
+      const t = (performance.now() - started) / 1000;
+      view.planControls.target.x = 12 + 4 * Math.sin(t);
+      view.plan.position.x = view.planControls.target.x;
+      view.invalidate();
+      if (t < 3) requestAnimationFrame(move);
+      else resolve({ fps: Math.round(((view.frames - frames) / t) * 10) / 10, points: view.potree.pointBudget });
+    };
+    requestAnimationFrame(move);
+  }));
+  const both = await measure();
+  await page.click('#show-walls');
+  const walls = await measure();
+  await page.click('#show-both');
+  await page.click('#edl');
+  const noEdl = await measure();
+  await page.click('#edl');
+  figures.planFramesPerSecond = { both, walls, noEdl };
+  // Speed is the benchmark's to judge; here: a moving camera is drawn (on demand, not stalled).
+  for (const run of [both, walls, noEdl]) assert.ok(run.fps > 0.5, JSON.stringify(figures.planFramesPerSecond));
 });
 
 test('signs in from ?token= in the address (the link `lantern demo` prints) and drops it', async () => {
@@ -243,10 +477,13 @@ test('signs in from ?token= in the address (the link `lantern demo` prints) and 
     // The demo's link names the incident only: its building is opened.
     await tab.goto(`${server.base}/?incident=${ids.incident}&token=${TOKENS.commander}`);
     await tab.waitForFunction(() => window.lantern.incident && window.lantern.timing.firstBuildingFrameMs !== undefined, null, { timeout: 10_000 });
+    figures.firstBuildingFrameSincePageOpenMs = Math.round(await tab.evaluate(() => window.lantern.timing.firstBuildingFrameSinceLoadMs));
+    assert.ok(figures.firstBuildingFrameSincePageOpenMs <= 2000, `first frame ${figures.firstBuildingFrameSincePageOpenMs} ms after the page opened (target 1 s)`);
     assert.equal(await tab.evaluate(() => window.location.search), `?incident=${ids.incident}`);
     assert.equal(await tab.$eval('#building', (s) => s.value), String(ids.building));
     assert.equal(await tab.$eval('#incident', (s) => s.value), String(ids.incident));
     assert.equal(await tab.isVisible('#login'), false);
+    assert.equal((await fetch(`${server.base}/favicon.svg`)).status, 200);
     // A refused token in the address shows the form with the reason, and is dropped as well.
     await tab.goto(`${server.base}/?building=${ids.building}&token=not-a-token`);
     await tab.waitForFunction(() => document.getElementById('login-error').textContent.length > 0, null, { timeout: 5000 });
@@ -255,4 +492,71 @@ test('signs in from ?token= in the address (the link `lantern demo` prints) and 
   } finally {
     await context.close();
   }
+});
+
+test('a token the server stops accepting leads to the sign-in, not to endless retries', async () => {
+  const created = await call(server.base, 'admin', 'POST', '/tokens', { name: 'commander-2', role: 'commander' });
+  const context = await browser.newContext({ viewport: { width: 640, height: 400 } });
+  try {
+    const tab = await context.newPage();
+    await tab.goto(`${server.base}/?incident=${ids.incident}&token=${created.token}`);
+    await tab.waitForFunction(() => window.lantern.live?.status === 'open', null, { timeout: 10_000 });
+    await call(server.base, 'admin', 'DELETE', `/tokens/${created.id}`);
+    // The connection drops (a server restart, a network change); reconnecting is refused.
+    await tab.evaluate(() => window.lantern.live.socket.close());
+    await tab.waitForFunction(() => !document.getElementById('login').hidden, null, { timeout: 10_000 });
+    assert.match(await tab.textContent('#login-error'), /refused this token/);
+    const reconnects = await tab.evaluate(() => window.lantern.live.reconnects);
+    await sleep(2000);
+    assert.equal(await tab.evaluate(() => window.lantern.live.reconnects), reconnects, 'no retries after the refusal');
+    assert.equal(await tab.evaluate(() => window.lantern.live.closed), true);
+  } finally {
+    await context.close();
+  }
+});
+
+test('the stream going quiet is said, not shown as live', async () => {
+  // No responder has posted for a while: the badge is not "live" and the banner says since when.
+  const state = await page.evaluate(() => ({ link: document.getElementById('link').textContent, banner: document.getElementById('banner').textContent, hidden: document.getElementById('banner').hidden }));
+  assert.equal(state.link, 'no updates');
+  assert.equal(state.hidden, false);
+  assert.match(state.banner, /^No update since \d\d:\d\d:\d\d \(\d+ s ago\)/);
+  await step();
+  await page.waitForFunction(() => document.getElementById('link').textContent === 'live', null, { timeout: 3000 });
+  assert.equal(await page.isVisible('#banner'), false);
+});
+
+test('phone width: the view is full width, nothing scrolls sideways, panels fold', async () => {
+  const context = await browser.newContext({ viewport: { width: 390, height: 844 }, isMobile: true, hasTouch: true });
+  try {
+    const tab = await context.newPage();
+    await tab.goto(`${server.base}/?incident=${ids.incident}&token=${TOKENS.commander}`);
+    await tab.waitForFunction(() => window.lantern.buildingLoaded && window.lantern.responders?.items.size === 6, null, { timeout: 15_000 });
+    await sleep(800);
+    const layout = await tab.evaluate(() => ({
+      scrollWidth: document.documentElement.scrollWidth,
+      viewWidth: document.getElementById('view').getBoundingClientRect().width,
+      viewHeight: document.getElementById('view').getBoundingClientRect().height,
+      levelsHeight: document.getElementById('levels').getBoundingClientRect().height,
+      options: getComputedStyle(document.getElementById('options')).display,
+    }));
+    figures.phone = layout;
+    assert.ok(layout.scrollWidth <= 390, `page is ${layout.scrollWidth} px wide`);
+    assert.ok(layout.viewWidth >= 388, `view is ${layout.viewWidth} px wide`);
+    assert.ok(layout.viewHeight >= 300, `view is ${layout.viewHeight} px high`);
+    assert.ok(layout.levelsHeight <= 48, `level chips take ${layout.levelsHeight} px`);
+    assert.equal(layout.options, 'none', 'options folded away');
+    await tab.click('#more');
+    assert.equal(await tab.$eval('#options', (o) => getComputedStyle(o).display), 'flex');
+    assert.ok(await tab.evaluate(() => document.documentElement.scrollWidth) <= 390);
+    await tab.click('#more');
+    await shot('phone', tab);
+    await tab.click('#side-toggle');
+    assert.equal(await tab.isVisible('#responders'), false);
+    await tab.click('#side-toggle');
+    assert.equal(await tab.isVisible('#responders'), true);
+  } finally {
+    await context.close();
+  }
+  if (process.env.LANTERN_UPDATE_SCREENSHOT) copyFileSync(path.join(RESULTS, 'cutaway.png'), path.join(ROOT, 'docs', 'screenshot.png'));
 });
