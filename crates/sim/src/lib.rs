@@ -3,6 +3,8 @@
 //!
 //! Layout:
 //! - `building`: the synthetic six-level office (a `floorplan::FloorPlan`);
+//! - `generate`: a seeded parametric building generator (shapes, floor heights, halls, atria,
+//!   open-plan floors, three kinds of stairs) with its walking graph and walks;
 //! - `route`: waypoint routing through a plan's corridors, doors, rooms and stairs;
 //! - `walks`: the paper's short and long walks as 10 Hz true poses and GTP visits;
 //! - `sensor`: NavShoe output models (`mtw`, `mti600`) giving once-per-second drifting messages;
@@ -17,6 +19,7 @@ pub mod building;
 pub mod drift;
 pub mod evaluate;
 pub mod files;
+pub mod generate;
 pub mod render;
 pub mod route;
 pub mod scan;

@@ -37,6 +37,10 @@ pub enum Leg {
         secs: f64,
         gtp: Option<String>,
     },
+    /// Turning on the spot by this angle (counter-clockwise positive), radians.
+    Turn {
+        radians: f64,
+    },
 }
 
 /// Errors in routing: the plan lacks a feature the walk needs.

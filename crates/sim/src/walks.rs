@@ -74,6 +74,10 @@ pub struct TrueWalk {
     pub samples: Vec<TruePose>,
     pub gtp_visits: Vec<GtpVisit>,
     pub start: StartPose,
+    /// Floor elevations of the building's levels (the height update holds z on a floor); empty
+    /// for walks made without a plan.
+    #[serde(default)]
+    pub floors: Vec<f64>,
 }
 
 impl TrueWalk {
@@ -122,12 +126,13 @@ pub fn short_walk(plan: &FloorPlan) -> Result<TrueWalk, RouteError> {
     for name in &SHORT[1..] {
         route.visit(name)?;
     }
-    Ok(sample("short", plan, &route, 11))
+    Ok(sample("short", plan, route.start, &route.legs, 11))
 }
 
 /// The long walk through the office building, scanning seven rooms on levels 1 and 2.
 pub fn long_walk(plan: &FloorPlan) -> Result<TrueWalk, RouteError> {
-    Ok(sample("long", plan, &long_route(plan)?, 12))
+    let route = long_route(plan)?;
+    Ok(sample("long", plan, route.start, &route.legs, 12))
 }
 
 /// More than an hour in the building (about 80 min): the long walk, then from S1 the short walk's
@@ -138,7 +143,7 @@ pub fn hour_walk(plan: &FloorPlan) -> Result<TrueWalk, RouteError> {
     for name in &SHORT[1..] {
         route.visit(name)?;
     }
-    Ok(sample("hour", plan, &route, 13))
+    Ok(sample("hour", plan, route.start, &route.legs, 13))
 }
 
 /// The route of [`long_walk`].
@@ -212,9 +217,9 @@ fn wrap(a: f64) -> f64 {
 }
 
 /// Lay the legs out in time (inserting turns), then sample the poses at `RATE_HZ`.
-fn sample(name: &str, plan: &FloorPlan, route: &Route, seed: u64) -> TrueWalk {
+pub(crate) fn sample(name: &str, plan: &FloorPlan, start: P3, legs: &[Leg], seed: u64) -> TrueWalk {
     let mut rng = StdRng::seed_from_u64(seed);
-    let pieces = timeline(route, &mut rng);
+    let pieces = timeline(start, legs, &mut rng);
     let level_of = |z: f64| plan.level_at_z(z).unwrap_or(0);
     let mut samples = Vec::new();
     let mut gtp_visits = Vec::new();
@@ -252,7 +257,7 @@ fn sample(name: &str, plan: &FloorPlan, route: &Route, seed: u64) -> TrueWalk {
     }
     let (p, h) = pieces
         .last()
-        .map_or((route.start, 0.0), |piece| pose_in(piece, f64::INFINITY));
+        .map_or((start, 0.0), |piece| pose_in(piece, f64::INFINITY));
     samples.push(TruePose {
         t: k as f64 * dt,
         x: p[0],
@@ -274,6 +279,7 @@ fn sample(name: &str, plan: &FloorPlan, route: &Route, seed: u64) -> TrueWalk {
         samples,
         gtp_visits,
         start,
+        floors: plan.levels.iter().map(|l| l.elevation).collect(),
     }
 }
 
@@ -304,16 +310,27 @@ fn pose_in(piece: &Piece, tau: f64) -> (P3, f64) {
 }
 
 /// Durations for the legs, with turns on the spot between moves whose directions differ.
-fn timeline(route: &Route, rng: &mut StdRng) -> Vec<Piece> {
+fn timeline(start: P3, legs: &[Leg], rng: &mut StdRng) -> Vec<Piece> {
     let mut out = Vec::new();
-    let mut pos = route.start;
+    let mut pos = start;
     // The walker starts facing the way of the first move.
-    let mut heading: Option<f64> = route.legs.iter().find_map(|leg| match leg {
+    let mut heading: Option<f64> = legs.iter().find_map(|leg| match leg {
         Leg::Move { to, .. } => Some((to[1] - pos[1]).atan2(to[0] - pos[0])),
-        Leg::Stop { .. } => None,
+        Leg::Stop { .. } | Leg::Turn { .. } => None,
     });
-    for leg in &route.legs {
+    for leg in legs {
         match leg {
+            Leg::Turn { radians } => {
+                let h = heading.unwrap_or(0.0);
+                out.push(Piece::Stand {
+                    at: pos,
+                    h0: h,
+                    h1: h + radians,
+                    dur: radians.abs() / TURN_RATE,
+                    gtp: None,
+                });
+                heading = Some(h + radians);
+            }
             Leg::Stop { secs, gtp } => {
                 let h = heading.unwrap_or(0.0);
                 out.push(Piece::Stand {

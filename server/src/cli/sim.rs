@@ -12,10 +12,19 @@ use std::path::{Path, PathBuf};
 
 #[derive(clap::Subcommand)]
 pub enum Command {
-    /// Write the simulated office building's floor plan (Lantern GeoJSON).
+    /// Write the simulated office building's floor plan (Lantern GeoJSON), or a generated one.
     Building {
         #[arg(long)]
         out: PathBuf,
+        /// Generate a building from this seed instead of the office (docs/simulator.md, "Generated buildings").
+        #[arg(long, value_name = "SEED")]
+        generate: Option<u64>,
+        /// The generator's settings family: tuning or test.
+        #[arg(long, value_enum, default_value = "tuning")]
+        family: Family,
+        /// A fixed footprint instead of a drawn one.
+        #[arg(long, value_enum)]
+        shape: Option<ShapeArg>,
     },
     /// One sensor on one of the paper's walks: a walk file (NavShoe messages) and its ground truth.
     Walk {
@@ -58,6 +67,35 @@ pub enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+pub enum Family {
+    Tuning,
+    Test,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+pub enum ShapeArg {
+    Bar,
+    L,
+    U,
+    Courtyard,
+}
+
+/// The generator settings of a family, seed and optional fixed shape.
+pub fn generator_settings(family: Family, seed: u64, shape: Option<ShapeArg>) -> sim::generate::Settings {
+    let mut s = match family {
+        Family::Tuning => sim::generate::Settings::tuning(seed),
+        Family::Test => sim::generate::Settings::test(seed),
+    };
+    s.shape = shape.map(|s| match s {
+        ShapeArg::Bar => sim::generate::Shape::Bar,
+        ShapeArg::L => sim::generate::Shape::L,
+        ShapeArg::U => sim::generate::Shape::U,
+        ShapeArg::Courtyard => sim::generate::Shape::Courtyard,
+    });
+    s
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -105,8 +143,20 @@ fn write(path: &Path, bytes: impl AsRef<[u8]>) -> anyhow::Result<()> {
 
 pub fn run(cmd: Command) -> anyhow::Result<()> {
     match cmd {
-        Command::Building { out } => {
-            let plan = office();
+        Command::Building {
+            out,
+            generate,
+            family,
+            shape,
+        } => {
+            let plan = match generate {
+                Some(seed) => {
+                    let b = sim::generate::generate(&generator_settings(family, seed, shape));
+                    println!("{}", b.summary());
+                    b.plan
+                }
+                None => office(),
+            };
             write(&out, plan.to_geojson_string())?;
             println!(
                 "wrote {} ({} levels, {} features)",

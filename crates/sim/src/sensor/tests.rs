@@ -98,6 +98,7 @@ fn turning(turns: u32) -> TrueWalk {
         samples,
         gtp_visits: vec![],
         start,
+        floors: vec![],
     }
 }
 
