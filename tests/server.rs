@@ -36,14 +36,15 @@ fn messages_path(incident: i64, responder: &str) -> String {
 
 async fn count_rows(dir: &Path, incident: i64, responder: &str) -> Vec<i64> {
     let pool = lantern::db::open(&dir.join("lantern.db")).await.expect("open db");
-    let seqs = sqlx::query_scalar("SELECT seq FROM messages WHERE incident = ? AND responder = ? ORDER BY seq")
-        .bind(incident)
-        .bind(responder)
-        .fetch_all(&pool)
-        .await
-        .expect("query");
+    let seqs: Vec<i64> =
+        sqlx::query_scalar("SELECT seq FROM messages WHERE incident = ? AND responder = ? ORDER BY seq")
+            .bind(incident)
+            .bind(responder)
+            .fetch_all(&pool)
+            .await
+            .expect("query");
     pool.close().await;
-    seqs
+    seqs.into_iter().map(|s| lantern::seq::from_sql(s) as i64).collect()
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

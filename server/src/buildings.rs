@@ -64,6 +64,7 @@ pub async fn create(
     caller.require_operator()?;
     let plan =
         floorplan::FloorPlan::from_geojson_str(&body).map_err(|e| ApiError::bad_request(format!("floor plan: {e}")))?;
+    crate::plan_limits::check(&plan, &app.config.limits)?;
     let id = q.id.unwrap_or_else(|| slug(&plan.name));
     valid_id(&id)?;
     insert_row(&app, &id, &plan, &body).await?;
@@ -321,7 +322,7 @@ pub async fn upload_pointcloud(
         .await
         .map_err(|e| ApiError::internal(format!("creating {}: {e}", dir.display())))?;
     let path = dir.join(format!("upload.{format}"));
-    let bytes = stream_to_file(body, &path).await?;
+    let bytes = stream_to_file(body, &path, app.config.limits.pointcloud_bytes).await?;
     let potree_dir = dir.join("potree");
     if !known {
         let job = app
@@ -360,7 +361,9 @@ pub async fn upload_pointcloud(
 }
 
 /// Writes the body to a temporary file chunk by chunk (never all in memory), then renames it.
-async fn stream_to_file(body: Body, path: &std::path::Path) -> ApiResult<u64> {
+/// Streams the body to `path` (through a `.partial` file); more than `limit` bytes: 413, and
+/// nothing is kept.
+async fn stream_to_file(body: Body, path: &std::path::Path, limit: u64) -> ApiResult<u64> {
     let partial = path.with_extension("partial");
     let io = |e: std::io::Error| ApiError::internal(format!("writing {}: {e}", partial.display()));
     let mut file = tokio::fs::File::create(&partial).await.map_err(io)?;
@@ -371,8 +374,15 @@ async fn stream_to_file(body: Body, path: &std::path::Path) -> ApiResult<u64> {
         .await
         .map_err(|e| ApiError::bad_request(format!("upload interrupted: {e}")))?
     {
-        file.write_all(&chunk).await.map_err(io)?;
         bytes += chunk.len() as u64;
+        if bytes > limit {
+            drop(file);
+            let _ = tokio::fs::remove_file(&partial).await;
+            return Err(ApiError::too_large(format!(
+                "the point cloud is larger than the limit of {limit} bytes (limits.pointcloud_bytes)"
+            )));
+        }
+        file.write_all(&chunk).await.map_err(io)?;
     }
     file.sync_all().await.map_err(io)?;
     drop(file);

@@ -9,18 +9,23 @@
 use footslam::NavShoeMessage;
 use tokio::sync::{mpsc, oneshot};
 
+use crate::admit::{Admission, Rules};
 use crate::error::{ApiError, ApiResult};
-use crate::tracker::StoredMessage;
 
-/// The new messages of one post, and the highest seq stored for its responder.
-pub type Stored = (Vec<StoredMessage>, Option<u64>);
+/// One post on its way to the store.
+pub struct Post {
+    pub incident: i64,
+    pub responder: String,
+    pub messages: Vec<NavShoeMessage>,
+    /// The responder's last accepted message before this post.
+    pub last: Option<NavShoeMessage>,
+    pub rules: Rules,
+    pub received_at: i64,
+}
 
 struct Request {
-    incident: i64,
-    responder: String,
-    messages: Vec<NavShoeMessage>,
-    received_at: i64,
-    reply: oneshot::Sender<Result<Stored, String>>,
+    post: Post,
+    reply: oneshot::Sender<Result<Admission, String>>,
 }
 
 /// The handle the ingest handlers send their messages through.
@@ -39,22 +44,10 @@ impl Committer {
         Committer { requests }
     }
 
-    /// Stores the messages; returns once they are committed.
-    pub async fn store(
-        &self,
-        incident: i64,
-        responder: &str,
-        messages: Vec<NavShoeMessage>,
-        received_at: i64,
-    ) -> ApiResult<Stored> {
+    /// Admits and stores the messages of a post; returns once they are committed.
+    pub async fn store(&self, post: Post) -> ApiResult<Admission> {
         let (reply, answer) = oneshot::channel();
-        let request = Request {
-            incident,
-            responder: responder.to_string(),
-            messages,
-            received_at,
-            reply,
-        };
+        let request = Request { post, reply };
         let stopped = || ApiError::unavailable("the message store has stopped".into());
         self.requests.send(request).await.map_err(|_| stopped())?;
         answer
@@ -85,11 +78,13 @@ async fn run(pool: sqlx::SqlitePool, mut rx: mpsc::Receiver<Request>) {
     }
 }
 
-async fn commit(pool: &sqlx::SqlitePool, group: &[Request]) -> sqlx::Result<Vec<Stored>> {
-    let mut tx = pool.begin().await?;
+async fn commit(pool: &sqlx::SqlitePool, group: &[Request]) -> sqlx::Result<Vec<Admission>> {
+    // IMMEDIATE: admission reads before it writes, and a read lock cannot wait to become a
+    // write lock (SQLite answers "database is locked" at once); this waits for the write lock.
+    let mut tx = pool.begin_with("BEGIN IMMEDIATE").await?;
     let mut results = Vec::with_capacity(group.len());
     for r in group {
-        results.push(crate::ingest::insert(&mut tx, r.incident, &r.responder, &r.messages, r.received_at).await?);
+        results.push(crate::ingest::insert(&mut tx, &r.post).await?);
     }
     tx.commit().await?;
     Ok(results)

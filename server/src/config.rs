@@ -43,6 +43,9 @@ pub struct Config {
     /// Rerun viewer that operators can stream a responder's filter to (builds with the `rerun`
     /// feature), e.g. `rerun+http://127.0.0.1:9876/proxy`.
     pub rerun_address: Option<String>,
+    /// Origins whose pages may call the API from a browser (CORS), e.g. `https://ops.example`;
+    /// empty: CORS off.
+    pub cors_origins: Vec<String>,
 }
 
 /// One API token. Give `token` (plain) or `sha256` (hex digest of the token, so the config
@@ -70,9 +73,34 @@ pub struct Limits {
     pub body_bytes: usize,
     /// Largest number of messages in one batch.
     pub batch_messages: usize,
+    /// Largest seq step from a responder's last accepted message; a message further ahead is
+    /// refused (`seq_jump`), so a corrupted counter cannot freeze the responder.
+    pub seq_jump: u64,
+    /// Largest |x|, |y|, |z| of a message, metres.
+    pub message_extent_m: f64,
     /// Requests per second per token (sustained) and burst.
     pub requests_per_second: u32,
     pub burst: u32,
+    /// Requests per second per client address (sustained) and burst, before authentication.
+    pub address_requests_per_second: u32,
+    pub address_burst: u32,
+    /// Refused credentials per second per client address and burst; past them the address is
+    /// answered 429 for 10 s without its token being looked at.
+    pub failed_auth_per_second: u32,
+    pub failed_auth_burst: u32,
+    /// A floor plan's largest side (bounding box of every feature), metres.
+    pub plan_extent_m: f64,
+    /// A floor plan's bounding-box area summed over its levels, square metres (what the prior
+    /// build's memory and time grow with).
+    pub plan_area_m2: f64,
+    pub plan_levels: usize,
+    pub plan_features: usize,
+    /// Points of all the plan's polygons and lines together.
+    pub plan_vertices: usize,
+    /// Largest point-cloud upload, bytes.
+    pub pointcloud_bytes: u64,
+    /// Most points a point-cloud job reads (its memory grows with them).
+    pub pointcloud_points: u64,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -82,6 +110,9 @@ pub struct Trackers {
     pub queue: usize,
     /// Filter updates that run at the same time, first come first served; 0: one per core.
     pub workers: usize,
+    /// Most messages of one post handed to the filter: a longer catch-up is fused as this many
+    /// steps, the messages in between merged into them; 0: no bound.
+    pub catch_up: usize,
     /// FeetSLAM: a responder's tracker starts from the building prior combined with what the
     /// other responders of the incident have walked so far.
     pub map_sharing: bool,
@@ -145,6 +176,7 @@ impl Default for Config {
             live: Live::default(),
             tak: None,
             rerun_address: None,
+            cors_origins: Vec::new(),
         }
     }
 }
@@ -154,8 +186,21 @@ impl Default for Limits {
         Limits {
             body_bytes: 16 << 20,
             batch_messages: 10_000,
+            seq_jump: 1_000_000,
+            message_extent_m: 100_000.0,
             requests_per_second: 50,
             burst: 200,
+            address_requests_per_second: 200,
+            address_burst: 400,
+            failed_auth_per_second: 1,
+            failed_auth_burst: 20,
+            plan_extent_m: 1_000.0,
+            plan_area_m2: 2_000_000.0,
+            plan_levels: 100,
+            plan_features: 50_000,
+            plan_vertices: 1_000_000,
+            pointcloud_bytes: 4 << 30,
+            pointcloud_points: 20_000_000,
         }
     }
 }
@@ -165,6 +210,7 @@ impl Default for Trackers {
         Trackers {
             queue: 1024,
             workers: 0,
+            catch_up: 600,
             map_sharing: false,
             map_sharing_weight: 1.0,
         }
@@ -183,7 +229,7 @@ impl Default for Live {
 
 /// The top-level keys that `LANTERN_*` variables may set. Other `LANTERN_*` names (a shell's
 /// `LANTERN_BIN`, say) belong to other tools and are left alone rather than refused.
-const CONFIG_KEYS: [&str; 11] = [
+const CONFIG_KEYS: [&str; 12] = [
     "listen",
     "database",
     "data_dir",
@@ -195,6 +241,7 @@ const CONFIG_KEYS: [&str; 11] = [
     "trackers",
     "live",
     "tak",
+    "cors_origins",
 ];
 
 fn is_config_key(key: &str) -> bool {
@@ -232,16 +279,47 @@ impl Config {
                 "tokens[{i}] ({}): give exactly one of `token` and `sha256`",
                 t.name
             );
+            if let Some(example) = example_token(t) {
+                anyhow::bail!(
+                    "tokens[{i}] ({}) is `{example}...`, an example token of config/server.toml, which anyone can read: \
+                     make a real one with `openssl rand -hex 32`, keep it out of the file with \
+                     `sha256 = \"<printf %s \"$TOKEN\" | sha256sum>\"`, or remove every [[tokens]] entry \
+                     and the first start creates an admin token and prints it once",
+                    t.name
+                );
+            }
         }
         anyhow::ensure!(self.trackers.queue > 0, "trackers.queue must be > 0");
         anyhow::ensure!(self.live.channel > 0, "live.channel must be > 0");
         anyhow::ensure!(self.filter.particles > 0, "filter.particles must be > 0");
+        crate::guard::cors(&self.cors_origins)?;
+        anyhow::ensure!(self.limits.seq_jump > 0, "limits.seq_jump must be > 0");
+        anyhow::ensure!(
+            self.limits.message_extent_m.is_finite() && self.limits.message_extent_m > 0.0,
+            "limits.message_extent_m must be a positive number of metres"
+        );
         anyhow::ensure!(
             self.limits.requests_per_second > 0,
             "limits.requests_per_second must be > 0"
         );
         Ok(())
     }
+}
+
+/// Tokens published as examples (in config/server.toml and its history): refused at start.
+fn example_token(t: &TokenConfig) -> Option<&'static str> {
+    const EXAMPLES: [&str; 3] = ["change-me-admin", "change-me-commander", "change-me-field-r1"];
+    if t.token.as_deref().is_some_and(|plain| plain.starts_with("change-me")) {
+        return Some("change-me");
+    }
+    EXAMPLES.into_iter().find(|e| match (&t.token, &t.sha256) {
+        (Some(plain), _) => plain == e,
+        (None, Some(hex)) => {
+            let d = crate::auth::digest(e);
+            hex.eq_ignore_ascii_case(&d.iter().map(|b| format!("{b:02x}")).collect::<String>())
+        }
+        (None, None) => false,
+    })
 }
 
 #[cfg(test)]

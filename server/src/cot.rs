@@ -42,15 +42,18 @@ pub struct Report<'a> {
     pub fix: &'a Fix,
     /// Unix ms of the fix.
     pub at: i64,
+    /// The floor elevation of the fix's level in the building (its own levels), metres; without a
+    /// building the fix's own height is reported.
+    pub floor: Option<f64>,
 }
 
-fn iso(ms: i64) -> String {
+pub(crate) fn iso(ms: i64) -> String {
     chrono::DateTime::from_timestamp_millis(ms)
         .unwrap_or_default()
         .to_rfc3339_opts(chrono::SecondsFormat::Millis, true)
 }
 
-fn escape(s: &str) -> String {
+pub(crate) fn escape(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
@@ -61,7 +64,8 @@ fn escape(s: &str) -> String {
 /// The `<event>` element (no XML declaration), valid for `stale_s` seconds.
 pub fn event(g: &GeoReference, r: &Report, stale_s: f64) -> String {
     let f = r.fix;
-    let (lat, lon, hae) = to_wgs84(g, f.x, f.y, f.z);
+    // A responder stands on the floor of their level: hae is that floor's, from the building.
+    let (lat, lon, hae) = to_wgs84(g, f.x, f.y, r.floor.unwrap_or(f.z));
     let ce = f.radius95 / R95_PER_SIGMA;
     let time = iso(r.at);
     let stale = iso(r.at + (stale_s * 1000.0) as i64);
@@ -148,6 +152,7 @@ mod tests {
                 converged: true,
             },
             at: 1_797_156_000_000,
+            floor: None,
         };
         let xml = event(&origin(), &r, 30.0);
         assert!(xml.contains(r#"uid="lantern-incident7-r3""#), "{xml}");

@@ -11,11 +11,30 @@ pub struct ApiError {
     /// Short machine-readable code, e.g. `bad_request`, `not_found`.
     pub code: &'static str,
     pub message: String,
+    /// More members of the problem body (e.g. `/readyz`'s counts).
+    pub fields: serde_json::Map<String, serde_json::Value>,
 }
 
 impl ApiError {
     pub fn new(status: StatusCode, code: &'static str, message: String) -> ApiError {
-        ApiError { status, code, message }
+        ApiError {
+            status,
+            code,
+            message,
+            fields: serde_json::Map::new(),
+        }
+    }
+
+    /// Adds the members of `fields` (an object) to the body.
+    pub fn with_fields(mut self, fields: serde_json::Value) -> ApiError {
+        if let serde_json::Value::Object(map) = fields {
+            self.fields.extend(map);
+        }
+        self
+    }
+
+    pub fn unsupported_media_type(message: String) -> ApiError {
+        ApiError::new(StatusCode::UNSUPPORTED_MEDIA_TYPE, "unsupported_media_type", message)
     }
 
     pub fn bad_request(message: String) -> ApiError {
@@ -74,7 +93,7 @@ impl From<sqlx::Error> for ApiError {
 
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
-        let body = json!({
+        let mut body = json!({
             "error": self.code,
             "message": self.message,
             "type": "about:blank",
@@ -82,6 +101,11 @@ impl IntoResponse for ApiError {
             "status": self.status.as_u16(),
             "detail": self.message,
         });
+        if let Some(map) = body.as_object_mut() {
+            for (k, v) in self.fields {
+                map.entry(k).or_insert(v);
+            }
+        }
         let mut response = (self.status, axum::Json(body)).into_response();
         response.headers_mut().insert(
             header::CONTENT_TYPE,

@@ -24,6 +24,7 @@
 //! taking requests, lets the trackers fuse what is queued, flushes the estimates and closes the
 //! database.
 
+pub mod admit;
 pub mod auth;
 pub mod buildings;
 pub mod commit;
@@ -31,16 +32,20 @@ pub mod config;
 pub mod cot;
 pub mod db;
 pub mod error;
+pub mod guard;
 pub mod incidents;
 pub mod ingest;
 pub mod jobs;
 pub mod live;
 pub mod observe;
+pub mod plan_limits;
 pub mod pointcloud;
 pub mod reads;
 pub mod registry;
+pub mod replay;
 #[cfg(feature = "rerun")]
 pub mod rerun;
+pub mod seq;
 pub mod state;
 pub mod tak;
 pub mod tokens;
@@ -48,7 +53,6 @@ pub mod tracker;
 
 use std::future::Future;
 use std::sync::Arc;
-use std::sync::atomic::Ordering;
 
 use axum::Router;
 use axum::extract::DefaultBodyLimit;
@@ -109,17 +113,33 @@ pub fn router(app: Arc<AppState>) -> Router {
         )
         .route("/api/v1/incidents/{incident}/export.csv", get(reads::export_csv))
         .route("/api/v1/incidents/{incident}/cot", get(reads::export_cot))
-        .route("/api/v1/incidents/{incident}/live", get(live::websocket));
+        .route("/api/v1/incidents/{incident}/live", get(live::websocket))        );
     #[cfg(feature = "rerun")]
     let api = api.route(
         "/api/v1/incidents/{incident}/responders/{responder}/rerun",
         post(rerun::live::start).delete(rerun::live::stop),
     );
-    api.fallback_service(ServeDir::new(&app.config.web_dir))
+    let cors = guard::cors(&app.config.cors_origins).unwrap_or_else(|e| {
+        // `Config::check` refuses bad origins at start; a router built without it gets no CORS.
+        tracing::error!("CORS off: {e}");
+        None
+    });
+    let router = api
+        .fallback_service(ServeDir::new(&app.config.web_dir))
+        .layer(axum::middleware::from_fn(guard::require_json))
         .layer(axum::middleware::map_response(observe::json_errors))
         .layer(DefaultBodyLimit::max(app.config.limits.body_bytes))
-        .layer(TraceLayer::new_for_http())
-        .with_state(app)
+        .layer(axum::middleware::from_fn_with_state(
+            app.clone(),
+            guard::limit_addresses,
+        ))
+        .layer(axum::middleware::from_fn(guard::security_headers))
+        .layer(TraceLayer::new_for_http());
+    let router = match cors {
+        Some(cors) => router.layer(cors),
+        None => router,
+    };
+    router.with_state(app)
 }
 
 /// Runs the service on `listener` until `shutdown` resolves, then drains and returns.
@@ -150,10 +170,23 @@ pub async fn serve(
         tracing::warn!("no admin token was configured: generated `first-admin`, printed on stdout once");
     }
 
-    // Trackers rebuilt from the stored messages before the first new one is taken.
-    let replayed = registry::replay_all(&app).await?;
-    app.ready.store(true, Ordering::Release);
-    tracing::info!(replayed, "stored messages handed to the trackers");
+    // Trackers rebuilt from the stored messages while the server already answers (`/readyz`
+    // says how far); new posts wait until the stored ones are queued.
+    let replaying = {
+        let app = app.clone();
+        tokio::spawn(async move {
+            match registry::replay_all(&app).await {
+                Ok(replayed) => {
+                    app.replay.set(replay::Stage::Queued);
+                    tracing::info!(replayed, "stored messages queued to the trackers");
+                }
+                Err(e) => {
+                    tracing::error!("replaying the stored messages: {e:#}");
+                    app.replay.set(replay::Stage::Failed(format!("{e:#}")));
+                }
+            }
+        })
+    };
 
     let (stop_tx, stop_rx) = watch::channel(false);
     let memory_log = tokio::spawn(observe::log_memory(app.clone(), stop_rx.clone()));
@@ -167,6 +200,8 @@ pub async fn serve(
 
     // Shutdown: no more requests; stop pushing, drain the trackers, flush the estimates.
     tracing::info!("shutting down: draining trackers");
+    replaying.abort();
+    let _ = replaying.await;
     let _ = stop_tx.send(true);
     if let Some(t) = tak {
         let _ = t.await;

@@ -1,7 +1,6 @@
 //! Health, readiness, Prometheus metrics, the OpenAPI document, and the layer that turns every
 //! plain-text error (unknown route, bad path parameter, body too large) into a JSON error body.
 
-use std::sync::atomic::Ordering;
 use std::sync::{Arc, OnceLock};
 
 use axum::Json;
@@ -14,6 +13,7 @@ use serde_json::{Value, json};
 use utoipa::OpenApi;
 
 use crate::error::ApiError;
+use crate::replay::Stage;
 use crate::state::AppState;
 
 /// The process-wide metrics recorder (installed once, shared by every server in the process).
@@ -35,13 +35,33 @@ pub async fn health() -> Json<Value> {
     Json(json!({"status": "ok", "version": env!("CARGO_PKG_VERSION")}))
 }
 
-/// Ready once the stored messages have been handed back to the trackers.
+/// Ready once every stored message is back in its tracker; until then 503 saying how far.
 pub async fn ready(State(app): State<Arc<AppState>>) -> Response {
-    if app.ready.load(Ordering::Acquire) {
-        Json(json!({"status": "ready"})).into_response()
-    } else {
-        ApiError::unavailable("replaying stored messages".into()).into_response()
+    let p = app.replay.progress();
+    let counts = json!({"replayed": p.done, "stored": p.total, "seconds": p.seconds});
+    if p.ready() {
+        let mut body = json!({"status": "ready"});
+        body.as_object_mut()
+            .expect("object")
+            .extend(counts.as_object().cloned().unwrap_or_default());
+        return Json(body).into_response();
     }
+    let message = match &p.stage {
+        Stage::Failed(e) => format!("replaying the stored messages failed: {e}"),
+        Stage::Queueing => format!(
+            "replaying stored messages: {} of {} read so far back in their trackers",
+            p.done, p.total
+        ),
+        Stage::Queued => format!(
+            "replaying stored messages: {} of {} back in their trackers",
+            p.done, p.total
+        ),
+    };
+    let mut response = ApiError::unavailable(message).with_fields(counts).into_response();
+    response
+        .headers_mut()
+        .insert(header::RETRY_AFTER, header::HeaderValue::from_static("1"));
+    response
 }
 
 pub async fn metrics(State(app): State<Arc<AppState>>) -> Response {

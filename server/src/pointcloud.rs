@@ -38,6 +38,60 @@ impl Reading {
     }
 }
 
+/// A cloud that refuses to yield more than `cap` points: a job's memory grows with the points it
+/// reads (the octree's nodes, the reconstruction's grids), so the cap bounds it whatever the file.
+pub struct Capped {
+    inner: pointcloud::Cloud,
+    cap: u64,
+    seen: u64,
+}
+
+impl Capped {
+    /// Opens the file; refuses it at once when its header declares more points than `cap`.
+    pub fn open(path: &std::path::Path, options: &pointcloud::ReadOptions, cap: u64) -> Result<Capped, String> {
+        let inner = pointcloud::open(path, options).map_err(|e| format!("reading the point cloud: {e}"))?;
+        if let Some(n) = inner.header().point_count.filter(|&n| n > cap) {
+            return Err(too_many(n, cap));
+        }
+        Ok(Capped { inner, cap, seen: 0 })
+    }
+}
+
+fn too_many(n: u64, cap: u64) -> String {
+    format!("the point cloud has {n} points or more, over the limit of {cap} (limits.pointcloud_points): thin it first")
+}
+
+impl PointSource for Capped {
+    fn header(&self) -> &pointcloud::Header {
+        self.inner.header()
+    }
+
+    fn next_chunk(&mut self, out: &mut Vec<pointcloud::Point>) -> pointcloud::Result<bool> {
+        let more = self.inner.next_chunk(out)?;
+        self.seen += out.len() as u64;
+        if self.seen > self.cap {
+            return Err(pointcloud::Error::Format {
+                path: self.inner.header().path.clone(),
+                problem: too_many(self.seen, self.cap),
+            });
+        }
+        Ok(more)
+    }
+
+    fn rewind(&mut self) -> pointcloud::Result<()> {
+        self.seen = 0;
+        self.inner.rewind()
+    }
+
+    fn skipped_non_finite(&self) -> u64 {
+        self.inner.skipped_non_finite()
+    }
+
+    fn warnings(&self) -> Vec<String> {
+        self.inner.warnings()
+    }
+}
+
 /// The octree of a cloud, on a blocking thread; progress mapped into `span`.
 async fn convert(
     app: &Arc<AppState>,
@@ -51,8 +105,9 @@ async fn convert(
     let progress_app = app.clone();
     let name = building.to_string();
     let options = reading.options();
+    let cap = app.config.limits.pointcloud_points;
     tokio::task::spawn_blocking(move || {
-        let mut cloud = pointcloud::open(&upload, &options).map_err(|e| format!("reading the point cloud: {e}"))?;
+        let mut cloud = Capped::open(&upload, &options, cap)?;
         let potree_options = potree::Options {
             name,
             ..Default::default()
@@ -131,8 +186,9 @@ pub async fn process_new_building(
     .await?;
     let progress_app = app.clone();
     let (options, first_level, file) = (reading.options(), reading.first_level, upload.clone());
+    let cap = app.config.limits.pointcloud_points;
     let rec = tokio::task::spawn_blocking(move || {
-        let mut cloud = pointcloud::open(&file, &options).map_err(|e| format!("reading the point cloud: {e}"))?;
+        let mut cloud = Capped::open(&file, &options, cap)?;
         let total = cloud.header().point_count.unwrap_or(0).max(1) as f64;
         let cfg = reconstruct::Config {
             first_level,

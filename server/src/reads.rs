@@ -66,7 +66,7 @@ pub async fn tracks(
         .iter()
         .map(|r| TrackPoint {
             responder: r.get("responder"),
-            seq: r.get::<i64, _>("seq") as u64,
+            seq: crate::seq::from_sql(r.get("seq")),
             at: r.get("at"),
             fix: fix_of(r),
         })
@@ -176,14 +176,27 @@ pub async fn cot_events(pool: &SqlitePool, incident: i64, stale_s: f64) -> anyho
     .bind(incident)
     .fetch_all(pool)
     .await?;
+    let building: Option<String> = sqlx::query_scalar("SELECT building FROM incidents WHERE id = ?")
+        .bind(incident)
+        .fetch_optional(pool)
+        .await?
+        .flatten();
+    let levels = match building {
+        Some(b) => crate::registry::building_levels(pool, &b)
+            .await
+            .map_err(|e| anyhow::anyhow!("{}", e.message))?,
+        None => None,
+    };
     let mut out = String::new();
     for r in &rows {
+        let fix = fix_of(r);
         let report = cot::Report {
             incident,
             responder: r.get("responder"),
             callsign: r.get("callsign"),
             team: r.get("team"),
-            fix: &fix_of(r),
+            floor: levels.as_ref().map(|l| l.elevation(fix.level)),
+            fix: &fix,
             at: r.get("at"),
         };
         out.push_str(&cot::event(&g, &report, stale_s));

@@ -4,7 +4,7 @@
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
-use footslam::{FilterConfig, FilterFile, FootSlam, NavShoeMessage, PriorMap, Stairs, StartPose};
+use footslam::{FilterConfig, FilterFile, FootSlam, Levels, PriorMap, Stairs, StartPose};
 use sqlx::Row;
 
 use crate::error::{ApiError, ApiResult};
@@ -118,6 +118,39 @@ impl PriorCache {
     }
 }
 
+/// The building's levels as stored with its plan (`buildings.levels`).
+pub async fn building_levels(pool: &sqlx::SqlitePool, building: &str) -> ApiResult<Option<Levels>> {
+    let row = sqlx::query("SELECT levels FROM buildings WHERE id = ?")
+        .bind(building)
+        .fetch_optional(pool)
+        .await?;
+    let Some(row) = row else { return Ok(None) };
+    let plan: Vec<floorplan::Level> = serde_json::from_str(row.get("levels"))
+        .map_err(|e| ApiError::internal(format!("stored levels of building `{building}`: {e}")))?;
+    if plan.is_empty() {
+        return Ok(None);
+    }
+    let levels = plan
+        .iter()
+        .map(|l| footslam::Level {
+            level: l.level,
+            elevation: l.elevation,
+            height: l.height,
+        })
+        .collect();
+    Levels::new(levels)
+        .map(Some)
+        .map_err(|e| ApiError::internal(format!("levels of building `{building}`: {e}")))
+}
+
+/// The levels of an incident's building, if it has a building.
+pub async fn incident_levels(app: &AppState, incident: i64) -> ApiResult<Option<Levels>> {
+    match incident_building(app, incident).await? {
+        Some(building) => building_levels(&app.pool, &building).await,
+        None => Ok(None),
+    }
+}
+
 /// A stable seed per responder, so a replay after restart draws the same random numbers.
 fn responder_seed(base: u64, incident: i64, responder: &str) -> u64 {
     // FNV-1a over the incident and responder ids.
@@ -143,6 +176,12 @@ pub async fn tracker(app: &Arc<AppState>, meta: &ResponderMeta) -> ApiResult<Arc
         .map_err(|e| ApiError::internal(format!("filter profile: {e}")))?;
     config.seed = responder_seed(config.seed, meta.incident, &meta.id);
     let slam = FootSlam::new(config, meta.start.clone(), prior);
+    // Levels from the building's own floors; without a building, the engine's uniform
+    // `filter.floor_height` from the start.
+    let slam = match incident_levels(app, meta.incident).await? {
+        Some(levels) => slam.with_levels(levels),
+        None => slam,
+    };
     let hub = app.hubs.get(meta.incident);
     hub.register(meta);
     let spawn = Spawn {
@@ -152,6 +191,7 @@ pub async fn tracker(app: &Arc<AppState>, meta: &ResponderMeta) -> ApiResult<Arc
         hub,
         writer: app.estimate_writer()?,
         queue: app.config.trackers.queue,
+        replayed: app.replay.counter(),
     };
     app.trackers
         .spawn(spawn)
@@ -204,7 +244,7 @@ async fn incident_prior(app: &Arc<AppState>, meta: &ResponderMeta) -> ApiResult<
     Ok((Some(Arc::new(combined)), kind))
 }
 
-fn stairs_from_str(s: &str) -> Stairs {
+pub fn stairs_from_str(s: &str) -> Stairs {
     match s {
         "up" => Stairs::Up,
         "down" => Stairs::Down,
@@ -220,47 +260,27 @@ pub fn stairs_str(s: Stairs) -> &'static str {
     }
 }
 
-/// The stored messages a restarted tracker fuses: all in seq order, except those that came late
-/// the first time (older than a fused one, never fused themselves), so the replay fuses exactly
-/// what the live tracker fused.
+/// The stored messages a restarted tracker fuses: those the live tracker was handed (`skipped`
+/// NULL), in seq order, which is the order it fused them in (each accepted seq is after the last).
 pub async fn replay_messages(app: &AppState, incident: i64, responder: &str) -> sqlx::Result<Vec<StoredMessage>> {
     let rows = sqlx::query(
-        "SELECT m.seq, m.t, m.x, m.y, m.z, m.heading, m.stairs, m.received_at, e.seq IS NOT NULL AS fused
-         FROM messages m LEFT JOIN estimates e
-           ON e.incident = m.incident AND e.responder = m.responder AND e.seq = m.seq
-         WHERE m.incident = ? AND m.responder = ? ORDER BY m.seq",
+        "SELECT seq, t, x, y, z, heading, stairs, received_at FROM messages
+         WHERE incident = ? AND responder = ? AND skipped IS NULL ORDER BY seq",
     )
     .bind(incident)
     .bind(responder)
     .fetch_all(&app.pool)
     .await?;
-    let last_fused = rows
+    Ok(rows
         .iter()
-        .filter(|r| r.get::<bool, _>("fused"))
-        .map(|r| r.get::<i64, _>("seq"))
-        .max();
-    let keep = |r: &&sqlx::sqlite::SqliteRow| {
-        r.get::<bool, _>("fused") || last_fused.is_none_or(|l| r.get::<i64, _>("seq") > l)
-    };
-    Ok(rows.iter().filter(keep).map(stored_from_row).collect())
+        .map(|r| StoredMessage {
+            message: crate::ingest::message_from_row(r),
+            received_at: r.get("received_at"),
+        })
+        .collect())
 }
 
-fn stored_from_row(r: &sqlx::sqlite::SqliteRow) -> StoredMessage {
-    StoredMessage {
-        message: NavShoeMessage {
-            seq: r.get::<i64, _>("seq") as u64,
-            t: r.get("t"),
-            x: r.get("x"),
-            y: r.get("y"),
-            z: r.get("z"),
-            heading: r.get("heading"),
-            stairs: stairs_from_str(r.get("stairs")),
-        },
-        received_at: r.get("received_at"),
-    }
-}
-
-/// At start: every responder's tracker, fed its stored messages.
+/// At start: every responder's tracker, fed its stored messages; progress in `app.replay`.
 pub async fn replay_all(app: &Arc<AppState>) -> anyhow::Result<usize> {
     let mut replayed = 0;
     for meta in responders(app, None).await.map_err(|e| anyhow::anyhow!("{e}"))? {
@@ -269,10 +289,11 @@ pub async fn replay_all(app: &Arc<AppState>) -> anyhow::Result<usize> {
         if messages.is_empty() {
             continue;
         }
+        app.replay.add_total(messages.len());
         let tracker = tracker(app, &meta).await.map_err(|e| anyhow::anyhow!("{e}"))?;
         replayed += messages.len();
         for chunk in messages.chunks(1000) {
-            tracker.send(Command::Fuse(chunk.to_vec())).await?;
+            tracker.send(Command::Replay(chunk.to_vec())).await?;
         }
     }
     Ok(replayed)

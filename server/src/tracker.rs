@@ -32,6 +32,8 @@ pub struct StoredMessage {
 /// What a tracker thread is asked to do.
 pub enum Command {
     Fuse(Vec<StoredMessage>),
+    /// Stored messages fused again at start: each one counts towards readiness.
+    Replay(Vec<StoredMessage>),
     Path(oneshot::Sender<Vec<PathPoint>>),
     LearnedMap(oneshot::Sender<PriorMap>),
     /// Start (Some) or stop (None) streaming this filter to a Rerun viewer (feature `rerun`).
@@ -92,6 +94,8 @@ pub struct Spawn {
     pub hub: Arc<IncidentHub>,
     pub writer: mpsc::Sender<EstimateRow>,
     pub queue: usize,
+    /// Where replayed messages are counted (`crate::replay`).
+    pub replayed: Arc<AtomicUsize>,
 }
 
 /// The running tracker threads, by (incident, responder), and the gate they share.
@@ -226,8 +230,15 @@ fn run(mut s: Spawn, gate: Gate, mut memory: FilterShare, mut commands: mpsc::Re
     let mut live = crate::rerun::live::Live::new(&s.responder);
     while let Some(command) = commands.blocking_recv() {
         match command {
-            Command::Fuse(messages) => {
+            command @ (Command::Fuse(_) | Command::Replay(_)) => {
+                let (messages, replayed) = match command {
+                    Command::Replay(messages) => (messages, Some(s.replayed.clone())),
+                    Command::Fuse(messages) => (messages, None),
+                    _ => unreachable!("matched above"),
+                };
                 for stored in messages {
+                    // Counted when taken, fused or not: readiness waits for every one.
+                    let _count = Counted(replayed.as_deref());
                     // A message older than the last fused one came late: it is stored, not fused.
                     if last_seq.is_some_and(|last| stored.message.seq <= last) {
                         metrics::counter!("lantern_messages_late_total").increment(1);
@@ -278,6 +289,17 @@ fn run(mut s: Spawn, gate: Gate, mut memory: FilterShare, mut commands: mpsc::Re
     }
 }
 
+/// Adds one to a replay counter when dropped: after the message's update, whatever its outcome.
+struct Counted<'a>(Option<&'a AtomicUsize>);
+
+impl Drop for Counted<'_> {
+    fn drop(&mut self) {
+        if let Some(counter) = self.0 {
+            counter.fetch_add(1, Ordering::AcqRel);
+        }
+    }
+}
+
 /// How long the estimate writer gathers rows before one commit. Estimates are derived data
 /// (a restart rebuilds them); one commit per `FLUSH` instead of one per fused message leaves
 /// SQLite's single write lock, and the disk's syncs, to the acknowledged messages.
@@ -315,7 +337,7 @@ async fn insert_estimates(pool: &sqlx::SqlitePool, batch: &[EstimateRow]) -> sql
             let e = &row.estimate;
             b.push_bind(row.incident)
                 .push_bind(&row.responder)
-                .push_bind(e.seq as i64)
+                .push_bind(crate::seq::to_sql(e.seq))
                 .push_bind(row.at)
                 .push_bind(e.t)
                 .push_bind(e.x)

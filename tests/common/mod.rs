@@ -28,10 +28,16 @@ pub struct Server {
 /// Starts `lantern serve --config CONFIG`; returns the process, the rest of its standard output
 /// and the base URL from its first line.
 pub fn spawn(config: &Path) -> (Child, BufReader<ChildStdout>, String) {
+    spawn_with(config, &[])
+}
+
+/// As [`spawn`], with more environment variables (`LANTERN_*` overrides).
+pub fn spawn_with(config: &Path, env: &[(&str, &str)]) -> (Child, BufReader<ChildStdout>, String) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_lantern"))
         .args(["serve", "--config"])
         .arg(config)
         .env("RUST_LOG", "warn")
+        .envs(env.iter().copied())
         .stdout(Stdio::piped())
         .stderr(Stdio::inherit())
         .spawn()
@@ -100,9 +106,14 @@ impl Server {
     }
 
     pub fn start_in(dir: PathBuf, extra: &str) -> Server {
+        Server::start_in_with(dir, extra, &[])
+    }
+
+    /// As [`Server::start_in`], with `LANTERN_*` overrides in the environment.
+    pub fn start_in_with(dir: PathBuf, extra: &str, env: &[(&str, &str)]) -> Server {
         let config = dir.join("server.toml");
         std::fs::write(&config, config_text(&dir, extra)).expect("config");
-        let (child, _, base) = spawn(&config);
+        let (child, _, base) = spawn_with(&config, env);
         Server {
             child,
             base,

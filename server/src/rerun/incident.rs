@@ -210,7 +210,7 @@ async fn messages(pool: &SqlitePool, incident: i64) -> anyhow::Result<BTreeMap<S
         };
         out.entry(r.get("responder")).or_default().push(Stored {
             message: NavShoeMessage {
-                seq: r.get::<i64, _>("seq") as u64,
+                seq: crate::seq::from_sql(r.get("seq")),
                 t: r.get("t"),
                 x: r.get("x"),
                 y: r.get("y"),

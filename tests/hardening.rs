@@ -1,0 +1,392 @@
+//! The server under the attacks of the hardening review, one test per finding, each against the
+//! real `lantern` binary: seq over its whole range and far ahead (across a restart), what the
+//! reply says was fused, a long catch-up batch, readiness after a restart, the building's own
+//! levels, upload limits, the example tokens, and the HTTP layer's defences (rate limit before
+//! authentication, security headers, CORS, content types).
+
+mod common;
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use serde_json::{Value, json};
+
+use common::{COMMANDER, FIELD_R1, OPERATOR, Server};
+
+fn messages_path(incident: i64, responder: &str) -> String {
+    format!("/api/v1/incidents/{incident}/responders/{responder}/messages")
+}
+
+/// A message of a unit walking east at 1 m/s along y = 0, one per second.
+fn east(seq: u64, t: f64) -> Value {
+    json!({"seq": seq, "t": t, "x": t, "y": 0.0, "z": 0.0, "heading": 0.0})
+}
+
+/// Rows of one responder in `table`, as (seq, skipped) for messages.
+async fn stored(dir: &Path, incident: i64, responder: &str) -> Vec<(u64, Option<String>)> {
+    let pool = lantern::db::open(&dir.join("lantern.db")).await.expect("open db");
+    let rows: Vec<(i64, Option<String>)> =
+        sqlx::query_as("SELECT seq, skipped FROM messages WHERE incident = ? AND responder = ? ORDER BY seq")
+            .bind(incident)
+            .bind(responder)
+            .fetch_all(&pool)
+            .await
+            .expect("query");
+    pool.close().await;
+    rows.into_iter().map(|(s, k)| (lantern::seq::from_sql(s), k)).collect()
+}
+
+async fn estimates(dir: &Path, incident: i64, responder: &str) -> i64 {
+    let pool = lantern::db::open(&dir.join("lantern.db")).await.expect("open db");
+    let n = sqlx::query_scalar("SELECT COUNT(*) FROM estimates WHERE incident = ? AND responder = ?")
+        .bind(incident)
+        .bind(responder)
+        .fetch_one(&pool)
+        .await
+        .expect("query");
+    pool.close().await;
+    n
+}
+
+/// Waits for `/readyz` 200; returns every 503 body seen before it.
+async fn wait_ready(server: &Server) -> Vec<Value> {
+    let deadline = Instant::now() + Duration::from_secs(120);
+    let mut not_ready = Vec::new();
+    loop {
+        let (status, body) = server.call(reqwest::Method::GET, "/readyz", None, None).await;
+        if status == 200 {
+            return not_ready;
+        }
+        assert_eq!(status, 503, "{body}");
+        not_ready.push(body);
+        assert!(Instant::now() < deadline, "never ready: {not_ready:?}");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn seq_keeps_its_whole_range_and_a_seq_far_ahead_never_freezes_a_responder() {
+    let server = Server::start("");
+    let incident = server.incident(None).await;
+    // r1: up to 2^64 - 1, the top of the documented range.
+    let r1 = messages_path(incident, "r1");
+    let top_seqs = u64::MAX - 5..=u64::MAX;
+    let batch: Vec<Value> = top_seqs.clone().enumerate().map(|(i, s)| east(s, i as f64)).collect();
+    let (status, reply) = server.post(&r1, FIELD_R1, Value::Array(batch)).await;
+    assert_eq!(status, 200, "{reply}");
+    assert_eq!(reply["last_seq"].as_u64(), Some(u64::MAX), "{reply}");
+    let top = server.wait_fused(incident, "r1", u64::MAX).await;
+    assert_eq!(top["t"], 5.0, "{top}");
+
+    // r2: seqs across 2^63 (where a signed column turns negative), then 10^12 ahead (a
+    // corrupted counter), then on from where it was.
+    let r2 = messages_path(incident, "r2");
+    let half = 1u64 << 63;
+    let batch: Vec<Value> = (0..6).map(|i| east(half - 3 + i, i as f64)).collect();
+    assert_eq!(server.post(&r2, common::ADMIN, Value::Array(batch)).await.0, 200);
+    let (status, refused) = server
+        .post(&r2, common::ADMIN, east(half + 2 + 1_000_000_000_000, 6.0))
+        .await;
+    assert_eq!(status, 409, "{refused}");
+    let why = refused["message"].as_str().unwrap();
+    assert!(
+        why.contains("limits.seq_jump") && why.contains(&format!("continue from seq {}", half + 3)),
+        "{why}"
+    );
+    assert!(
+        why.contains(&format!("/api/v1/incidents/{incident}/responders")),
+        "{why}"
+    );
+    let batch: Vec<Value> = (6..16).map(|i| east(half - 3 + i, i as f64)).collect();
+    let (status, reply) = server.post(&r2, common::ADMIN, Value::Array(batch)).await;
+    assert_eq!(
+        (status, reply["accepted"].as_u64(), reply["last_seq"].as_u64()),
+        (200, Some(10), Some(half + 12))
+    );
+    let live = server.wait_fused(incident, "r2", half + 12).await;
+    assert_eq!(live["t"], 15.0, "every message fused in order: {live}");
+
+    // After kill -9 the replay gives the same positions, in the same order.
+    let dir = server.kill9();
+    let rows = stored(&dir, incident, "r1").await;
+    assert_eq!(rows.last(), Some(&(u64::MAX, None)), "stored as itself, last in order");
+    let server = Server::start_in(dir, "");
+    wait_ready(&server).await;
+    let (_, states) = server
+        .get(&format!("/api/v1/incidents/{incident}/positions"), COMMANDER)
+        .await;
+    let state = |id: &str| {
+        states
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|s| s["id"] == id)
+            .unwrap()
+            .clone()
+    };
+    assert_eq!(state("r1")["seq"].as_u64(), Some(u64::MAX), "{states}");
+    for field in ["x", "y", "heading", "radius95"] {
+        assert_eq!(state("r1")[field], top[field], "r1 {field}");
+        assert_eq!(state("r2")[field], live[field], "r2 {field}");
+    }
+    // And fusion goes on after the restart.
+    let (status, reply) = server.post(&r2, common::ADMIN, east(half + 13, 16.0)).await;
+    assert_eq!((status, reply["accepted"].as_u64()), (200, Some(1)), "{reply}");
+    server.wait_fused(incident, "r2", half + 13).await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_reply_says_which_messages_were_rejected_and_why_and_keeps_them() {
+    let server = Server::start("");
+    let incident = server.incident(None).await;
+    let path = messages_path(incident, "r1");
+    let batch: Vec<Value> = (0..5).map(|s| east(s, s as f64)).collect();
+    assert_eq!(server.post(&path, FIELD_R1, Value::Array(batch)).await.0, 200);
+    let bad = json!([
+        {"seq": 5, "t": 5.0, "x": 1e300, "y": 0.0, "z": 0.0, "heading": 0.0},
+        {"seq": 6, "t": 3.0, "x": 4.0, "y": 0.0, "z": 0.0, "heading": 0.0},
+        {"seq": 7, "t": 5.0, "x": 15.0, "y": 0.0, "z": 0.0, "heading": 0.0},
+        {"seq": 2, "t": 2.0, "x": 2.0, "y": 0.0, "z": 0.0, "heading": 0.0},
+        {"seq": 8, "t": 5.0, "x": 5.0, "y": 0.0, "z": 0.0, "heading": 0.0},
+        {"seq": 1, "t": 9.0, "x": 9.0, "y": 0.0, "z": 0.0, "heading": 0.0},
+    ]);
+    let (status, reply) = server.post(&path, FIELD_R1, bad).await;
+    assert_eq!(status, 200, "{reply}");
+    let rejected: Vec<(u64, &str)> = reply["rejected"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| (r["seq"].as_u64().unwrap(), r["reason"].as_str().unwrap()))
+        .collect();
+    assert_eq!(
+        rejected,
+        vec![
+            (1, "seq_reused"),
+            (5, "out_of_range"),
+            (6, "time_backwards"),
+            (7, "jump")
+        ],
+        "{reply}"
+    );
+    assert_eq!(
+        (
+            reply["accepted"].as_u64(),
+            reply["duplicates"].as_u64(),
+            reply["last_seq"].as_u64()
+        ),
+        (Some(1), Some(1), Some(8)),
+        "seq 2 is a true duplicate, seq 8 the one fused: {reply}"
+    );
+    assert!(
+        reply["rejected"][3]["message"]
+            .as_str()
+            .unwrap()
+            .contains("jump of 11.0 m"),
+        "{reply}"
+    );
+    server.wait_fused(incident, "r1", 8).await;
+    let dir = server.kill9();
+    let rows = stored(&dir, incident, "r1").await;
+    let skipped: Vec<(u64, Option<&str>)> = rows.iter().map(|(s, k)| (*s, k.as_deref())).collect();
+    assert_eq!(
+        &skipped[5..],
+        &[
+            (5, Some("out_of_range")),
+            (6, Some("time_backwards")),
+            (7, Some("jump")),
+            (8, None)
+        ],
+        "rejected messages are stored with their reason"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_long_catch_up_batch_is_fused_as_a_bounded_number_of_steps() {
+    let server = Server::start("");
+    let incident = server.incident(None).await;
+    let path = messages_path(incident, "r1");
+    // The review's batch: 10,000 messages of a straight walk at 1 m/s.
+    let batch: Vec<Value> = (0..10_000).map(|s| east(s, s as f64)).collect();
+    let (status, reply) = server.post(&path, FIELD_R1, Value::Array(batch)).await;
+    assert_eq!(status, 200, "{reply}");
+    assert_eq!(reply["accepted"].as_u64(), Some(10_000), "{reply}");
+    let merged = reply["merged"].as_u64().unwrap();
+    assert!(merged >= 10_000 - 600, "{reply}");
+    let end = server.wait_fused(incident, "r1", 9_999).await;
+    assert_eq!(end["t"], 9_999.0, "{end}");
+    // Estimates are stored every 250 ms: let the last batch land before the count.
+    tokio::time::sleep(Duration::from_millis(600)).await;
+    let dir = server.kill9();
+    let fused = estimates(&dir, incident, "r1").await;
+    assert_eq!(fused as u64, 10_000 - merged, "one filter update per fused step");
+    assert!(fused <= 600, "{fused} updates for one post");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn readyz_is_503_until_every_stored_message_is_back_in_its_tracker() {
+    // Enough particles that the replay takes a while in a debug build.
+    let env = [("LANTERN_FILTER__PARTICLES", "3000")];
+    let dir = tempfile::tempdir().expect("temp dir").keep();
+    let server = Server::start_in_with(dir, "", &env);
+    let incident = server.incident(None).await;
+    let path = messages_path(incident, "r1");
+    let batch: Vec<Value> = (0..400).map(|s| east(s, s as f64)).collect();
+    assert_eq!(server.post(&path, FIELD_R1, Value::Array(batch)).await.0, 200);
+    let live = server.wait_fused(incident, "r1", 399).await;
+    let dir = server.kill9();
+
+    let server = Server::start_in_with(dir, "", &env);
+    let before = wait_ready(&server).await;
+    assert!(
+        before.iter().any(|b| b["stored"] == 400
+            && b["replayed"].as_u64().unwrap() < 400
+            && b["message"].as_str().unwrap().contains("of 400")),
+        "a 503 saying how far the replay is, before it is done: {before:?}"
+    );
+    // Ready means the positions are the ones from before the restart.
+    let (_, states) = server
+        .get(&format!("/api/v1/incidents/{incident}/positions"), COMMANDER)
+        .await;
+    let r1 = states.as_array().unwrap().iter().find(|s| s["id"] == "r1").unwrap();
+    assert_eq!((r1["seq"].as_u64(), &r1["x"]), (Some(399), &live["x"]), "{states}");
+}
+
+/// A plan of four floors 4.5, 3.2, 3.2 and 3.8 m high (floors at 0, 4.5, 7.7 and 10.9 m).
+fn uneven_plan() -> String {
+    use floorplan::{Feature, FeatureKind, FloorPlan, GeoReference, Level};
+    let ring = |x0: f64, y0: f64, x1: f64, y1: f64| vec![[x0, y0], [x1, y0], [x1, y1], [x0, y1], [x0, y0]];
+    let mut elevation = 0.0;
+    let mut levels = Vec::new();
+    let mut features = Vec::new();
+    for (level, height) in [4.5, 3.2, 3.2, 3.8].into_iter().enumerate() {
+        levels.push(Level {
+            level: level as i32,
+            name: format!("L{level}"),
+            elevation,
+            height,
+        });
+        elevation += height;
+        features.push(Feature {
+            id: Some(format!("outline-{level}")),
+            level: level as i32,
+            kind: FeatureKind::Outline {
+                polygon: ring(0.0, 0.0, 10.0, 10.0),
+            },
+        });
+        if level < 3 {
+            features.push(Feature {
+                id: Some(format!("stairs-{level}")),
+                level: level as i32,
+                kind: FeatureKind::Stairs {
+                    polygon: ring(4.0, 4.0, 6.0, 8.0),
+                    from_level: level as i32,
+                    to_level: level as i32 + 1,
+                    bottom_edge: [[4.0, 4.0], [6.0, 4.0]],
+                    top_edge: [[4.0, 8.0], [6.0, 8.0]],
+                },
+            });
+        }
+    }
+    FloorPlan {
+        name: "Uneven".into(),
+        georef: Some(GeoReference {
+            lat: 48.0,
+            lon: 11.0,
+            height: 500.0,
+            rotation_deg: 0.0,
+        }),
+        levels,
+        features,
+    }
+    .to_geojson_string()
+}
+
+async fn wait_job(server: &Server, job: i64) -> Value {
+    let deadline = Instant::now() + Duration::from_secs(120);
+    loop {
+        let (_, j) = server.get(&format!("/api/v1/jobs/{job}"), COMMANDER).await;
+        if j["state"] == "done" || j["state"] == "failed" {
+            return j;
+        }
+        assert!(Instant::now() < deadline, "job {job} still {j}");
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn levels_states_trails_exports_and_cot_come_from_the_buildings_own_floors() {
+    let server = Server::start("");
+    let (status, created) = server
+        .call(
+            reqwest::Method::POST,
+            "/api/v1/buildings",
+            Some(OPERATOR),
+            Some(uneven_plan()),
+        )
+        .await;
+    assert_eq!(status, 201, "{created}");
+    let job = wait_job(&server, created["job"].as_i64().unwrap()).await;
+    assert_eq!(job["state"], "done", "{job}");
+    let (status, incident) = server
+        .post(
+            "/api/v1/incidents",
+            OPERATOR,
+            json!({"name": "uneven", "building": "uneven", "start": {"x": 5.0, "y": 5.0, "z": 0.0, "heading": 0.0, "level": 0}}),
+        )
+        .await;
+    assert_eq!(status, 201, "{incident}");
+    let incident = incident["id"].as_i64().unwrap();
+    let (status, _) = server
+        .post(
+            &format!("/api/v1/incidents/{incident}/responders"),
+            OPERATOR,
+            json!({"id": "r1", "callsign": "One"}),
+        )
+        .await;
+    assert_eq!(status, 201);
+    // Up the stairs on the spot to level 3's floor (10.9 m): `round(10.9 / 3 m)` would say level 4.
+    let climb: Vec<Value> = (0..40)
+        .map(|s| {
+            let z = (s as f64 * 0.4).min(10.9);
+            let stairs = if z < 10.9 { "up" } else { "none" };
+            json!({"seq": s, "t": s as f64, "x": 0.0, "y": 0.0, "z": z, "heading": 0.0, "stairs": stairs})
+        })
+        .collect();
+    assert_eq!(
+        server
+            .post(&messages_path(incident, "r1"), FIELD_R1, Value::Array(climb))
+            .await
+            .0,
+        200
+    );
+    let state = server.wait_fused(incident, "r1", 39).await;
+    assert!((state["z"].as_f64().unwrap() - 10.9).abs() < 0.5, "{state}");
+    assert_eq!(state["level"], 3, "{state}");
+    // Trails and exports read the stored estimates, written every 250 ms.
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let last = loop {
+        let (_, trails) = server
+            .get(&format!("/api/v1/incidents/{incident}/trails"), COMMANDER)
+            .await;
+        let points = trails["responders"][0]["points"]
+            .as_array()
+            .cloned()
+            .unwrap_or_default();
+        if points.len() == 40 {
+            break points[39].clone();
+        }
+        assert!(Instant::now() < deadline, "{trails}");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    };
+    assert_eq!(last["level"], 3, "{last}");
+    let (_, csv) = server
+        .text(&format!("/api/v1/incidents/{incident}/export.csv"), COMMANDER)
+        .await;
+    let row: Vec<&str> = csv.lines().last().unwrap().split(',').collect();
+    assert_eq!(row[7], "3", "{csv}");
+    // CoT: the height above the ellipsoid of level 3's floor (500 m + 10.9 m).
+    let (_, cot) = server
+        .text(&format!("/api/v1/incidents/{incident}/cot"), COMMANDER)
+        .await;
+    assert!(cot.contains(r#"hae="510.90""#) && cot.contains(r#"level="3""#), "{cot}");
+}
