@@ -69,7 +69,12 @@ impl Calibration {
                 continue;
             }
             let Some((key, value)) = raw.split_once('=') else {
-                return Err(StereoError::field(path, line, raw, "expected `name=value`"));
+                return Err(StereoError::field(
+                    path,
+                    line,
+                    "name=value",
+                    format!("`{}` has no `=`", short(raw)),
+                ));
             };
             let (key, value) = (key.trim(), value.trim());
             match key {
@@ -188,6 +193,15 @@ impl Calibration {
             h = self.height,
             n = self.ndisp
         )
+    }
+}
+
+/// The start of a long line, for error messages.
+fn short(line: &str) -> String {
+    if line.chars().count() > 40 {
+        format!("{}...", line.chars().take(40).collect::<String>())
+    } else {
+        line.to_string()
     }
 }
 

@@ -15,6 +15,7 @@ mod rerun;
 mod serve;
 mod sharing;
 mod sim;
+mod stereo;
 mod track;
 
 #[derive(Parser)]
@@ -54,6 +55,8 @@ enum Command {
     #[cfg(feature = "rerun")]
     #[command(subcommand)]
     Rerun(rerun::Command),
+    /// Rectified stereo pairs -> point cloud (one pair, or a posed sequence fused into one cloud).
+    Stereo(stereo::Args),
     /// Benchmarks of the running server (`lantern bench load`).
     #[command(subcommand)]
     Bench(bench::Command),
@@ -73,6 +76,7 @@ impl Cli {
             Command::Navshoe(args) => navshoe::run(args),
             #[cfg(feature = "rerun")]
             Command::Rerun(cmd) => rerun::run(cmd),
+            Command::Stereo(args) => stereo::run(args),
             Command::Bench(cmd) => bench::run(cmd),
         }
     }
