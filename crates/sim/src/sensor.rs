@@ -7,8 +7,10 @@
 //!   error, a fraction of every turn;
 //! - each true horizontal displacement d is reported as `(1 + k_s) R(e) d` plus noise growing with
 //!   the distance (`sigma_p sqrt(|d|)` per axis): step-scale error and step noise;
-//! - z: the height update holds z exactly on floors (known floor separation); on stairs and
-//!   half landings it carries noise `sigma_z`;
+//! - z: the height update holds z on floors (the building's floor elevations, or a known floor
+//!   separation); on stairs and half landings it carries noise `sigma_z`. Units `with_height_errors`
+//!   also measure every height change a few percent long or short, add a few centimetres of offset
+//!   per floor and more noise while standing on a landing;
 //! - the stairs flag is `up`/`down` when z changed by more than 0.1 m since the last message.
 //!
 //! The frame is aligned to zero position and heading at the start, as the paper did.
@@ -50,8 +52,23 @@ pub struct SensorModel {
     pub step_noise: f64,
     /// Height noise on stairs and landings, metres.
     pub stairs_z_noise: f64,
-    /// Floor separation known to the height update, metres.
+    /// Floor separation known to the height update, metres (walks without floor elevations).
     pub floor_height: f64,
+    /// Errors of the height itself (zero for the paper's units: `mtw`, `mti600`).
+    #[serde(default)]
+    pub vertical: VerticalError,
+}
+
+/// How a real unit's height is wrong: stairs measured a few percent long or short, a few
+/// centimetres of offset per floor climbed, noise while standing on a half landing.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct VerticalError {
+    /// Scale error of every height change, fraction (signed).
+    pub scale: f64,
+    /// Standard deviation of the offset the height update adds on reaching each floor, metres.
+    pub floor_offset: f64,
+    /// Height noise while standing still off a floor (on a landing), metres.
+    pub landing_noise: f64,
 }
 
 /// A signed value of magnitude uniform in [lo, hi).
@@ -75,6 +92,7 @@ impl SensorModel {
             step_noise: 0.02,
             stairs_z_noise: 0.02,
             floor_height: 3.0,
+            vertical: VerticalError::default(),
         }
     }
 
@@ -92,7 +110,28 @@ impl SensorModel {
             step_noise: 0.01,
             stairs_z_noise: 0.01,
             floor_height: 3.0,
+            vertical: VerticalError::default(),
         }
+    }
+
+    /// The same unit with height errors drawn from its grade's ranges (from their own stream, so
+    /// the horizontal parameters stay those of `mtw(seed)` / `mti600(seed)`): scale 1-3 % (`mtw`)
+    /// or 0.5-1.5 % (`mti600`), random sign; 3 or 2 cm of offset per floor; 5 or 3 cm on landings.
+    pub fn with_height_errors(mut self) -> Self {
+        let mut rng = StdRng::seed_from_u64(self.seed ^ 0x4E16_47E5);
+        self.vertical = match self.grade {
+            Grade::Mtw => VerticalError {
+                scale: signed(&mut rng, 0.01, 0.03),
+                floor_offset: 0.03,
+                landing_noise: 0.05,
+            },
+            Grade::Mti600 => VerticalError {
+                scale: signed(&mut rng, 0.005, 0.015),
+                floor_offset: 0.02,
+                landing_noise: 0.03,
+            },
+        };
+        self
     }
 
     /// The model for a grade.
@@ -119,6 +158,7 @@ impl SensorModel {
         let (c0, n0) = (s0.heading.cos(), s0.heading.sin());
         let mut out = Vec::new();
         let mut last_z = 0.0;
+        let offsets = self.floor_offsets(walk);
         for (i, s) in walk.samples.iter().enumerate() {
             if i > 0 {
                 let p = &walk.samples[i - 1];
@@ -140,7 +180,8 @@ impl SensorModel {
             }
             // A message: the unit's frame is the building frame moved to the start pose.
             let (rx, ry) = (est[0] - s0.x, est[1] - s0.y);
-            let z = self.height(s.z - s0.z, &mut n);
+            let standing = i > 0 && (s.z - walk.samples[i - 1].z).abs() < 1e-9;
+            let z = self.height(walk, s.z, standing, &offsets, &mut n);
             let stairs = match z - last_z {
                 d if d > 0.1 => Stairs::Up,
                 d if d < -0.1 => Stairs::Down,
@@ -160,13 +201,70 @@ impl SensorModel {
         out
     }
 
-    /// The height after the height update: exact on a floor, noisy between floors.
-    fn height(&self, dz: f64, n: &mut impl FnMut() -> f64) -> f64 {
-        let floors = dz / self.floor_height;
-        if (floors - floors.round()).abs() < 1e-6 {
-            floors.round() * self.floor_height
+    /// The offset of each of the walk's floors (index into `walk.floors`): zero on the start's
+    /// floor, growing by a draw per floor away from it.
+    fn floor_offsets(&self, walk: &TrueWalk) -> Vec<f64> {
+        let sigma = self.vertical.floor_offset;
+        let mut offsets = vec![0.0; walk.floors.len()];
+        let Some(z0) = walk.samples.first().map(|s| s.z) else {
+            return offsets;
+        };
+        if sigma == 0.0 {
+            return offsets;
+        }
+        let mut rng = StdRng::seed_from_u64(self.seed ^ 0x0FF5_E7);
+        let mut order: Vec<usize> = (0..walk.floors.len()).collect();
+        order.sort_by(|&a, &b| walk.floors[a].total_cmp(&walk.floors[b]));
+        let start = order
+            .iter()
+            .position(|&k| (walk.floors[k] - z0).abs() < 1e-6)
+            .unwrap_or(0);
+        let mut acc = 0.0;
+        for &k in &order[start + 1..] {
+            acc += sigma * rng.sample::<f64, _>(StandardNormal);
+            offsets[k] = acc;
+        }
+        acc = 0.0;
+        for &k in order[..start].iter().rev() {
+            acc += sigma * rng.sample::<f64, _>(StandardNormal);
+            offsets[k] = acc;
+        }
+        offsets
+    }
+
+    /// The height after the height update, relative to the start: on a floor it is the floor's
+    /// height (scaled) plus that floor's offset, exact otherwise; between floors it is noisy, more
+    /// so while standing on a landing. Without floor elevations, floors are `floor_height` apart.
+    fn height(&self, walk: &TrueWalk, z: f64, standing: bool, offsets: &[f64], n: &mut impl FnMut() -> f64) -> f64 {
+        let z0 = walk.samples.first().map_or(0.0, |s| s.z);
+        let dz = z - z0;
+        let v = &self.vertical;
+        let floor = if walk.floors.is_empty() {
+            let floors = dz / self.floor_height;
+            ((floors - floors.round()).abs() < 1e-6).then(|| (floors.round() * self.floor_height, 0.0))
         } else {
-            dz + self.stairs_z_noise * n()
+            walk.floors
+                .iter()
+                .position(|f| (z - f).abs() < 1e-6)
+                .map(|k| (walk.floors[k] - z0, offsets[k]))
+        };
+        match floor {
+            Some((h, offset)) => (1.0 + v.scale) * h + offset,
+            None => {
+                // Between floors the offset is that of the nearest floor below.
+                let below = walk
+                    .floors
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, f)| **f <= z)
+                    .max_by(|a, b| a.1.total_cmp(b.1))
+                    .map_or(0.0, |(k, _)| offsets[k]);
+                let mut h = (1.0 + v.scale) * dz + below + self.stairs_z_noise * n();
+                if standing && v.landing_noise > 0.0 {
+                    h += v.landing_noise * n();
+                }
+                h
+            }
         }
     }
 }

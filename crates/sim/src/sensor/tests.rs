@@ -187,3 +187,37 @@ fn a_walk_is_cut_or_stretched_by_standing_where_it_stopped() {
     }
     assert_eq!(standing_until(messages.clone(), 10)[..], messages[..10]);
 }
+
+#[test]
+fn height_errors_scale_the_stairs_and_offset_each_floor() {
+    use crate::generate::walk::{WalkSettings, walk};
+    use crate::generate::{Settings, generate};
+    let b = generate(&Settings::tuning(4));
+    let w = walk(&b, &WalkSettings::suite(1));
+    let exact = SensorModel::mtw(3);
+    let real = SensorModel::mtw(3).with_height_errors();
+    assert!((0.01..0.03).contains(&real.vertical.scale.abs()), "{:?}", real.vertical);
+    assert_eq!((real.bias_deg_per_min, real.step_scale), (exact.bias_deg_per_min, exact.step_scale));
+    let (me, mr) = (exact.messages(&w), real.messages(&w));
+    let z0 = w.samples[0].z;
+    let mut worst: f64 = 0.0;
+    for (e, r) in me.iter().zip(&mr) {
+        let truth = &w.samples[(e.t * 10.0).round() as usize];
+        if w.floors.iter().any(|f| (truth.z - f).abs() < 1e-6) {
+            assert!((e.z - (truth.z - z0)).abs() < 1e-9, "the exact unit holds the floor's height");
+            worst = worst.max((r.z - e.z).abs());
+        }
+        assert_eq!((e.x, e.y), (r.x, r.y), "height errors leave the horizontal output alone");
+    }
+    // Up to four floors of about 3.5 m at 1-3 % plus a few centimetres per floor.
+    assert!(worst > 0.03 && worst < 0.6, "largest floor height error {worst:.3} m");
+}
+
+#[test]
+fn the_office_walks_read_the_same_with_and_without_floor_elevations() {
+    let plan = office();
+    let mut walk = short_walk(&plan).unwrap();
+    let with = SensorModel::mtw(2).messages(&walk);
+    walk.floors.clear();
+    assert!(with == SensorModel::mtw(2).messages(&walk));
+}
