@@ -160,10 +160,23 @@ struct RowContext<'a> {
 
 fn dispatch_horizontal(ctx: &RowContext, rightwards: bool, out: &mut [u16]) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has AVX2 (checked just above), the only feature the function is compiled for.
-        return unsafe { horizontal_avx2(ctx, rightwards, out) };
+    {
+        use std::arch::is_x86_feature_detected as has;
+        if has!("avx512bw") {
+            // SAFETY: the CPU has AVX-512BW (checked just above), the only feature the function is compiled for.
+            return unsafe { horizontal_avx512(ctx, rightwards, out) };
+        }
+        if has!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above), the only feature the function is compiled for.
+            return unsafe { horizontal_avx2(ctx, rightwards, out) };
+        }
     }
+    horizontal(ctx, rightwards, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512bw")]
+fn horizontal_avx512(ctx: &RowContext, rightwards: bool, out: &mut [u16]) {
     horizontal(ctx, rightwards, out)
 }
 
@@ -202,10 +215,23 @@ fn horizontal(ctx: &RowContext, rightwards: bool, out: &mut [u16]) {
 
 fn dispatch_vertical(ctx: &RowContext, x0: usize, s_chunk: &mut [u16], l_chunk: &mut [u16], m_chunk: &mut [u16]) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has AVX2 (checked just above), the only feature the function is compiled for.
-        return unsafe { vertical_avx2(ctx, x0, s_chunk, l_chunk, m_chunk) };
+    {
+        use std::arch::is_x86_feature_detected as has;
+        if has!("avx512bw") {
+            // SAFETY: the CPU has AVX-512BW (checked just above), the only feature the function is compiled for.
+            return unsafe { vertical_avx512(ctx, x0, s_chunk, l_chunk, m_chunk) };
+        }
+        if has!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above), the only feature the function is compiled for.
+            return unsafe { vertical_avx2(ctx, x0, s_chunk, l_chunk, m_chunk) };
+        }
     }
+    vertical(ctx, x0, s_chunk, l_chunk, m_chunk)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512bw")]
+fn vertical_avx512(ctx: &RowContext, x0: usize, s_chunk: &mut [u16], l_chunk: &mut [u16], m_chunk: &mut [u16]) {
     vertical(ctx, x0, s_chunk, l_chunk, m_chunk)
 }
 

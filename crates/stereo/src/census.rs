@@ -26,22 +26,43 @@ pub fn census(gray: &[u16], width: usize, height: usize) -> Vec<u64> {
     let mut out = vec![0u64; width * height];
     out.par_chunks_mut(width).enumerate().for_each(|(y, row)| {
         let window: [&[u16]; 7] = std::array::from_fn(|dy| &padded[(y + dy) * pw..][..pw]);
-        let centre_row = &window[hh][hw..][..width];
-        for (x, bits) in row.iter_mut().enumerate() {
-            let centre = centre_row[x];
-            let mut b = 0u64;
-            for (dy, r) in window.iter().enumerate() {
-                let r = &r[x..][..2 * hw + 1];
-                for (dx, &v) in r.iter().enumerate() {
-                    if dy != hh || dx != hw {
-                        b = (b << 1) | (v < centre) as u64;
-                    }
-                }
-            }
-            *bits = b;
-        }
+        census_row(&window, width, row);
     });
     out
+}
+
+fn census_row(window: &[&[u16]; 7], width: usize, row: &mut [u64]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above), the only feature the function is compiled for.
+        return unsafe { census_row_avx2(window, width, row) };
+    }
+    census_row_body(window, width, row)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn census_row_avx2(window: &[&[u16]; 7], width: usize, row: &mut [u64]) {
+    census_row_body(window, width, row)
+}
+
+/// One row of bit strings from the seven padded rows around it.
+#[inline(always)]
+fn census_row_body(window: &[&[u16]; 7], width: usize, row: &mut [u64]) {
+    let (hw, hh) = (HALF_W as usize, HALF_H as usize);
+    let centre = &window[hh][hw..][..width];
+    // One neighbour offset at a time over the whole row, so the loop over x vectorises.
+    for (dy, r) in window.iter().enumerate() {
+        for dx in 0..2 * hw + 1 {
+            if dy == hh && dx == hw {
+                continue;
+            }
+            let neighbour = &r[dx..][..width];
+            for ((bits, &v), &c) in row.iter_mut().zip(neighbour).zip(centre) {
+                *bits = (*bits << 1) | (v < c) as u64;
+            }
+        }
+    }
 }
 
 /// The matching costs of pixels x0, x0 + 1, .. of one row: `left` is the left census row, `right_reversed` the
