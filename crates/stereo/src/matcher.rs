@@ -14,7 +14,7 @@ use rayon::prelude::*;
 /// Settings of the matcher.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SgmParams {
-    /// Disparities searched: 0..ndisp pixels.
+    /// Disparities searched: 0..ndisp pixels (rounded up to a multiple of 16, below the image width).
     pub ndisp: usize,
     pub penalties: Penalties,
     /// Percent by which the best sum must beat disparities more than one pixel away (0: off).
@@ -55,7 +55,10 @@ pub const MAX_NDISP: usize = 1024;
 /// The left image's disparity map.
 pub fn match_pair(left: &Image, right: &Image, params: &SgmParams) -> Result<DisparityMap> {
     check(left, right, params)?;
-    let (w, h, n) = (left.width, left.height, params.ndisp);
+    // The range searched is rounded up to whole vectors of 16 disparities (as OpenCV's matcher requires), so the
+    // loops over d have no scalar remainder; it never reaches the image's width.
+    let (w, h) = (left.width, left.height);
+    let n = params.ndisp.next_multiple_of(16).min(w - 1);
     let census_left = census(&left.gray, w, h);
     // Each row of the right census backwards: the costs then read it forwards.
     let mut census_right = census(&right.gray, w, h);
