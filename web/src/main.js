@@ -2,9 +2,10 @@
 // floor from above (or the building in 3D) with the responders live, or a replay; the status
 // board beside it says who needs attention.
 
+import * as THREE from 'three';
 import { Api } from './api.js';
 import { View } from './scene.js';
-import { buildPlan } from './plan.js';
+import { buildPlan, setShaded } from './plan.js';
 import { LevelBar } from './levels.js';
 import { Responders } from './responders.js';
 import { Board, ago, timeOfDay } from './board.js';
@@ -20,7 +21,7 @@ const TOKEN_KEY = 'lantern.token';
 const CLOSE_UP_M = 14;
 
 // What the browser tests read (and what an operator can inspect in the console).
-const lantern = { timing: {}, plan: null, errors: [] };
+const lantern = { timing: {}, plan: null, errors: [], THREE };
 window.lantern = lantern;
 
 async function signIn(token) {
@@ -126,6 +127,10 @@ async function start({ api, buildings }) {
     document.querySelectorAll('[data-view]').forEach((b) => b.classList.toggle('on', b.dataset.view === mode));
   }
   lantern.setViewMode = setViewMode;
+  view.onMode((mode) => {
+    if (plan) setShaded(plan.groups, mode !== 'plan');
+    document.querySelectorAll('[data-view]').forEach((b) => b.classList.toggle('on', b.dataset.view === mode));
+  });
   $('edl').addEventListener('change', () => view.setEDL($('edl').checked));
   $('budget').addEventListener('change', () => view.setMaxPoints(Number($('budget').value)));
   $('prior').addEventListener('change', () => prior.setEnabled($('prior').checked));
@@ -160,6 +165,7 @@ async function start({ api, buildings }) {
     view.removePointClouds();
     const [building, geojson] = await Promise.all([api.get(`/buildings/${id}`), api.get(`/buildings/${id}/plan`)]);
     plan = buildPlan(geojson);
+    setShaded(plan.groups, view.mode !== 'plan');
     for (const group of plan.groups.values()) view.scene.add(group);
     lantern.plan = { counts: plan.counts, levels: plan.levels, rooms: plan.rooms.length };
     responders.setRooms(plan.rooms);

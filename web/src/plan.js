@@ -9,18 +9,30 @@ import { mergeGeometries } from 'three/examples/jsm/utils/BufferGeometryUtils.js
 const WALL_THICKNESS = 0.15;
 const DOOR_HEIGHT = 2.1;
 
-const material = (color, opacity) =>
-  new THREE.MeshStandardMaterial({ color, transparent: true, opacity, depthWrite: opacity > 0.6, side: THREE.DoubleSide });
-
-const MATERIALS = {
-  wall: material(0xc9d3e0, 0.7),
-  door: material(0x3ccf7a, 0.85),
-  stairs: material(0xf0a93a, 0.45),
-  outline: material(0x556070, 0.35),
-  room: material(0x7aa7d8, 0.14),
-  not_allowed: material(0xd8453a, 0.35),
-  gtp: material(0x38d4e6, 0.9),
+// Seen from above nothing needs light: unlit materials fill several times faster in software
+// GL (a 1280 x 800 frame of walls: 168 ms lit, 72 ms unlit). The 3D view gets Lambert shading,
+// the cheapest that still tells one wall face from the next.
+const COLOURS = {
+  wall: [0xc9d3e0, 0.7],
+  door: [0x3ccf7a, 0.85],
+  stairs: [0xf0a93a, 0.45],
+  outline: [0x556070, 0.35],
+  room: [0x7aa7d8, 0.14],
+  not_allowed: [0xd8453a, 0.35],
+  gtp: [0x38d4e6, 0.9],
 };
+
+const materials = (Material) => Object.fromEntries(Object.entries(COLOURS).map(([kind, [color, opacity]]) => [
+  kind, new Material({ color, transparent: true, opacity, depthWrite: opacity > 0.6, side: THREE.DoubleSide }),
+]));
+
+const MATERIALS = { flat: materials(THREE.MeshBasicMaterial), shaded: materials(THREE.MeshLambertMaterial) };
+
+// Flat (plan view) or shaded (3D) materials for every mesh of the plan's groups.
+export function setShaded(groups, shaded) {
+  const set = shaded ? MATERIALS.shaded : MATERIALS.flat;
+  for (const group of groups.values()) for (const mesh of group.children) mesh.material = set[mesh.userData.kind];
+}
 
 // A box from a to b (2D points), `height` tall, standing on z = `base`.
 function segmentBox(a, b, base, height, thickness) {
@@ -111,7 +123,7 @@ export function buildPlan(plan) {
     group.name = `level ${l.level}`;
     group.userData.level = l.level;
     for (const [kind, geometries] of Object.entries(parts.get(l.level))) {
-      const mesh = new THREE.Mesh(mergeGeometries(geometries), MATERIALS[kind]);
+      const mesh = new THREE.Mesh(mergeGeometries(geometries), MATERIALS.flat[kind]);
       mesh.userData.kind = kind;
       group.add(mesh);
       for (const g of geometries) g.dispose();

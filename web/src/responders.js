@@ -178,6 +178,9 @@ export class Responders {
     this.receivedAt = new Map();
     this.drawnSeqs = new Map();
     this.pendingMoves = new Set();
+    // `npm run bench` sets these to arrays: [id, seq, ms] per update received and per fix drawn.
+    this.receivedLog = null;
+    this.drawnLog = null;
     this.scratch = new THREE.Vector3();
     view.beforeFrame.push(() => this.scale());
     view.afterFrame.push(() => this.drawn());
@@ -212,6 +215,7 @@ export class Responders {
     }
     r.state = state;
     this.receivedAt.set(state.id, receivedAt);
+    this.receivedLog?.push([state.id, state.seq, receivedAt]);
     // A fix counts from the server's message time, never later than now on our clock.
     r.lastFix = state.last_message_at == null ? null : Math.min(state.last_message_at, receivedAt);
     r.extendBreadcrumbs(state.trail ?? []);
@@ -352,7 +356,10 @@ export class Responders {
       const seq = this.items.get(id)?.state?.seq;
       if (seq == null) continue;
       const seqs = this.drawnSeqs.get(id) ?? [];
-      if (seqs.at(-1) !== seq) seqs.push(seq);
+      if (seqs.at(-1) !== seq) {
+        seqs.push(seq);
+        this.drawnLog?.push([id, seq, now]);
+      }
       if (seqs.length > 5000) seqs.shift();
       this.drawnSeqs.set(id, seqs);
     }

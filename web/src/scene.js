@@ -16,6 +16,10 @@ const FAST_MS = 25;
 const MIN_POINTS = 100_000;
 // While point-cloud nodes load, look again this often (ms) instead of every frame.
 const LOADING_POLL_MS = 120;
+// While the camera moves and frames are slow, fewer pixels are drawn (down to this share of
+// the device resolution on each axis); the still frame after the motion is sharp again.
+const MIN_RESOLUTION = 0.5;
+const SHARP_AFTER_MS = 150;
 
 export class View {
   constructor(container) {
@@ -30,7 +34,9 @@ export class View {
     this.plan.up.set(0, 1, 0);
     // No multisampling: in software GL it multiplies the fill cost.
     this.renderer = new THREE.WebGLRenderer({ antialias: false, preserveDrawingBuffer: true });
-    this.renderer.setPixelRatio(Math.min(window.devicePixelRatio, 2));
+    this.pixelRatio = Math.min(window.devicePixelRatio, 2);
+    this.resolution = 1;
+    this.renderer.setPixelRatio(this.pixelRatio);
     container.appendChild(this.renderer.domElement);
     this.overlay = document.createElement('div');
     this.overlay.className = 'overlay';
@@ -71,12 +77,19 @@ export class View {
     return this.mode === 'plan' ? this.planControls : this.orbitControls;
   }
 
-  // 'plan' (top-down) or '3d'.
+  // 'plan' (top-down) or '3d'. Eye-dome lighting shades depth: of little use seen from
+  // straight above and a full-screen pass or two, so the plan view goes without it.
   setMode(mode) {
     this.mode = mode;
     this.planControls.enabled = mode === 'plan';
     this.orbitControls.enabled = mode !== 'plan';
+    this.potreeRenderer.setEDL({ enabled: this.edl !== false && mode !== 'plan' });
+    for (const listener of this.modeListeners ?? []) listener(mode);
     this.invalidate();
+  }
+
+  onMode(listener) {
+    (this.modeListeners ??= []).push(listener);
   }
 
   // Asks for one frame (several calls before it is drawn still draw one).
@@ -189,8 +202,17 @@ export class View {
   }
 
   setEDL(enabled) {
-    this.potreeRenderer.setEDL({ enabled });
+    this.edl = enabled;
+    this.potreeRenderer.setEDL({ enabled: enabled && this.mode !== 'plan' });
     this.invalidate();
+  }
+
+  // Drawing resolution as a share of the device's (1: sharp).
+  setResolution(share) {
+    if (share === this.resolution) return;
+    this.resolution = share;
+    this.renderer.setPixelRatio(this.pixelRatio * share);
+    if (this.width) this.renderer.setSize(this.width, this.height);
   }
 
   // The largest point budget; the budget drawn adapts below it to the frame time.
@@ -262,6 +284,16 @@ export class View {
     this.lastDraw = started;
     this.chained = moving || this.pending;
     if (moving) this.invalidate();
+    // The motion is over: one sharp frame with every point shortly after (a still view can
+    // take a slow frame).
+    clearTimeout(this.sharpen);
+    if (!this.chained && (this.resolution < 1 || this.potree.pointBudget < this.maxPoints)) {
+      this.sharpen = setTimeout(() => {
+        this.setResolution(1);
+        this.potree.pointBudget = this.maxPoints;
+        this.invalidate();
+      }, SHARP_AFTER_MS);
+    }
     // Nodes still loading, or loaded since the last frame: look again soon, not every frame.
     const loaded = clouds.length ? this.loadedNodes() : 0;
     if (clouds.length && (this.nodesLoading() > 0 || loaded !== this.loadedCount || result?.exceededMaxLoadsToGPU)) {
@@ -288,6 +320,7 @@ export class View {
   adaptBudget(ms) {
     this.frameMs.push(ms);
     if (this.frameMs.length > 120) this.frameMs.shift();
+    if (ms > SLOW_MS) this.setResolution(Math.max(MIN_RESOLUTION, this.resolution * 0.75));
     if (!this.pointClouds.length) return;
     const budget = this.potree.pointBudget;
     if (ms > SLOW_MS) this.potree.pointBudget = Math.max(MIN_POINTS, Math.round(budget * Math.max(0.25, SLOW_MS / ms)));
