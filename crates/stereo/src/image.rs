@@ -7,6 +7,9 @@ use std::path::Path;
 
 use crate::error::{Result, StereoError};
 
+/// The largest decoded PNG accepted: 16-bit RGBA of 64 Mpixel.
+pub const MAX_PNG_BYTES: usize = 512 << 20;
+
 /// One camera image: grey levels on a 16-bit scale (8-bit inputs are scaled by 257) and 8-bit colours.
 #[derive(Clone, Debug)]
 pub struct Image {
@@ -37,7 +40,8 @@ impl Image {
     /// Reads an 8- or 16-bit PNG (grey, grey+alpha, RGB, RGBA or palette).
     pub fn read_png(path: &Path) -> Result<Image> {
         let file = File::open(path).map_err(|e| StereoError::io(path, e))?;
-        let mut decoder = png::Decoder::new(BufReader::new(file));
+        // A header may claim any size: the decoder refuses images of more than MAX_PNG_BYTES.
+        let mut decoder = png::Decoder::new_with_limits(BufReader::new(file), png::Limits { bytes: MAX_PNG_BYTES });
         // Palette and low-bit images are expanded to 8 bits; 16-bit samples stay 16 bits.
         decoder.set_transformations(png::Transformations::EXPAND);
         let bad = |e: png::DecodingError| StereoError::file(path, format!("not a readable PNG: {e}"));
@@ -112,4 +116,39 @@ pub(crate) fn write_rgb_png(path: &Path, width: usize, height: usize, rgb: &[u8]
     let mut writer = encoder.write_header().map_err(failed)?;
     writer.write_image_data(rgb).map_err(failed)?;
     writer.finish().map_err(failed)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reads_16_bit_grey_at_full_precision() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("g16.png");
+        let values: [u16; 6] = [0, 1, 257, 1000, 40000, 65535];
+        let mut encoder = png::Encoder::new(File::create(&path).unwrap(), 3, 2);
+        encoder.set_color(png::ColorType::Grayscale);
+        encoder.set_depth(png::BitDepth::Sixteen);
+        let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_be_bytes()).collect();
+        encoder.write_header().unwrap().write_image_data(&bytes).unwrap();
+        let image = Image::read_png(&path).unwrap();
+        assert_eq!((image.width, image.height), (3, 2));
+        assert_eq!(image.gray, values.to_vec());
+        assert_eq!(image.rgb[4], [156, 156, 156]);
+    }
+
+    #[test]
+    fn eight_bit_colour_round_trip_and_garbage_is_an_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("c8.png");
+        let image = Image::from_rgb8(2, 1, vec![[255, 0, 0], [10, 20, 30]]);
+        image.write_png(&path).unwrap();
+        let back = Image::read_png(&path).unwrap();
+        assert_eq!(back.rgb, image.rgb);
+        assert_eq!(back.gray[0], 19_595); // 0.299 * 65535, rounded
+        std::fs::write(&path, b"not a png").unwrap();
+        let e = Image::read_png(&path).unwrap_err().to_string();
+        assert!(e.contains("c8.png: not a readable PNG"), "{e}");
+    }
 }

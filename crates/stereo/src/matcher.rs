@@ -49,8 +49,11 @@ impl SgmParams {
     }
 }
 
-/// The largest number of disparities accepted (the cost volume is width * height * ndisp bytes).
+/// The largest number of disparities accepted.
 pub const MAX_NDISP: usize = 1024;
+
+/// The most memory the matcher's two volumes may take.
+pub const MAX_VOLUME_BYTES: u128 = 6 << 30;
 
 /// The left image's disparity map.
 pub fn match_pair(left: &Image, right: &Image, params: &SgmParams) -> Result<DisparityMap> {
@@ -106,8 +109,9 @@ fn check(left: &Image, right: &Image, params: &SgmParams) -> Result<()> {
             pen.p1, pen.p2
         )));
     }
-    let bytes = left.width as u128 * left.height as u128 * n as u128 * 2;
-    if bytes > 8 << 30 {
+    // The cost volume (1 byte) and the summed costs (2 bytes) per pixel and disparity.
+    let bytes = left.width as u128 * left.height as u128 * n.next_multiple_of(16) as u128 * 3;
+    if bytes > MAX_VOLUME_BYTES {
         return Err(StereoError::Params(format!(
             "{}x{} pixels with {n} disparities need {} GiB; use fewer disparities or smaller images",
             left.width,
