@@ -13,6 +13,7 @@
 //! - `scan`: synthetic point clouds of the building (streamed, or in memory as `pointcloud` points),
 //!   and their PLY encoding;
 //! - `render`: PNG pictures of the levels with the walks, and of drifted paths;
+//! - `suite`: the evaluation suite's sets (tuning, test), start errors, right-floor counts and tables;
 //! - `evaluate`: accuracy evaluation at GTPs (owned by the engine).
 
 pub mod building;
@@ -24,4 +25,5 @@ pub mod render;
 pub mod route;
 pub mod scan;
 pub mod sensor;
+pub mod suite;
 pub mod walks;

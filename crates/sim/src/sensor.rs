@@ -212,7 +212,7 @@ impl SensorModel {
         if sigma == 0.0 {
             return offsets;
         }
-        let mut rng = StdRng::seed_from_u64(self.seed ^ 0x0FF5_E7);
+        let mut rng = StdRng::seed_from_u64(self.seed ^ 0x000F_F5E7);
         let mut order: Vec<usize> = (0..walk.floors.len()).collect();
         order.sort_by(|&a, &b| walk.floors[a].total_cmp(&walk.floors[b]));
         let start = order

@@ -1,4 +1,5 @@
-//! `lantern eval`: the paper's accuracy tables (Tables 2 and 3) on the simulated office.
+//! `lantern eval`: the paper's accuracy tables (Tables 2 and 3) on the simulated office, or with
+//! `--suite N` the evaluation suite on generated buildings ([`suite`]).
 //!
 //! For each walk: six sensors (five `mtw` units, seeds 1-5, and one `mti600`, seed 6, as in the
 //! paper) run through FootSLAM with each prior kind; the error at every GTP visit gives each cell's
@@ -11,6 +12,7 @@
 //! deterministic.
 
 mod scan_prior;
+mod suite;
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -53,6 +55,25 @@ pub struct Args {
     rerun: Option<PathBuf>,
     #[command(flatten)]
     recording: super::recording::RecordingArgs,
+    /// Run the evaluation suite on N generated buildings instead of the paper's tables
+    /// (docs/footslam.md, "Evaluation suite").
+    #[arg(long, value_name = "N")]
+    suite: Option<usize>,
+    /// The suite's buildings: `test` (the reported set) or `tuning` (the set to tune on).
+    #[arg(long, value_enum, default_value = "test")]
+    suite_set: SuiteSetArg,
+    /// Filter seeds per building and sensor in the suite, from `--table-seed`.
+    #[arg(long, default_value_t = 1)]
+    suite_seeds: u64,
+    /// Planned length of each suite walk, minutes.
+    #[arg(long, default_value_t = 10.0)]
+    suite_minutes: f64,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+pub enum SuiteSetArg {
+    Tuning,
+    Test,
 }
 
 /// A run converged when its non-real-time path is within these at the GTPs (docs/footslam.md).
@@ -98,6 +119,13 @@ struct Job {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
+    if let Some(n) = args.suite {
+        let set = match args.suite_set {
+            SuiteSetArg::Tuning => sim::suite::SuiteSet::Tuning,
+            SuiteSetArg::Test => sim::suite::SuiteSet::Test,
+        };
+        return suite::run(&args, n, set);
+    }
     let walks: &[&str] = match args.walk.as_str() {
         "short" => &["short"],
         "long" => &["long"],

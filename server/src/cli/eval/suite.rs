@@ -1,0 +1,294 @@
+//! `lantern eval --suite N`: FootSLAM on N generated buildings (`sim::generate`) x the six
+//! sensors (five `mtw`, one `mti600`, all with height errors) x filter seeds, with the known plan
+//! prior (built as `lantern prior build` does) and without a prior. Every run starts with a
+//! heading that is wrong by a drawn error of up to 20 degrees and the configuration's start sigma,
+//! and the filter knows the building's levels in both conditions (operators know floor heights
+//! even without a walkable-area prior). One table per condition; `suite.json` holds the tables
+//! and every run; PNGs show sensor 1's paths on each building's levels.
+//!
+//! Buildings are made first (their priors use all cores), then the runs go on two threads; each
+//! run is single-threaded and deterministic, and results are kept in job order.
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+
+use anyhow::{Context, bail};
+use footslam::{FilterFile, FootSlam, Levels, NavShoeMessage, PathPoint, PriorMap, StartPose};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::Serialize;
+use sim::evaluate::{Fix, accuracy, errors_at_gtps, fused_png};
+use sim::generate::walk::walk;
+use sim::suite::{Run, SuiteSet, SuiteTable, levels_of, right_floor, start_heading_error};
+use sim::walks::TrueWalk;
+
+use super::Args;
+use crate::cli::track::{filter_config, load_filter_file};
+
+/// One generated building with its walk, sensors and prior.
+struct Case {
+    seed: u64,
+    summary: String,
+    plan: floorplan::FloorPlan,
+    walk: TrueWalk,
+    levels: Levels,
+    prior: Option<Arc<PriorMap>>,
+    sensors: Vec<(String, &'static str, Vec<NavShoeMessage>)>,
+}
+
+struct Job {
+    case: usize,
+    sensor: usize,
+    seed: u64,
+    condition: &'static str,
+}
+
+struct Outcome {
+    run: Run,
+    path: Vec<PathPoint>,
+}
+
+#[derive(Serialize)]
+struct BuildingReport {
+    seed: u64,
+    summary: String,
+    minutes: f64,
+    distance_m: f64,
+    gtp_visits: usize,
+}
+
+#[derive(Serialize)]
+struct Report<'a> {
+    set: SuiteSet,
+    buildings: Vec<BuildingReport>,
+    tables: &'a [SuiteTable],
+    runs: Vec<&'a Run>,
+}
+
+/// The name of a condition in tables.
+fn condition_name(condition: &str) -> &'static str {
+    if condition == "plan" { "known plan" } else { "no prior" }
+}
+
+pub fn run(args: &Args, n: usize, set: SuiteSet) -> anyhow::Result<()> {
+    if n == 0 || n > 1000 {
+        bail!("--suite {n}: expected 1 to 1000 buildings");
+    }
+    if !(args.suite_minutes.is_finite() && (1.0..=120.0).contains(&args.suite_minutes)) {
+        bail!("--suite-minutes {}: expected 1 to 120 minutes", args.suite_minutes);
+    }
+    if args.suite_seeds == 0 || args.suite_seeds > 100 {
+        bail!("--suite-seeds {}: expected 1 to 100 filter seeds", args.suite_seeds);
+    }
+    let file = load_filter_file(args.config.as_deref())?;
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let conditions: Vec<&'static str> = if args.no_prior {
+        vec!["none"]
+    } else {
+        vec!["plan", "none"]
+    };
+
+    let bar = ProgressBar::new(n as u64);
+    bar.set_style(
+        ProgressStyle::with_template("buildings and priors {bar:30} {pos}/{len} {msg}").expect("static template"),
+    );
+    let mut cases = Vec::with_capacity(n);
+    for i in 0..n {
+        let (settings, walk_settings) = set.building(i, args.suite_minutes);
+        let building = sim::generate::generate(&settings);
+        bar.set_message(building.summary());
+        let walk = walk(&building, &walk_settings);
+        let levels = levels_of(&building.plan).with_context(|| format!("the levels of building {}", settings.seed))?;
+        let prior = if conditions.contains(&"plan") {
+            let map = prior::build_from_plan(&building.plan, &prior::PriorConfig::default(), &mut |_| {})
+                .with_context(|| format!("building the prior of generated building {}", settings.seed))?;
+            Some(Arc::new(map))
+        } else {
+            None
+        };
+        let sensors = set
+            .sensors(i)
+            .into_iter()
+            .map(|(name, model)| {
+                let grade = match model.grade {
+                    sim::sensor::Grade::Mtw => "mtw",
+                    sim::sensor::Grade::Mti600 => "mti600",
+                };
+                let messages = model.messages(&walk);
+                (name, grade, messages)
+            })
+            .collect();
+        cases.push(Case {
+            seed: settings.seed,
+            summary: building.summary(),
+            plan: building.plan,
+            walk,
+            levels,
+            prior,
+            sensors,
+        });
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+
+    let mut jobs = Vec::new();
+    for (case, c) in cases.iter().enumerate() {
+        for sensor in 0..c.sensors.len() {
+            for seed in args.table_seed..args.table_seed + args.suite_seeds {
+                for &condition in &conditions {
+                    jobs.push(Job {
+                        case,
+                        sensor,
+                        seed,
+                        condition,
+                    });
+                }
+            }
+        }
+    }
+    let bar = ProgressBar::new(jobs.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template("suite runs {bar:40} {pos}/{len} {elapsed} (eta {eta})").expect("static template"),
+    );
+    let outcomes = run_all(&jobs, |job| run_one(args, &file, &cases[job.case], job), &bar)?;
+    bar.finish_and_clear();
+
+    let particles = filter_config(&file, "mtw", "none", args.particles, 1)?.particles;
+    let runs: Vec<Run> = outcomes.iter().map(|o| o.run.clone()).collect();
+    let tables: Vec<SuiteTable> = conditions
+        .iter()
+        .map(|c| SuiteTable::new(condition_name(c), set, n, particles, args.suite_minutes, &runs))
+        .collect();
+    for t in &tables {
+        println!("{}", t.to_markdown());
+    }
+
+    // Pictures: sensor 1 at the first seed, each condition, every level of every building.
+    for (k, job) in jobs.iter().enumerate() {
+        if job.sensor != 0 || job.seed != args.table_seed {
+            continue;
+        }
+        let c = &cases[job.case];
+        let fused: Vec<(f64, f64, i32)> = outcomes[k].path.iter().map(|p| (p.x, p.y, p.level)).collect();
+        for l in &c.plan.levels {
+            let title = format!(
+                "building {} ({}), sensor {}, {}, non-real-time",
+                c.seed,
+                c.summary,
+                c.sensors[0].0,
+                condition_name(job.condition)
+            );
+            let png = fused_png(&c.plan, &c.walk, l.level, &c.sensors[0].2, &fused, &title)?;
+            let path = args
+                .out
+                .join(format!("suite_{}_{}_level{}.png", c.seed, job.condition, l.level));
+            std::fs::write(&path, png).with_context(|| format!("writing {}", path.display()))?;
+        }
+    }
+    let report = Report {
+        set,
+        buildings: cases
+            .iter()
+            .map(|c| BuildingReport {
+                seed: c.seed,
+                summary: c.summary.clone(),
+                minutes: c.walk.duration() / 60.0,
+                distance_m: c.walk.distance(),
+                gtp_visits: c.walk.gtp_visits.len(),
+            })
+            .collect(),
+        tables: &tables,
+        runs: runs.iter().collect(),
+    };
+    let json = args.out.join("suite.json");
+    std::fs::write(&json, serde_json::to_string_pretty(&report)?)
+        .with_context(|| format!("writing {}", json.display()))?;
+    eprintln!("wrote {} and the pictures in {}", json.display(), args.out.display());
+    Ok(())
+}
+
+/// Runs the jobs on two threads; outcomes in job order.
+fn run_all(
+    jobs: &[Job],
+    one: impl Fn(&Job) -> anyhow::Result<Outcome> + Sync,
+    bar: &ProgressBar,
+) -> anyhow::Result<Vec<Outcome>> {
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<Option<anyhow::Result<Outcome>>>> = Mutex::new((0..jobs.len()).map(|_| None).collect());
+    std::thread::scope(|scope| {
+        for _ in 0..2 {
+            scope.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(job) = jobs.get(i) else { break };
+                    let outcome = one(job);
+                    results.lock().expect("no worker panics holding the lock")[i] = Some(outcome);
+                    bar.inc(1);
+                }
+            });
+        }
+    });
+    results
+        .into_inner()
+        .expect("workers finished")
+        .into_iter()
+        .map(|r| r.expect("every job ran"))
+        .collect()
+}
+
+fn run_one(args: &Args, file: &FilterFile, case: &Case, job: &Job) -> anyhow::Result<Outcome> {
+    let (name, grade, messages) = &case.sensors[job.sensor];
+    let config = filter_config(file, grade, job.condition, args.particles, job.seed)?;
+    let error = start_heading_error(case.seed, job.sensor, job.seed);
+    let s = &case.walk.start;
+    let start = StartPose {
+        x: s.x,
+        y: s.y,
+        z: s.z,
+        heading: s.heading + error,
+        level: s.level,
+        sigma_xy: config.start_sigma_xy,
+        sigma_heading: config.start_sigma_heading,
+    };
+    let prior = if job.condition == "plan" {
+        case.prior.clone()
+    } else {
+        None
+    };
+    let mut slam = FootSlam::new(config, start, prior).with_levels(case.levels.clone());
+    let mut realtime = Vec::with_capacity(messages.len());
+    let mut reported = Vec::with_capacity(messages.len());
+    for m in messages {
+        if let Ok(e) = slam.update(m) {
+            realtime.push(Fix {
+                t: e.t,
+                x: e.x,
+                y: e.y,
+                z: e.z,
+            });
+            reported.push((e.t, e.level));
+        }
+    }
+    let path = slam.path();
+    let smoothed: Vec<Fix> = path
+        .iter()
+        .map(|p| Fix {
+            t: p.t,
+            x: p.x,
+            y: p.y,
+            z: p.z,
+        })
+        .collect();
+    let (right, fixes) = right_floor(&case.walk, &case.levels, &reported);
+    let run = Run {
+        building: case.seed,
+        sensor: name.clone(),
+        filter_seed: job.seed,
+        condition: condition_name(job.condition).into(),
+        start_error_deg: error.to_degrees(),
+        realtime: accuracy(&errors_at_gtps(&case.walk.gtp_visits, &realtime)),
+        non_realtime: accuracy(&errors_at_gtps(&case.walk.gtp_visits, &smoothed)),
+        right_floor: right,
+        fixes,
+    };
+    Ok(Outcome { run, path })
+}
