@@ -119,11 +119,7 @@ pub fn aggregate_rows<R>(
                     s_row
                         .par_chunks_mut(CHUNK * n)
                         .zip(horizontal_sums.par_chunks(CHUNK * n))
-                        .for_each(|(s, h)| {
-                            for (a, &b) in s.iter_mut().zip(h) {
-                                *a = a.wrapping_add(b);
-                            }
-                        });
+                        .for_each(|(s, h)| dispatch_add(s, h));
                 },
             );
             std::mem::swap(&mut prev, &mut cur);
@@ -210,6 +206,29 @@ fn horizontal(ctx: &RowContext, rightwards: bool, out: &mut [u16]) {
         );
         std::mem::swap(&mut a, &mut b);
         xp = x;
+    }
+}
+
+fn dispatch_add(sums: &mut [u16], more: &[u16]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above), the only feature the function is compiled for.
+        return unsafe { add_avx2(sums, more) };
+    }
+    add(sums, more)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn add_avx2(sums: &mut [u16], more: &[u16]) {
+    add(sums, more)
+}
+
+/// sums += more, element by element.
+#[inline(always)]
+fn add(sums: &mut [u16], more: &[u16]) {
+    for (a, &b) in sums.iter_mut().zip(more) {
+        *a = a.wrapping_add(b);
     }
 }
 

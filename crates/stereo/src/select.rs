@@ -49,7 +49,8 @@ fn select_row_avx2(s_row: &[u16], n: usize, uniqueness: u32, lr_tolerance: f32, 
 fn select_row_body(s_row: &[u16], n: usize, uniqueness: u32, lr_tolerance: f32, out: &mut [f32]) {
     let width = out.len();
     // Sums packed as (sum << 16 | d): one integer minimum gives the cheapest disparity (the smaller on ties)
-    // and vectorises.
+    // and vectorises. The right image's candidates are kept from its last pixel to its first, so that right pixel
+    // x - d, d = 0, 1, .., is a forward slice: right pixel xr is right_best[width - 1 - xr].
     let mut right_best = vec![u32::MAX; width];
     for (x, sums) in s_row.chunks_exact(n).enumerate() {
         let mut packed = u32::MAX;
@@ -57,16 +58,9 @@ fn select_row_body(s_row: &[u16], n: usize, uniqueness: u32, lr_tolerance: f32, 
             packed = packed.min((v as u32) << 16 | d as u32);
         }
         let (best, best_d) = ((packed >> 16) as u16, (packed & 0xFFFF) as usize);
-        if x + 1 >= n {
-            // right pixel x - d for d = 0..n is right_best[x + 1 - n..=x] backwards.
-            for (r, (d, &v)) in right_best[x + 1 - n..=x].iter_mut().rev().zip(sums.iter().enumerate()) {
-                *r = (*r).min((v as u32) << 16 | d as u32);
-            }
-        } else {
-            for (d, &v) in sums[..=x].iter().enumerate() {
-                let r = &mut right_best[x - d];
-                *r = (*r).min((v as u32) << 16 | d as u32);
-            }
+        let reach = n.min(x + 1);
+        for (d, (r, &v)) in right_best[width - 1 - x..][..reach].iter_mut().zip(&sums[..reach]).enumerate() {
+            *r = (*r).min((v as u32) << 16 | d as u32);
         }
         if uniqueness > 0 {
             let bound = best as u32 * (100 + uniqueness) / 100;
@@ -93,7 +87,7 @@ fn select_row_body(s_row: &[u16], n: usize, uniqueness: u32, lr_tolerance: f32, 
             continue;
         }
         let xr = x as isize - d.round() as isize;
-        if xr >= 0 && ((right_best[xr as usize] & 0xFFFF) as f32 - *d).abs() > lr_tolerance {
+        if xr >= 0 && ((right_best[width - 1 - xr as usize] & 0xFFFF) as f32 - *d).abs() > lr_tolerance {
             *d = f32::INFINITY;
         }
     }
