@@ -18,8 +18,9 @@ fn main() {
         })
         .unwrap_or_else(|| "unknown".into());
     println!(
-        "host: {cpu}, {} logical cores",
-        std::thread::available_parallelism().map_or(1, |n| n.get())
+        "host: {cpu}, {} logical cores; load average at start: {}",
+        std::thread::available_parallelism().map_or(1, |n| n.get()),
+        load_average()
     );
 
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/stereo");
@@ -40,6 +41,16 @@ fn main() {
     for threads in [1, 2] {
         run(&l, &r, 256, threads, "random-dot 1920x1080", 2);
     }
+    println!(
+        "load average at the end: {} (other work on the machine slows the wall-clock figures)",
+        load_average()
+    );
+}
+
+fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+        .unwrap_or_else(|_| "unknown".into())
 }
 
 fn run(left: &Image, right: &Image, ndisp: usize, threads: usize, name: &str, repeats: usize) {
