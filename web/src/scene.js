@@ -13,7 +13,7 @@ const SRGB = 1;
 // fewer points above SLOW_MS a frame, more again below FAST_MS, never under MIN_POINTS.
 const SLOW_MS = 45;
 const FAST_MS = 25;
-const MIN_POINTS = 100_000;
+const MIN_POINTS = 20_000;
 // While point-cloud nodes load, look again this often (ms) instead of every frame.
 const LOADING_POLL_MS = 120;
 // While the camera moves and frames are slow, fewer pixels are drawn (down to this share of

@@ -62,11 +62,11 @@ async function main() {
     await sleep(1500);
     await page.screenshot({ path: path.join(RESULTS, 'viewer-replay.png') });
     await page.click('#replay-back');
-    console.log('phone layout');
+    await page.close();
     const phone = await browser.newPage({ viewport: { width: 390, height: 844 }, isMobile: true, hasTouch: true, deviceScaleFactor: 1 });
     await phone.goto(`${server.base}/?incident=${incident}&token=${TOKENS.commander}`);
-    await phone.waitForFunction(() => window.lantern.buildingLoaded && window.lantern.responders?.items.size === 5, null, { timeout: 20_000 });
-    console.log('phone loaded');
+    await phone.waitForFunction(() => window.lantern.buildingLoaded && window.lantern.responders?.items.size === 5, null, { timeout: 60_000 })
+      .catch(async (error) => { throw new Error(`phone page: ${error.message}; ${await phone.evaluate(() => JSON.stringify(window.lantern.errors))}`); });
     await sleep(2500);
     await phone.screenshot({ path: path.join(RESULTS, 'viewer-phone.png'), fullPage: true });
     clearInterval(keepPosting);

@@ -4,10 +4,10 @@
 
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { mkdirSync, copyFileSync } from 'node:fs';
+import { mkdirSync } from 'node:fs';
 import path from 'node:path';
 import { chromium } from 'playwright-core';
-import { startServer, call, TOKENS, WEB, ROOT } from './server.js';
+import { startServer, call, TOKENS, WEB } from './server.js';
 import { plan, scanPly } from './building.js';
 import { FLAGS, waitForJob } from './browser.js';
 
@@ -558,5 +558,4 @@ test('phone width: the view is full width, nothing scrolls sideways, panels fold
   } finally {
     await context.close();
   }
-  if (process.env.LANTERN_UPDATE_SCREENSHOT) copyFileSync(path.join(RESULTS, 'cutaway.png'), path.join(ROOT, 'docs', 'screenshot.png'));
 });
