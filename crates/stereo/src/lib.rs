@@ -13,6 +13,7 @@ pub mod evaluate;
 pub mod fill;
 pub mod fuse;
 pub mod image;
+pub mod interior;
 pub mod matcher;
 pub mod poses;
 pub mod render;

@@ -1,4 +1,4 @@
-//! A synthetic posed sequence with known geometry: a closed box room whose walls, floor and ceiling carry
+//! Rendering rectified pairs of scenes with known geometry: a closed box room whose walls, floor and ceiling carry
 //! different seeded noise textures, seen by a rectified stereo camera from given poses (ray casting, 2 x 2
 //! samples per pixel, seeded Gaussian sensor noise). Every point the matcher returns can be scored by its distance
 //! to the nearest surface of the box.
@@ -37,17 +37,7 @@ impl BoxRoom {
     /// Grey level (0..1) of the surface at point `p` on the wall of `axis` (0: x = const, ...), `side` 0 or 1.
     fn texture(&self, p: [f64; 3], axis: usize, side: usize) -> f64 {
         let (a, b) = ((axis + 1) % 3, (axis + 2) % 3);
-        let wall = (axis * 2 + side) as u64;
-        let mut value = 0.0;
-        let mut amplitude = 0.5;
-        let mut frequency = 6.0;
-        for octave in 0..5u64 {
-            let seed = self.seed ^ (wall << 8) ^ (octave << 16);
-            value += amplitude * value_noise(p[a] * frequency, p[b] * frequency, seed);
-            amplitude *= 0.55;
-            frequency *= 2.1;
-        }
-        (0.5 + 0.8 * (value - 0.5)).clamp(0.0, 1.0)
+        surface_texture(p[a], p[b], self.seed ^ ((axis * 2 + side) as u64) << 8)
     }
 
     /// Where the ray from `origin` along `dir` leaves the box, and the surface's grey level there.
@@ -67,38 +57,50 @@ impl BoxRoom {
         self.texture(p, axis, side)
     }
 
-    /// The rectified pair seen by a camera with `calib` (the right camera `baseline` along the left's x axis) at
-    /// `pose`, with Gaussian noise of `noise` grey levels (8-bit) from `noise_seed`.
+    /// The rectified pair seen by a camera with `calib` at `pose` ([`render_pair`]).
     pub fn render_pair(&self, calib: &Calibration, pose: &Pose, noise: f64, noise_seed: u64) -> (Image, Image) {
-        let right_origin = pose.apply([calib.baseline, 0.0, 0.0]);
-        let mut rng = SplitMix(noise_seed);
-        let mut render = |origin: [f64; 3], cx: f64| -> Image {
-            let (w, h) = (calib.width, calib.height);
-            let mut rgb = Vec::with_capacity(w * h);
-            for v in 0..h {
-                for u in 0..w {
-                    let mut sum = 0.0;
-                    for (su, sv) in [(0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75, 0.75)] {
-                        // Pixel (u, v) covers [u - 0.5, u + 0.5): its centre is on the ray through (u, v).
-                        let cam = [
-                            (u as f64 + su - 0.5 - cx) / calib.focal,
-                            (v as f64 + sv - 0.5 - calib.cy) / calib.focal,
-                            1.0,
-                        ];
-                        let r = &pose.rotation;
-                        let dir = std::array::from_fn(|i| r[i][0] * cam[0] + r[i][1] * cam[1] + r[i][2] * cam[2]);
-                        sum += self.trace(origin, dir);
-                    }
-                    let g = (255.0 * sum / 4.0 + noise * rng.gaussian()).round().clamp(0.0, 255.0) as u8;
-                    rgb.push([g, g, g]);
-                }
-            }
-            Image::from_rgb8(w, h, rgb)
-        };
-        let left = render(pose.translation, calib.cx);
-        let right = render(right_origin, calib.cx + calib.doffs);
-        (left, right)
+        render_pair(&|o, d| Some(self.trace(o, d)), calib, pose, noise, noise_seed)
     }
+}
+
+/// The rectified pair seen by a camera with `calib` (the right camera `baseline` along the left's x axis) at
+/// `pose`, with Gaussian noise of `noise` grey levels (8-bit) from `noise_seed`. `trace(origin, direction)`
+/// gives the grey level (0..1) of the first surface a ray meets, `None` (black) when it meets none.
+pub fn render_pair(
+    trace: &(dyn Fn([f64; 3], [f64; 3]) -> Option<f64> + Sync),
+    calib: &Calibration,
+    pose: &Pose,
+    noise: f64,
+    noise_seed: u64,
+) -> (Image, Image) {
+    let right_origin = pose.apply([calib.baseline, 0.0, 0.0]);
+    let mut rng = SplitMix(noise_seed);
+    let mut render = |origin: [f64; 3], cx: f64| -> Image {
+        let (w, h) = (calib.width, calib.height);
+        let mut rgb = Vec::with_capacity(w * h);
+        for v in 0..h {
+            for u in 0..w {
+                let mut sum = 0.0;
+                for (su, sv) in [(0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75, 0.75)] {
+                    // Pixel (u, v) covers [u - 0.5, u + 0.5): its centre is on the ray through (u, v).
+                    let cam = [
+                        (u as f64 + su - 0.5 - cx) / calib.focal,
+                        (v as f64 + sv - 0.5 - calib.cy) / calib.focal,
+                        1.0,
+                    ];
+                    let r = &pose.rotation;
+                    let dir = std::array::from_fn(|i| r[i][0] * cam[0] + r[i][1] * cam[1] + r[i][2] * cam[2]);
+                    sum += trace(origin, dir).unwrap_or(0.0);
+                }
+                let g = (255.0 * sum / 4.0 + noise * rng.gaussian()).round().clamp(0.0, 255.0) as u8;
+                rgb.push([g, g, g]);
+            }
+        }
+        Image::from_rgb8(w, h, rgb)
+    };
+    let left = render(pose.translation, calib.cx);
+    let right = render(right_origin, calib.cx + calib.doffs);
+    (left, right)
 }
 
 /// A horizontal camera at `position` looking along the compass direction `yaw` (radians from building +x,
@@ -118,6 +120,20 @@ pub fn level_camera(position: [f64; 3], yaw: f64, pitch: f64) -> Pose {
         rotation: std::array::from_fn(|i| [right[i], down[i], forward[i]]),
         translation: position,
     }
+}
+
+/// Grey level (0..1) at surface coordinates (a, b) metres: five octaves of value noise, from 17 cm to 1 cm, so
+/// that matching windows find texture at any distance of a few metres.
+pub(crate) fn surface_texture(a: f64, b: f64, seed: u64) -> f64 {
+    let mut value = 0.0;
+    let mut amplitude = 0.5;
+    let mut frequency = 6.0;
+    for octave in 0..5u64 {
+        value += amplitude * value_noise(a * frequency, b * frequency, seed ^ (octave << 16));
+        amplitude *= 0.55;
+        frequency *= 2.1;
+    }
+    (0.5 + 0.8 * (value - 0.5)).clamp(0.0, 1.0)
 }
 
 /// Smooth value noise in [0, 1] on a unit lattice.

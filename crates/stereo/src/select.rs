@@ -59,7 +59,11 @@ fn select_row_body(s_row: &[u16], n: usize, uniqueness: u32, lr_tolerance: f32, 
         }
         let (best, best_d) = ((packed >> 16) as u16, (packed & 0xFFFF) as usize);
         let reach = n.min(x + 1);
-        for (d, (r, &v)) in right_best[width - 1 - x..][..reach].iter_mut().zip(&sums[..reach]).enumerate() {
+        for (d, (r, &v)) in right_best[width - 1 - x..][..reach]
+            .iter_mut()
+            .zip(&sums[..reach])
+            .enumerate()
+        {
             *r = (*r).min((v as u32) << 16 | d as u32);
         }
         if uniqueness > 0 {
