@@ -15,6 +15,8 @@ export class NoMotionAlarms {
     this.responders = responders;
     this.onChange = onChange;
     this.incident = null;
+    // Open alarms by responder, as the server has them.
+    this.open = new Map();
     const stored = Number(localStorage.getItem(STORAGE_KEY));
     this.seconds = stored > 0 ? stored : DEFAULT_SECONDS;
   }
@@ -29,6 +31,7 @@ export class NoMotionAlarms {
   // A new incident: its open alarms (raised by any viewer, before a reload) are shown again.
   async setIncident(incident) {
     this.incident = incident;
+    this.open = new Map();
     if (!incident) return;
     try {
       const events = await this.api.get(`/incidents/${incident}/events`);
@@ -40,11 +43,6 @@ export class NoMotionAlarms {
     } catch (error) {
       window.lantern?.errors.push(`alarms: ${error.message}`);
     }
-  }
-
-  get open() {
-    this.openEvents ??= new Map();
-    return this.openEvents;
   }
 
   checkAll() {

@@ -156,7 +156,6 @@ async function start({ api, buildings }) {
     if (!p) return;
     if (!levelBar.visible().has(p.level) || levelBar.mode !== 'only') levelBar.select('only', p.level);
     view.centreOn({ x: p.x, y: p.y, z: p.z }, CLOSE_UP_M);
-    lantern.timing.chosenAt = performance.now();
   }
 
   async function loadBuilding(id) {

@@ -176,6 +176,9 @@ export class Responders {
     // screen (ms, epoch), when its update arrived, and the seqs drawn.
     this.movedAt = new Map();
     this.receivedAt = new Map();
+    // Frame counts when an update arrived and when it was drawn: one frame apart, never more.
+    this.receivedFrame = new Map();
+    this.drawnFrame = new Map();
     this.drawnSeqs = new Map();
     this.pendingMoves = new Set();
     // `npm run bench` sets these to arrays: [id, seq, ms] per update received and per fix drawn.
@@ -215,6 +218,7 @@ export class Responders {
     }
     r.state = state;
     this.receivedAt.set(state.id, receivedAt);
+    this.receivedFrame.set(state.id, this.view.frames);
     this.receivedLog?.push([state.id, state.seq, receivedAt]);
     // A fix counts from the server's message time, never later than now on our clock.
     r.lastFix = state.last_message_at == null ? null : Math.min(state.last_message_at, receivedAt);
@@ -353,6 +357,7 @@ export class Responders {
     const now = Date.now();
     for (const id of this.pendingMoves) {
       this.movedAt.set(id, now);
+      this.drawnFrame.set(id, this.view.frames);
       const seq = this.items.get(id)?.state?.seq;
       if (seq == null) continue;
       const seqs = this.drawnSeqs.get(id) ?? [];
