@@ -390,3 +390,161 @@ async fn levels_states_trails_exports_and_cot_come_from_the_buildings_own_floors
         .await;
     assert!(cot.contains(r#"hae="510.90""#) && cot.contains(r#"level="3""#), "{cot}");
 }
+
+#[test]
+fn serve_refuses_the_example_tokens_saying_how_to_make_real_ones() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let config = dir.path().join("server.toml");
+    let text = format!(
+        "listen = \"127.0.0.1:0\"\ndatabase = \"{}\"\n\n[[tokens]]\nname = \"admin\"\nrole = \"admin\"\ntoken = \"change-me-admin\"\n",
+        dir.path().join("lantern.db").display()
+    );
+    std::fs::write(&config, text).expect("config");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_lantern"))
+        .args(["serve", "--config"])
+        .arg(&config)
+        .output()
+        .expect("run lantern serve");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "started with an example token: {stderr}");
+    assert!(
+        stderr.contains("example token") && stderr.contains("openssl rand -hex 32"),
+        "{stderr}"
+    );
+    assert!(
+        !dir.path().join("lantern.db").exists(),
+        "refused before anything is opened"
+    );
+}
+
+/// A plan whose outline is `side` metres square, on one level.
+fn square_plan(side: f64) -> String {
+    use floorplan::{Feature, FeatureKind, FloorPlan, Level};
+    FloorPlan {
+        name: "Square".into(),
+        georef: None,
+        levels: vec![Level {
+            level: 0,
+            name: "G".into(),
+            elevation: 0.0,
+            height: 3.0,
+        }],
+        features: vec![Feature {
+            id: Some("outline".into()),
+            level: 0,
+            kind: FeatureKind::Outline {
+                polygon: vec![[0.0, 0.0], [side, 0.0], [side, side], [0.0, side], [0.0, 0.0]],
+            },
+        }],
+    }
+    .to_geojson_string()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn uploads_over_their_limits_and_the_http_layers_defences() {
+    let server = Server::start(
+        "cors_origins = [\"https://ops.example\"]\n[limits]\nfailed_auth_burst = 5\npointcloud_bytes = 1000\n",
+    );
+    // The outline that aborted the server (a 640 GB allocation in the prior build): 422 at once.
+    let (status, refused) = server
+        .call(
+            reqwest::Method::POST,
+            "/api/v1/buildings",
+            Some(OPERATOR),
+            Some(square_plan(100_000.0)),
+        )
+        .await;
+    assert_eq!(status, 422, "{refused}");
+    assert!(
+        refused["message"].as_str().unwrap().contains("limits.plan_extent_m"),
+        "{refused}"
+    );
+    let (status, created) = server
+        .call(
+            reqwest::Method::POST,
+            "/api/v1/buildings",
+            Some(OPERATOR),
+            Some(square_plan(20.0)),
+        )
+        .await;
+    assert_eq!(status, 201, "{created}");
+    // A point cloud over `limits.pointcloud_bytes`: 413 naming the limit, nothing kept.
+    let response = server
+        .http
+        .put(format!("{}/api/v1/buildings/square/pointcloud?format=xyz", server.base))
+        .bearer_auth(OPERATOR)
+        .body("1 2 3\n".repeat(500))
+        .send()
+        .await
+        .expect("upload");
+    assert_eq!(response.status().as_u16(), 413);
+    let body = response.text().await.unwrap();
+    assert!(body.contains("limits.pointcloud_bytes"), "{body}");
+    assert!(!server.dir.join("assets/square/upload.xyz").exists());
+
+    // Every response carries the security headers; the viewer's policy forbids framing.
+    let response = server
+        .http
+        .get(format!("{}/api/v1/health", server.base))
+        .send()
+        .await
+        .unwrap();
+    let header = |name: &str| response.headers().get(name).map(|v| v.to_str().unwrap().to_string());
+    assert_eq!(header("x-content-type-options").as_deref(), Some("nosniff"));
+    assert!(
+        header("content-security-policy")
+            .unwrap()
+            .contains("frame-ancestors 'none'")
+    );
+    assert_eq!(header("x-frame-options").as_deref(), Some("DENY"));
+    // CORS: the configured origin only.
+    let preflight = |origin: &'static str| {
+        server
+            .http
+            .request(reqwest::Method::OPTIONS, format!("{}/api/v1/incidents", server.base))
+            .header("origin", origin)
+            .header("access-control-request-method", "GET")
+            .header("access-control-request-headers", "authorization")
+            .send()
+    };
+    let ok = preflight("https://ops.example").await.unwrap();
+    assert_eq!(
+        ok.headers()
+            .get("access-control-allow-origin")
+            .map(|v| v.to_str().unwrap()),
+        Some("https://ops.example")
+    );
+    let other = preflight("https://elsewhere.example").await.unwrap();
+    assert!(other.headers().get("access-control-allow-origin").is_none());
+    // A body that is not JSON: 415.
+    let incident = server.incident(None).await;
+    let response = server
+        .http
+        .post(format!("{}{}", server.base, messages_path(incident, "r1")))
+        .bearer_auth(FIELD_R1)
+        .header("content-type", "text/plain")
+        .body(east(0, 0.0).to_string())
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(response.status().as_u16(), 415);
+
+    // Bad tokens from one address: 401 for the burst, then 429 before any token is looked at,
+    // a good token from that address included.
+    let mut statuses = Vec::new();
+    for i in 0..20 {
+        let bad = format!("guess-{i}");
+        statuses.push(server.get(&format!("/api/v1/incidents/{incident}"), &bad).await.0);
+    }
+    assert_eq!(&statuses[..5], &[401; 5], "{statuses:?}");
+    assert!(statuses[6..].iter().all(|&s| s == 429), "{statuses:?}");
+    let (status, body) = server.get(&format!("/api/v1/incidents/{incident}"), COMMANDER).await;
+    assert_eq!(status, 429, "{body}");
+    assert!(
+        body["message"]
+            .as_str()
+            .unwrap()
+            .contains("limits.failed_auth_per_second"),
+        "{body}"
+    );
+}

@@ -16,4 +16,4 @@ pub mod uploader;
 
 pub use backlog::Backlog;
 pub use backoff::Backoff;
-pub use uploader::{Endpoint, Stats, UploadError, Uploader};
+pub use uploader::{Endpoint, Rejection, Stats, UploadError, Uploader};

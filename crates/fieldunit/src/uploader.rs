@@ -42,11 +42,29 @@ pub enum UploadError {
 pub struct Stats {
     pub posts: u64,
     pub failures: u64,
+    /// Messages the server accepted (fused, or merged into a fused step of a catch-up).
     pub delivered: u64,
+    /// Of the delivered, those merged into the next fused step.
+    pub merged: u64,
     pub duplicates: u64,
+    /// Messages the server stored but will not fuse: seq, reason code, the server's words
+    /// (the first [`KEPT_REJECTIONS`]; `rejected_total` counts them all).
+    pub rejected: Vec<Rejection>,
+    pub rejected_total: u64,
     pub largest_batch: usize,
     pub last_failure: String,
 }
+
+/// A message the server will not fuse, as its reply named it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rejection {
+    pub seq: u64,
+    pub reason: String,
+    pub message: String,
+}
+
+/// Rejections kept for the summary.
+pub const KEPT_REJECTIONS: usize = 100;
 
 pub struct Uploader {
     agent: ureq::Agent,
@@ -158,17 +176,25 @@ impl Uploader {
         Ok((status, text))
     }
 
-    /// The server answers `{"accepted", "duplicates", "last_seq"}`: forget what it holds.
+    /// The server answers `{"accepted", "merged", "duplicates", "rejected", "last_seq"}` for every
+    /// message of the post: the whole batch is settled (a rejected message would be rejected
+    /// again), so it leaves the backlog.
     fn accepted(&mut self, batch: usize, body: &str) {
         let answer: serde_json::Value = serde_json::from_str(body).unwrap_or_default();
-        match answer["last_seq"].as_u64() {
-            Some(last_seq) => {
-                self.backlog.acknowledge(last_seq);
-            }
-            None => self.backlog.acknowledge_first(batch),
-        }
+        self.backlog.acknowledge_first(batch);
         self.stats.delivered += answer["accepted"].as_u64().unwrap_or(batch as u64);
+        self.stats.merged += answer["merged"].as_u64().unwrap_or(0);
         self.stats.duplicates += answer["duplicates"].as_u64().unwrap_or(0);
+        for r in answer["rejected"].as_array().into_iter().flatten() {
+            self.stats.rejected_total += 1;
+            if self.stats.rejected.len() < KEPT_REJECTIONS {
+                self.stats.rejected.push(Rejection {
+                    seq: r["seq"].as_u64().unwrap_or(0),
+                    reason: r["reason"].as_str().unwrap_or("").to_string(),
+                    message: r["message"].as_str().unwrap_or("").to_string(),
+                });
+            }
+        }
     }
 
     fn failed(&mut self, now: Instant, why: String) {

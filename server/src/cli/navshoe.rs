@@ -157,13 +157,22 @@ fn upload(url: &str, args: &Args, navigation: &Navigation) -> anyhow::Result<()>
     uploader.drain(Instant::now() + Duration::from_secs_f64(args.drain_timeout))?;
     let stats = uploader.stats();
     eprintln!(
-        "posted {} messages to {} in {} requests ({} failed and retried, largest batch {}, {} duplicates)",
+        "posted {} messages to {} in {} requests ({} failed and retried, largest batch {}, {} duplicates, \
+         {} merged into catch-up steps, {} rejected)",
         stats.delivered,
         endpoint.messages_url(),
         stats.posts,
         stats.failures,
         stats.largest_batch,
-        stats.duplicates
+        stats.duplicates,
+        stats.merged,
+        stats.rejected_total
     );
+    for r in &stats.rejected {
+        eprintln!("  rejected seq {} ({}): {}", r.seq, r.reason, r.message);
+    }
+    if stats.rejected_total > stats.rejected.len() as u64 {
+        eprintln!("  ... and {} more", stats.rejected_total - stats.rejected.len() as u64);
+    }
     Ok(())
 }
