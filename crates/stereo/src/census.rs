@@ -16,13 +16,14 @@ pub fn census(gray: &[u16], width: usize, height: usize) -> Vec<u64> {
     // A copy with the border repeated, so the window never needs a bounds test.
     let (hw, hh) = (HALF_W as usize, HALF_H as usize);
     let pw = width + 2 * hw;
-    let padded: Vec<u16> = (0..height + 2 * hh)
-        .flat_map(|py| {
-            let y = py.saturating_sub(hh).min(height - 1);
-            let row = &gray[y * width..][..width];
-            (0..pw).map(move |px| row[px.saturating_sub(hw).min(width - 1)])
-        })
-        .collect();
+    let mut padded: Vec<u16> = Vec::with_capacity(pw * (height + 2 * hh));
+    for py in 0..height + 2 * hh {
+        let y = py.saturating_sub(hh).min(height - 1);
+        let row = &gray[y * width..][..width];
+        padded.extend(std::iter::repeat_n(row[0], hw));
+        padded.extend_from_slice(row);
+        padded.extend(std::iter::repeat_n(row[width - 1], hw));
+    }
     let mut out = vec![0u64; width * height];
     out.par_chunks_mut(width).enumerate().for_each(|(y, row)| {
         let window: [&[u16]; 7] = std::array::from_fn(|dy| &padded[(y + dy) * pw..][..pw]);
