@@ -10,9 +10,8 @@ import { Potree, PotreeRenderer, ClipMode, createClipBox, PointSizeType, PointSh
 // potree-core's ColorEncoding.SRGB (the enum is not exported by the package).
 const SRGB = 1;
 // The point budget follows the frame time while frames follow each other (camera moving):
-// fewer points above SLOW_MS a frame, more again below FAST_MS, never under MIN_POINTS.
+// fewer points above SLOW_MS a frame, never under MIN_POINTS.
 const SLOW_MS = 45;
-const FAST_MS = 25;
 const MIN_POINTS = 20_000;
 // While point-cloud nodes load, look again this often (ms) instead of every frame.
 const LOADING_POLL_MS = 120;
@@ -315,8 +314,9 @@ export class View {
   }
 
   // Called with the time between two frames drawn one after the other: a slow frame cuts the
-  // budget in proportion at once (at 2 frames/s there is no time to creep down), fast frames
-  // let it grow back slowly.
+  // budget in proportion at once (at 2 frames/s there is no time to creep down); it grows back
+  // only with the still frame after the motion, since every change of budget during the motion
+  // sends potree loading and decoding other nodes, which costs more frames than it gains.
   adaptBudget(ms) {
     this.frameMs.push(ms);
     if (this.frameMs.length > 120) this.frameMs.shift();
@@ -324,6 +324,5 @@ export class View {
     if (!this.pointClouds.length) return;
     const budget = this.potree.pointBudget;
     if (ms > SLOW_MS) this.potree.pointBudget = Math.max(MIN_POINTS, Math.round(budget * Math.max(0.25, SLOW_MS / ms)));
-    else if (ms < FAST_MS) this.potree.pointBudget = Math.min(this.maxPoints, Math.round(budget * 1.1));
   }
 }
