@@ -414,9 +414,15 @@ mod tests {
             p2: 90,
             p2_gradient: 12,
         };
-        assert_eq!(
-            aggregate(&cost, &gray, w, h, n, pen),
-            reference(&cost, &gray, w, h, n, pen)
-        );
+        let expected = reference(&cost, &gray, w, h, n, pen);
+        // The chunks of a row go to whichever thread is free: the sums must not depend on it.
+        for threads in [1, 2, 3] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            assert_eq!(
+                pool.install(|| aggregate(&cost, &gray, w, h, n, pen)),
+                expected,
+                "{threads} threads"
+            );
+        }
     }
 }
