@@ -106,7 +106,10 @@ fn build(args: BuildArgs) -> anyhow::Result<()> {
     let mut parts = vec![(&map, 1.0)];
     parts.extend(learned.iter().map(|l| (&l.map, args.learned_weight)));
     let combined = prior::combine(&parts);
-    let bytes = prior::write_prior(&PriorFile::for_plan(&plan, combined));
+    let file = PriorFile::for_plan(&plan, combined);
+    // The filter takes the building's levels from the prior file: they must make a building.
+    let levels = prior::levels_of(&file).with_context(|| format!("the levels of {}", args.plan.display()))?;
+    let bytes = prior::write_prior(&file);
     std::fs::write(&args.out, &bytes).with_context(|| format!("writing {}", args.out.display()))?;
     eprintln!(
         "prior of {:?}: {built} prisms from the plan, {} learned map(s), {:.1} s, {} bytes -> {}",
@@ -116,6 +119,12 @@ fn build(args: BuildArgs) -> anyhow::Result<()> {
         bytes.len(),
         args.out.display()
     );
+    let listed: Vec<String> = levels
+        .as_slice()
+        .iter()
+        .map(|l| format!("{} at {:.2} m ({:.2} m high)", l.level, l.elevation, l.height))
+        .collect();
+    eprintln!("levels: {}", listed.join(", "));
     Ok(())
 }
 

@@ -29,7 +29,7 @@ pub struct Args {
     /// it, the configuration's `start_sigma_xy` and `start_sigma_heading` (config/filter.toml: 0.5 m
     /// and 15 degrees, a unit aligned by hand at a door); `--start-sigma 0,0` for an exactly known
     /// start.
-    #[arg(long, value_name = "XY,HEADING", value_parser = parse_start_sigma)]
+    #[arg(long, value_name = "XY,HEADING", value_parser = parse_start_sigma, allow_hyphen_values = true)]
     start_sigma: Option<[f64; 2]>,
     /// Prior map file (from `lantern prior build`).
     #[arg(long)]
@@ -308,4 +308,94 @@ fn estimate_line(e: &footslam::Estimate) -> anyhow::Result<String> {
         .expect("a struct")
         .insert("type".into(), "estimate".into());
     Ok(serde_json::to_string(&v)? + "\n")
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::Parser;
+
+    use crate::cli::Cli;
+
+    fn track(extra: &[&str]) -> Result<Cli, clap::Error> {
+        let mut argv = vec![
+            "lantern",
+            "track",
+            "--walk",
+            "w.jsonl",
+            "--start",
+            "1,2,0,0.5",
+            "--out",
+            "o.jsonl",
+        ];
+        argv.extend_from_slice(extra);
+        Cli::try_parse_from(argv)
+    }
+
+    #[test]
+    fn a_start_sigma_that_is_negative_or_not_finite_is_a_clear_error() {
+        assert!(track(&[]).is_ok(), "the flag is optional");
+        assert!(track(&["--start-sigma", "0,0"]).is_ok());
+        assert!(track(&["--start-sigma", "0.5,0.26"]).is_ok());
+        for (value, says) in [
+            (
+                "-0.5,0.26",
+                "start sigma XY = -0.5 must be a finite number of at least 0",
+            ),
+            (
+                "0.5,-1",
+                "start sigma HEADING = -1 must be a finite number of at least 0",
+            ),
+            ("NaN,0.2", "start sigma XY = NaN must be a finite number of at least 0"),
+            (
+                "0.5,inf",
+                "start sigma HEADING = inf must be a finite number of at least 0",
+            ),
+            ("0.5", "expected XY,HEADING (2 numbers: metres, radians), got 1 parts"),
+            ("0.5,x", "start sigma HEADING `x`"),
+        ] {
+            let e = track(&["--start-sigma", value]).err().expect(value).to_string();
+            assert!(e.contains(says), "{value}: {e}");
+        }
+    }
+
+    #[test]
+    fn a_walk_is_tracked_with_the_configured_start_sigma_or_the_flag_s() {
+        let dir = tempfile::tempdir().unwrap();
+        let walk = dir.path().join("walk.jsonl");
+        let lines: Vec<String> = (0..30)
+            .map(|i| {
+                format!(
+                    r#"{{"seq":{i},"t":{i},"x":{},"y":0,"z":0,"heading":0}}"#,
+                    1.2 * i as f64
+                )
+            })
+            .collect();
+        std::fs::write(&walk, lines.join("\n")).unwrap();
+        let radius = |sigma: &[&str]| {
+            let out = dir.path().join("out.jsonl");
+            let mut argv = vec![
+                "lantern".to_string(),
+                "track".into(),
+                "--walk".into(),
+                walk.display().to_string(),
+                "--start".into(),
+                "0,0,0,0".into(),
+                "--particles".into(),
+                "500".into(),
+                "--out".into(),
+                out.display().to_string(),
+            ];
+            argv.extend(sigma.iter().map(|s| s.to_string()));
+            Cli::try_parse_from(argv).unwrap().run().unwrap();
+            let text = std::fs::read_to_string(&out).unwrap();
+            let first: serde_json::Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
+            first["radius95"].as_f64().unwrap()
+        };
+        // The first estimate is the start cloud: 95 % of a 2-D normal lies within 2.45 sigma.
+        assert_eq!(radius(&["--start-sigma", "0,0"]), 0.0);
+        let default = radius(&[]);
+        assert!((default - 2.45 * 0.5).abs() < 0.15, "{default}");
+        let wide = radius(&["--start-sigma", "2,0.1"]);
+        assert!((wide - 2.45 * 2.0).abs() < 0.5, "{wide}");
+    }
 }
