@@ -211,6 +211,12 @@ impl FootSlam {
         config.layers_per_floor = config.layers_per_floor.max(1);
         config.history_every = config.history_every.max(1);
         config.alpha0 = positive_or(config.alpha0, defaults.alpha0);
+        // A start sigma that is no number means an exact start; a negative one its size
+        // (`StartPose::problems` names both, for tools to refuse them).
+        let mut start = start;
+        for sigma in [&mut start.sigma_xy, &mut start.sigma_heading] {
+            *sigma = if sigma.is_finite() { sigma.abs() } else { 0.0 };
+        }
         let layer_height = config.floor_height / config.layers_per_floor as f64;
         let grid = prior.as_ref().and_then(|p| p.grid).unwrap_or(HexGrid::new(
             config.hexagon_radius,
