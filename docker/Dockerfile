@@ -11,6 +11,8 @@ FROM debian:bookworm-slim
 RUN apt-get update && apt-get install -y --no-install-recommends ca-certificates && rm -rf /var/lib/apt/lists/* \
     && useradd --system --home /var/lib/lantern lantern && mkdir -p /var/lib/lantern && chown lantern /var/lib/lantern
 COPY --from=build /src/target/release/lantern /usr/local/bin/lantern
+# No token and no key in the image: its config configures none (the first start prints an admin
+# token once); mount a config with your tokens (as sha256) and a [tls] section with its files.
 COPY config/server.toml /etc/lantern/server.toml
 COPY web/dist /usr/share/lantern/web
 USER lantern

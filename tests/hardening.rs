@@ -548,3 +548,213 @@ async fn uploads_over_their_limits_and_the_http_layers_defences() {
         "{body}"
     );
 }
+
+/// `openssl` makes a CA and a certificate for 127.0.0.1 signed by it, in `dir` under `name`.
+fn make_certificate(dir: &Path, name: &str) {
+    let run = |args: &[&str]| {
+        let out = std::process::Command::new("openssl")
+            .args(args)
+            .current_dir(dir)
+            .output()
+            .expect("openssl");
+        assert!(
+            out.status.success(),
+            "openssl {args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    let (ca_key, ca, key, csr, cert) = (
+        format!("{name}-ca.key"),
+        format!("{name}-ca.pem"),
+        format!("{name}.key"),
+        format!("{name}.csr"),
+        format!("{name}.pem"),
+    );
+    let ec = ["-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:P-256", "-nodes"];
+    let subject = format!("/CN=Lantern test CA {name}");
+    run(&[
+        &["req", "-x509"][..],
+        &ec,
+        &["-keyout", &ca_key, "-out", &ca, "-days", "2", "-subj", &subject],
+    ]
+    .concat());
+    run(&[
+        &["req"][..],
+        &ec,
+        &["-keyout", &key, "-out", &csr, "-subj", "/CN=127.0.0.1"],
+    ]
+    .concat());
+    let ext = format!("{name}.ext");
+    std::fs::write(
+        dir.join(&ext),
+        "subjectAltName=IP:127.0.0.1\nbasicConstraints=CA:FALSE\nkeyUsage=digitalSignature\nextendedKeyUsage=serverAuth\n",
+    )
+    .unwrap();
+    run(&[
+        "x509",
+        "-req",
+        "-in",
+        &csr,
+        "-CA",
+        &ca,
+        "-CAkey",
+        &ca_key,
+        "-CAcreateserial",
+        "-out",
+        &cert,
+        "-days",
+        "2",
+        "-extfile",
+        &ext,
+    ]);
+}
+
+/// One HTTPS request trusting only `ca`; `Err` when the connection or the handshake fails.
+async fn https(
+    base: &str,
+    ca: &Path,
+    method: &str,
+    path: &str,
+    token: &str,
+    body: Option<&str>,
+) -> Result<(u16, String), String> {
+    use rustls::pki_types::pem::PemObject;
+    use rustls::pki_types::{CertificateDer, ServerName};
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+    let mut roots = rustls::RootCertStore::empty();
+    for c in CertificateDer::pem_file_iter(ca).unwrap() {
+        roots.add(c.unwrap()).unwrap();
+    }
+    #[allow(deprecated)]
+    let provider = std::sync::Arc::new(rustls::crypto::ring::default_provider());
+    let config = rustls::ClientConfig::builder_with_provider(provider)
+        .with_safe_default_protocol_versions()
+        .unwrap()
+        .with_root_certificates(roots)
+        .with_no_client_auth();
+    let connector = tokio_rustls::TlsConnector::from(std::sync::Arc::new(config));
+    let addr = base.trim_start_matches("https://");
+    let tcp = tokio::net::TcpStream::connect(addr).await.map_err(|e| e.to_string())?;
+    let name = ServerName::try_from("127.0.0.1").unwrap().to_owned();
+    let mut tls = connector.connect(name, tcp).await.map_err(|e| e.to_string())?;
+    let body = body.unwrap_or("");
+    let request = format!(
+        "{method} {path} HTTP/1.1\r\nHost: {addr}\r\nAuthorization: Bearer {token}\r\nContent-Type: application/json\r\n\
+         Content-Length: {}\r\nConnection: close\r\n\r\n{body}",
+        body.len()
+    );
+    tls.write_all(request.as_bytes()).await.map_err(|e| e.to_string())?;
+    let mut response = Vec::new();
+    let _ = tls.read_to_end(&mut response).await;
+    let text = String::from_utf8_lossy(&response).to_string();
+    let status = text
+        .split(' ')
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .ok_or(format!("no status in {text:?}"))?;
+    Ok((status, text.split("\r\n\r\n").nth(1).unwrap_or("").to_string()))
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn https_with_a_certificate_reloaded_when_its_files_change_and_a_field_unit_trusting_its_ca() {
+    let dir = tempfile::tempdir().expect("temp dir").keep();
+    make_certificate(&dir, "first");
+    make_certificate(&dir, "second");
+    let (cert, key) = (dir.join("server.pem"), dir.join("server.key"));
+    std::fs::copy(dir.join("first.pem"), &cert).unwrap();
+    std::fs::copy(dir.join("first.key"), &key).unwrap();
+    let extra = format!(
+        "[tls]\ncert = \"{}\"\nkey = \"{}\"\ncheck_s = 0.2\n",
+        cert.display(),
+        key.display()
+    );
+    let server = Server::start_in_with(dir.clone(), &extra, &[]);
+    assert!(server.base.starts_with("https://"), "{}", server.base);
+    let (first_ca, second_ca) = (dir.join("first-ca.pem"), dir.join("second-ca.pem"));
+    let health = |ca: std::path::PathBuf| {
+        let base = server.base.clone();
+        async move { https(&base, &ca, "GET", "/api/v1/health", "", None).await }
+    };
+    assert_eq!(health(first_ca.clone()).await.map(|r| r.0), Ok(200));
+    assert!(
+        health(second_ca.clone()).await.is_err(),
+        "a certificate from another CA is refused"
+    );
+    // Plain HTTP to the TLS port gets no HTTP answer.
+    let plain = server
+        .http
+        .get(format!("{}/api/v1/health", server.base.replacen("https", "http", 1)))
+        .send()
+        .await;
+    assert!(plain.is_err() || plain.unwrap().status().as_u16() != 200);
+
+    // A renewed certificate: written over the files, served without a restart.
+    std::fs::copy(dir.join("second.key"), &key).unwrap();
+    std::fs::copy(dir.join("second.pem"), &cert).unwrap();
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while health(second_ca.clone()).await.is_err() {
+        assert!(Instant::now() < deadline, "the new certificate was never served");
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    assert!(
+        health(first_ca.clone()).await.is_err(),
+        "the old one is no longer served"
+    );
+
+    // A field unit posts over HTTPS, trusting the configured CA.
+    let body = json!({"name": "tls", "start": {"x": 0.0, "y": 0.0, "z": 0.0}}).to_string();
+    let (status, created) = https(
+        &server.base,
+        &second_ca,
+        "POST",
+        "/api/v1/incidents",
+        OPERATOR,
+        Some(&body),
+    )
+    .await
+    .unwrap();
+    assert_eq!(status, 201, "{created}");
+    let incident: Value = serde_json::from_str(&created).unwrap();
+    let path = format!("/api/v1/incidents/{}/responders", incident["id"]);
+    let body = json!({"id": "r1", "callsign": "One"}).to_string();
+    assert_eq!(
+        https(&server.base, &second_ca, "POST", &path, OPERATOR, Some(&body))
+            .await
+            .unwrap()
+            .0,
+        201
+    );
+    let endpoint = fieldunit::Endpoint {
+        base_url: server.base.clone(),
+        incident: incident["id"].to_string(),
+        responder: "r1".into(),
+        token: FIELD_R1.into(),
+        ca: Some(second_ca.clone()),
+    };
+    // The unit's client blocks: off the runtime's threads.
+    let stats = tokio::task::spawn_blocking(move || {
+        let backoff = fieldunit::Backoff::new(Duration::from_millis(50), Duration::from_millis(200));
+        let mut unit = fieldunit::Uploader::new(&endpoint, Duration::from_secs(5), backoff).unwrap();
+        let message = footslam::NavShoeMessage {
+            seq: 0,
+            t: 0.0,
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+            heading: 0.0,
+            stairs: footslam::Stairs::None,
+        };
+        unit.offer(message, Instant::now()).unwrap();
+        unit.drain(Instant::now() + Duration::from_secs(10)).unwrap();
+        unit.stats().clone()
+    })
+    .await
+    .unwrap();
+    assert_eq!(stats.delivered, 1, "{stats:?}");
+    // The SIGHUP reload path with an unchanged certificate keeps serving it.
+    let _ = std::process::Command::new("kill")
+        .args(["-HUP", &server.pid().to_string()])
+        .status();
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    assert_eq!(health(second_ca).await.map(|r| r.0), Ok(200));
+}

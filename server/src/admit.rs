@@ -357,6 +357,143 @@ mod tests {
         }
     }
 
+    /// A unit behaving randomly: walking, radio gaps, duplicate bursts, counter resets, seq
+    /// jumps, clock steps back, position jumps, posts out of order; told what was refused, it
+    /// goes on from the last accepted seq, as the reply's message says.
+    struct Unit {
+        rng: rand::rngs::StdRng,
+        seq: u64,
+        t: f64,
+        x: f64,
+        sent: Vec<NavShoeMessage>,
+    }
+
+    impl Unit {
+        fn new(seed: u64) -> Unit {
+            use rand::SeedableRng;
+            Unit {
+                rng: rand::rngs::StdRng::seed_from_u64(seed),
+                seq: 0,
+                t: 0.0,
+                x: 0.0,
+                sent: Vec::new(),
+            }
+        }
+
+        fn post(&mut self) -> Vec<NavShoeMessage> {
+            use rand::RngExt;
+            let rng = &mut self.rng;
+            let mut post = Vec::new();
+            for _ in 0..rng.random_range(1..20) {
+                match rng.random_range(0..100) {
+                    0..3 => self.seq = 0,                                       // the counter reset
+                    3..5 => self.seq += rng.random_range(2_000..1_000_000_000), // a corrupted counter
+                    5..10 => self.seq += rng.random_range(2..50),               // a radio gap
+                    10..13 => self.t -= rng.random_range(0.5..5.0),             // the clock stepped back
+                    13..16 => self.x += rng.random_range(20.0..500.0),          // a position jump
+                    _ => {}
+                }
+                self.seq += 1;
+                self.t += rng.random_range(0.2..3.0);
+                self.x += rng.random_range(0.0..1.5);
+                let message = m(self.seq, self.t, self.x);
+                self.sent.push(message.clone());
+                post.push(message);
+            }
+            if rng.random_bool(0.2) {
+                // A burst of duplicates of what was sent before.
+                for _ in 0..rng.random_range(1..10) {
+                    post.push(self.sent[rng.random_range(0..self.sent.len())].clone());
+                }
+            }
+            if rng.random_bool(0.3) {
+                post.reverse();
+            }
+            post
+        }
+
+        fn told(&mut self, a: &Admission) {
+            let counter = a
+                .rejected
+                .iter()
+                .any(|r| matches!(r.reason, Skip::SeqJump | Skip::SeqReused | Skip::Late));
+            if let (true, Some(last)) = (counter, &a.last) {
+                self.seq = last.seq;
+            }
+        }
+    }
+
+    #[test]
+    fn random_message_sequences_never_stall_a_filter_and_replay_to_the_same_positions() {
+        let rules = Rules {
+            seq_jump: 1000,
+            catch_up: 8,
+            extent_m: 100_000.0,
+        };
+        let config = footslam::FilterConfig {
+            particles: 16,
+            ..footslam::FilterConfig::default()
+        };
+        let start = footslam::StartPose {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+            heading: 0.0,
+            level: 0,
+            sigma_xy: 0.0,
+            sigma_heading: 0.0,
+        };
+        for seed in 0..20 {
+            let mut stored: HashMap<u64, NavShoeMessage> = HashMap::new();
+            let mut last: Option<NavShoeMessage> = None;
+            let mut live = footslam::FootSlam::new(config.clone(), start.clone(), None);
+            let (mut fused, mut estimates) = (Vec::new(), Vec::new());
+            let mut unit = Unit::new(seed);
+            for _ in 0..60 {
+                let post = unit.post();
+                let known: HashMap<u64, NavShoeMessage> = post
+                    .iter()
+                    .filter_map(|m| stored.get(&m.seq).map(|s| (m.seq, s.clone())))
+                    .collect();
+                let a = admit(last.as_ref(), post, &known, rules);
+                unit.told(&a);
+                for (m, _) in &a.store {
+                    assert!(
+                        stored.insert(m.seq, m.clone()).is_none(),
+                        "seed {seed}: seq {} stored twice",
+                        m.seq
+                    );
+                }
+                for m in a.fused() {
+                    // Every admitted message is one the filter takes: a tracker never stalls.
+                    let e = live
+                        .update(m)
+                        .unwrap_or_else(|e| panic!("seed {seed}: seq {}: {e}", m.seq));
+                    estimates.push((e.x, e.y, e.heading));
+                    fused.push(m.clone());
+                }
+                if let Some(l) = &a.last {
+                    assert!(
+                        last.as_ref().is_none_or(|p| l.seq >= p.seq),
+                        "seed {seed}: last went back"
+                    );
+                }
+                last = a.last;
+            }
+            assert!(fused.len() > 50, "seed {seed}: only {} fused", fused.len());
+            // The restart replays what was fused, in seq order: the same order as live.
+            let mut replayed: Vec<NavShoeMessage> = fused.clone();
+            replayed.sort_by_key(|m| m.seq);
+            assert_eq!(replayed, fused, "seed {seed}: live order is seq order");
+            let mut again = footslam::FootSlam::new(config.clone(), start.clone(), None);
+            let positions: Vec<_> = replayed
+                .iter()
+                .map(|m| again.update(m).map(|e| (e.x, e.y, e.heading)).unwrap())
+                .collect();
+            assert_eq!(positions, estimates, "seed {seed}: replay differs");
+        }
+    }
+
     #[test]
     fn a_merge_that_would_make_a_jump_is_not_made() {
         // 10 m every 0.01 s: each step is allowed (10 m/s over at least 1 s), two together are not.

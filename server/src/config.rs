@@ -46,6 +46,24 @@ pub struct Config {
     /// Origins whose pages may call the API from a browser (CORS), e.g. `https://ops.example`;
     /// empty: CORS off.
     pub cors_origins: Vec<String>,
+    /// HTTPS with this certificate and key; without it plain HTTP, for a trusted network only.
+    pub tls: Option<Tls>,
+}
+
+/// The server's certificate (PEM chain, leaf first) and private key (PEM, PKCS#8, PKCS#1 or
+/// SEC1), reloaded on SIGHUP or when a file changes.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Tls {
+    pub cert: PathBuf,
+    pub key: PathBuf,
+    /// Seconds between checks of the files' modification times.
+    #[serde(default = "default_tls_check")]
+    pub check_s: f64,
+}
+
+fn default_tls_check() -> f64 {
+    5.0
 }
 
 /// One API token. Give `token` (plain) or `sha256` (hex digest of the token, so the config
@@ -177,6 +195,7 @@ impl Default for Config {
             tak: None,
             rerun_address: None,
             cors_origins: Vec::new(),
+            tls: None,
         }
     }
 }
@@ -229,7 +248,7 @@ impl Default for Live {
 
 /// The top-level keys that `LANTERN_*` variables may set. Other `LANTERN_*` names (a shell's
 /// `LANTERN_BIN`, say) belong to other tools and are left alone rather than refused.
-const CONFIG_KEYS: [&str; 12] = [
+const CONFIG_KEYS: [&str; 13] = [
     "listen",
     "database",
     "data_dir",
@@ -242,6 +261,7 @@ const CONFIG_KEYS: [&str; 12] = [
     "live",
     "tak",
     "cors_origins",
+    "tls",
 ];
 
 fn is_config_key(key: &str) -> bool {
@@ -293,6 +313,10 @@ impl Config {
         anyhow::ensure!(self.live.channel > 0, "live.channel must be > 0");
         anyhow::ensure!(self.filter.particles > 0, "filter.particles must be > 0");
         crate::guard::cors(&self.cors_origins)?;
+        if let Some(tls) = &self.tls {
+            // A missing or broken certificate is refused now, not at the first connection.
+            crate::tls::Certificates::load(tls)?;
+        }
         anyhow::ensure!(self.limits.seq_jump > 0, "limits.seq_jump must be > 0");
         anyhow::ensure!(
             self.limits.message_extent_m.is_finite() && self.limits.message_extent_m > 0.0,

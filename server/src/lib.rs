@@ -14,7 +14,6 @@
 //! - [`live`]: per-incident state and broadcast; the websocket (snapshot, updates, re-snapshot).
 //! - [`reads`]: positions, trails, non-real-time paths, GeoJSON/CSV/CoT exports.
 //! - [`cot`] and [`tak`]: Cursor on Target events and the push to a TAK server.
-//! - [`alarms`]: incident events to acknowledge (the no-motion alarm), stored and sent as CoT.
 //! - [`incidents`], [`buildings`], [`pointcloud`], [`jobs`]: the operator resources and the
 //!   background jobs (prior build, Potree conversion) with progress.
 //! - [`tokens`]: the admin's endpoints to create, list and revoke stored tokens.
@@ -26,7 +25,6 @@
 //! database.
 
 pub mod admit;
-pub mod alarms;
 pub mod auth;
 pub mod buildings;
 pub mod commit;
@@ -50,6 +48,7 @@ pub mod rerun;
 pub mod seq;
 pub mod state;
 pub mod tak;
+pub mod tls;
 pub mod tokens;
 pub mod tracker;
 
@@ -115,16 +114,7 @@ pub fn router(app: Arc<AppState>) -> Router {
         )
         .route("/api/v1/incidents/{incident}/export.csv", get(reads::export_csv))
         .route("/api/v1/incidents/{incident}/cot", get(reads::export_cot))
-        .route("/api/v1/incidents/{incident}/live", get(live::websocket))
-        .route(
-            "/api/v1/incidents/{incident}/events",
-            post(alarms::raise).get(alarms::list),
-        )
-        .route("/api/v1/incidents/{incident}/events.cot", get(alarms::list_cot))
-        .route(
-            "/api/v1/incidents/{incident}/events/{event}/acknowledge",
-            post(alarms::acknowledge),
-        );
+        .route("/api/v1/incidents/{incident}/live", get(live::websocket))        );
     #[cfg(feature = "rerun")]
     let api = api.route(
         "/api/v1/incidents/{incident}/responders/{responder}/rerun",
@@ -204,10 +194,24 @@ pub async fn serve(
     let tak = config
         .tak
         .clone()
-        .map(|t| tokio::spawn(tak::push(app.clone(), t, stop_rx)));
+        .map(|t| tokio::spawn(tak::push(app.clone(), t, stop_rx.clone())));
 
-    let service = router(app.clone()).into_make_service_with_connect_info::<live::Peer>();
-    axum::serve(listener, service).with_graceful_shutdown(shutdown).await?;
+    let router = router(app.clone());
+    match &config.tls {
+        Some(tls) => {
+            let certs = tls::Certificates::load(tls)?;
+            let listener = tls::TlsListener::new(listener, certs.server_config()?)?;
+            let watching = tokio::spawn(tls::watch_files(certs, stop_rx.clone()));
+            let service = router.into_make_service_with_connect_info::<live::Peer>();
+            axum::serve(listener, service).with_graceful_shutdown(shutdown).await?;
+            watching.abort();
+        }
+        // Plain HTTP: only on a trusted network (docs/operations.md, "TLS").
+        None => {
+            let service = router.into_make_service_with_connect_info::<live::Peer>();
+            axum::serve(listener, service).with_graceful_shutdown(shutdown).await?;
+        }
+    }
 
     // Shutdown: no more requests; stop pushing, drain the trackers, flush the estimates.
     tracing::info!("shutting down: draining trackers");
@@ -285,7 +289,8 @@ pub fn run(config: Config) -> anyhow::Result<()> {
         let listener = TcpListener::bind(config.listen).await?;
         let addr = listener.local_addr()?;
         // Tests and scripts read this line to find the port.
-        println!("lantern listening on http://{addr}");
+        let scheme = if config.tls.is_some() { "https" } else { "http" };
+        println!("lantern listening on {scheme}://{addr}");
         serve(config, listener, stop_signal()).await
     })
 }

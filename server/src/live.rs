@@ -269,6 +269,20 @@ impl axum::extract::connect_info::Connected<axum::serve::IncomingStream<'_, toki
     }
 }
 
+impl axum::extract::connect_info::Connected<axum::serve::IncomingStream<'_, crate::tls::TlsListener>> for Peer {
+    fn connect_info(stream: axum::serve::IncomingStream<'_, crate::tls::TlsListener>) -> Peer {
+        // The TCP socket under the TLS session: its acknowledged bytes count the same way.
+        #[cfg(unix)]
+        let socket = Some(std::os::fd::AsRawFd::as_raw_fd(stream.io().get_ref().0));
+        #[cfg(not(unix))]
+        let socket = None;
+        Peer {
+            addr: *stream.remote_addr(),
+            socket,
+        }
+    }
+}
+
 /// The bytes of a connection its peer has acknowledged so far (Linux `TCP_INFO`), `None` where
 /// unknown. The peer's kernel acknowledges only what fits its receive buffer: once a client
 /// stops reading, the count stops.

@@ -123,6 +123,11 @@ impl Server {
         }
     }
 
+    /// The server's process id (to send it signals).
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
     /// SIGKILL: no drain, no flush.
     pub fn kill9(mut self) -> PathBuf {
         self.child.kill().expect("kill -9");

@@ -15,6 +15,9 @@ pub struct Endpoint {
     pub responder: String,
     /// A token with the `field` role.
     pub token: String,
+    /// PEM certificates to trust for an `https://` server (its own CA, or its certificate
+    /// pinned); `None`: the web's public roots.
+    pub ca: Option<std::path::PathBuf>,
 }
 
 impl Endpoint {
@@ -35,6 +38,8 @@ pub enum UploadError {
     Rejected { status: u16, url: String, body: String },
     #[error("{pending} messages still undelivered when the deadline passed (last failure: {last_failure})")]
     Deadline { pending: usize, last_failure: String },
+    #[error("CA file {path}: {problem}")]
+    Ca { path: String, problem: String },
 }
 
 /// What the link did, for the operator's summary.
@@ -79,21 +84,22 @@ pub struct Uploader {
 const BACKLOG_CAPACITY: usize = 86_400;
 
 impl Uploader {
-    /// `timeout` bounds each POST; `backoff` spaces the retries.
-    pub fn new(endpoint: &Endpoint, timeout: Duration, backoff: Backoff) -> Self {
+    /// `timeout` bounds each POST; `backoff` spaces the retries. Fails only on an unreadable CA.
+    pub fn new(endpoint: &Endpoint, timeout: Duration, backoff: Backoff) -> Result<Self, UploadError> {
         let agent = ureq::Agent::config_builder()
             .timeout_global(Some(timeout))
             .http_status_as_error(false)
+            .tls_config(tls_config(endpoint.ca.as_deref())?)
             .build()
             .into();
-        Uploader {
+        Ok(Uploader {
             agent,
             url: endpoint.messages_url(),
             authorization: format!("Bearer {}", endpoint.token),
             backlog: Backlog::new(BACKLOG_CAPACITY),
             backoff,
             stats: Stats::default(),
-        }
+        })
     }
 
     /// Queues a message and, if the back-off allows, sends the whole backlog.
@@ -202,6 +208,38 @@ impl Uploader {
         self.stats.last_failure = why;
         self.backoff.failed(now);
     }
+}
+
+/// rustls with the ring provider, trusting the certificates of `ca` (PEM) or the web's roots.
+fn tls_config(ca: Option<&std::path::Path>) -> Result<ureq::tls::TlsConfig, UploadError> {
+    use ureq::tls::{Certificate, PemItem, RootCerts, TlsConfig};
+    // ring (no aws-lc build); it lacks the post-quantum key exchange that deprecates it.
+    #[allow(deprecated)]
+    let provider = std::sync::Arc::new(rustls::crypto::ring::default_provider());
+    let roots = match ca {
+        None => RootCerts::WebPki,
+        Some(path) => {
+            let failed = |problem: String| UploadError::Ca {
+                path: path.display().to_string(),
+                problem,
+            };
+            let pem = std::fs::read(path).map_err(|e| failed(e.to_string()))?;
+            let mut certs: Vec<Certificate<'static>> = Vec::new();
+            for item in ureq::tls::parse_pem(&pem) {
+                if let PemItem::Certificate(c) = item.map_err(|e| failed(e.to_string()))? {
+                    certs.push(c);
+                }
+            }
+            if certs.is_empty() {
+                return Err(failed("no PEM certificate in it".into()));
+            }
+            RootCerts::new_with_certs(&certs)
+        }
+    };
+    Ok(TlsConfig::builder()
+        .root_certs(roots)
+        .unversioned_rustls_crypto_provider(provider)
+        .build())
 }
 
 /// Server trouble and throttling pass; a bad token or a bad message does not.

@@ -83,12 +83,14 @@ fn uploader(url: &str) -> Uploader {
         incident: "inc-1".into(),
         responder: "r7".into(),
         token: "secret".into(),
+        ca: None,
     };
     Uploader::new(
         &endpoint,
         Duration::from_millis(500),
         Backoff::new(Duration::from_millis(20), Duration::from_millis(80)),
     )
+    .expect("uploader")
 }
 
 #[test]

@@ -22,9 +22,13 @@ pub struct Args {
     /// Write the messages to this walk file (JSON Lines).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Post the messages to this server (`http://host:port`) as a field unit.
+    /// Post the messages to this server (`http://host:port`, or `https://` with `--ca`) as a field unit.
     #[arg(long, requires_all = ["token", "incident", "responder"])]
     url: Option<String>,
+    /// PEM certificates to trust for an `https://` URL (the server's CA, or its certificate);
+    /// default: the web's public roots.
+    #[arg(long, requires = "url")]
+    ca: Option<PathBuf>,
     /// Bearer token with the `field` role.
     #[arg(long)]
     token: Option<String>,
@@ -135,9 +139,10 @@ fn upload(url: &str, args: &Args, navigation: &Navigation) -> anyhow::Result<()>
         incident: args.incident.clone().unwrap_or_default(),
         responder: args.responder.clone().unwrap_or_default(),
         token: args.token.clone().unwrap_or_default(),
+        ca: args.ca.clone(),
     };
     let backoff = Backoff::new(Duration::from_secs(1), Duration::from_secs(30));
-    let mut uploader = Uploader::new(&endpoint, Duration::from_secs(10), backoff);
+    let mut uploader = Uploader::new(&endpoint, Duration::from_secs(10), backoff)?;
     let start = Instant::now();
     let t0 = navigation.messages.first().map_or(0.0, |m| m.t);
     for message in &navigation.messages {
