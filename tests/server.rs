@@ -333,13 +333,19 @@ async fn live_stream_sends_snapshot_then_updates() {
     for m in &msgs {
         server.post(&messages_path(incident, "r1"), FIELD_R1, m.clone()).await;
     }
-    for seq in 0..3 {
+    // One update per fused message while the client keeps up; updates that arrive while a frame
+    // is still being sent are merged into the newest (docs/api.md), so seqs may be skipped, never
+    // repeated, and each trail holds every fused point.
+    let mut last = None;
+    while last != Some(2) {
         let update = next_json(&mut ws).await;
         assert_eq!(update["type"], "update");
         assert_eq!(update["responder"]["id"], "r1");
-        assert_eq!(update["responder"]["seq"], seq);
+        let seq = update["responder"]["seq"].as_u64().unwrap();
+        assert!(last.is_none_or(|l| seq > l), "seq {seq} after {last:?}");
         assert_eq!(update["responder"]["trail"].as_array().unwrap().len(), seq as usize + 1);
         assert!(update["responder"]["last_message_at"].as_i64().unwrap() > 1_700_000_000_000);
+        last = Some(seq);
     }
     ws.close(None).await.expect("close");
 }
