@@ -60,6 +60,7 @@ impl From<&footslam::Estimate> for Fix {
             heading,
             radius95,
             converged,
+            ..
         } = *e;
         Fix {
             t,
@@ -509,6 +510,9 @@ mod tests {
             heading: 0.0,
             radius95: 1.0,
             converged: true,
+            modes: 1,
+            mode_weight: 1.0,
+            mode_radius95: 1.0,
         };
         hub.publish(responder, &e, 1_700_000_000_000);
     }

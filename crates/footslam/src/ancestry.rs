@@ -176,6 +176,80 @@ impl HistoryStore {
         count
     }
 
+    /// The weighted mean of the poses of `lines` (each a history and its weight) at every kept
+    /// pose, first to last; headings as circular means. All lines keep their poses at the same
+    /// inputs, so the k-th pose of one is the k-th of all. Lines that share a pose are merged
+    /// before going one pose back: the work is what the lines reach, not lines times poses.
+    pub fn weighted_means(&self, lines: &[(History, f64)]) -> Vec<Pose> {
+        let mut level: Vec<(u32, f64)> = lines
+            .iter()
+            .filter(|(h, w)| h.last != NONE && *w > 0.0)
+            .map(|(h, w)| (h.last, *w))
+            .collect();
+        let mut out = Vec::new();
+        while !level.is_empty() {
+            level.sort_unstable_by_key(|&(node, _)| node);
+            level.dedup_by(|later, kept| {
+                let same = later.0 == kept.0;
+                if same {
+                    kept.1 += later.1;
+                }
+                same
+            });
+            let (mut sum, mut total) = ([0.0f64; 5], 0.0);
+            for &(node, w) in &level {
+                let p = self.nodes[node as usize].pose;
+                let (sin, cos) = f64::from(p.heading).sin_cos();
+                for (s, v) in sum.iter_mut().zip([p.x.into(), p.y.into(), p.z.into(), sin, cos]) {
+                    *s += w * v;
+                }
+                total += w;
+            }
+            out.push(Pose {
+                x: (sum[0] / total) as f32,
+                y: (sum[1] / total) as f32,
+                z: (sum[2] / total) as f32,
+                heading: sum[3].atan2(sum[4]) as f32,
+            });
+            level.retain_mut(|(node, _)| {
+                *node = self.nodes[*node as usize].before;
+                *node != NONE
+            });
+        }
+        out.reverse();
+        out
+    }
+
+    /// The weighted mean of the poses `back` poses before the last of each of `lines` (None if
+    /// no line is that long or no weight is left).
+    pub fn weighted_mean_back(&self, lines: &[(History, f64)], back: usize) -> Option<Pose> {
+        let (mut sum, mut total) = ([0.0f64; 5], 0.0);
+        for &(history, w) in lines {
+            let mut node = history.last;
+            for _ in 0..back {
+                if node == NONE {
+                    break;
+                }
+                node = self.nodes[node as usize].before;
+            }
+            if node == NONE {
+                continue;
+            }
+            let p = self.nodes[node as usize].pose;
+            let (sin, cos) = f64::from(p.heading).sin_cos();
+            for (s, v) in sum.iter_mut().zip([p.x.into(), p.y.into(), p.z.into(), sin, cos]) {
+                *s += w * v;
+            }
+            total += w;
+        }
+        (total > 0.0).then(|| Pose {
+            x: (sum[0] / total) as f32,
+            y: (sum[1] / total) as f32,
+            z: (sum[2] / total) as f32,
+            heading: sum[3].atan2(sum[4]) as f32,
+        })
+    }
+
     /// Poses in use (live, or dead and not yet collected).
     pub fn poses_in_use(&self) -> usize {
         self.nodes.len() - self.free.len()
@@ -200,6 +274,37 @@ mod tests {
             z: 0.0,
             heading: 0.0,
         }
+    }
+
+    #[test]
+    fn the_weighted_mean_of_lines_merges_shared_poses_and_averages_the_rest() {
+        let mut store = HistoryStore::new();
+        let at = |x: f32, heading: f32| Pose {
+            x,
+            y: 2.0 * x,
+            z: 0.0,
+            heading,
+        };
+        // A common trunk of two poses, then two branches of one pose each (0.75 and 0.25 of the
+        // weight), the second branch shared by two lines.
+        let mut trunk = History::default();
+        store.push(&mut trunk, at(0.0, 0.0));
+        store.push(&mut trunk, at(1.0, 0.0));
+        let (mut a, mut b) = (trunk, trunk);
+        store.push(&mut a, at(4.0, 3.0));
+        store.push(&mut b, at(0.0, -3.0));
+        let means = store.weighted_means(&[(a, 0.75), (b, 0.125), (b, 0.125)]);
+        assert_eq!(means.len(), 3);
+        assert_eq!(means[0], at(0.0, 0.0));
+        assert_eq!(means[1], at(1.0, 0.0));
+        assert!(
+            (means[2].x - 3.0).abs() < 1e-6 && (means[2].y - 6.0).abs() < 1e-6,
+            "{:?}",
+            means[2]
+        );
+        // Across the seam at +-pi: near pi, not near 0.
+        assert!(means[2].heading.abs() > 3.0, "{:?}", means[2]);
+        assert!(store.weighted_means(&[]).is_empty());
     }
 
     #[test]

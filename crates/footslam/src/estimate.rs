@@ -1,5 +1,6 @@
 //! The real-time estimate from the particle cloud: weighted mean position, circular mean heading,
-//! and the radius of the circle around the mean that holds 95 % of the weight.
+//! and the radius of a circle that holds 95 % of the weight (of the cloud, or of one of its
+//! modes: [`crate::modes`]).
 
 use crate::particle::Particle;
 
@@ -50,9 +51,21 @@ impl OffsetSum {
 /// time (a histogram finds the bin, only that bin is sorted). Squared distances order the particles
 /// as the distances do, without a root per particle; only the answer gets one.
 pub fn weighted_radius(particles: &[Particle], centre: [f64; 3], share: f64, scratch: &mut Vec<Ring>) -> f64 {
+    radius_of_members(particles, centre, share, scratch, |_| true)
+}
+
+/// [`weighted_radius`] of the particles for which `member` holds, `share` of their own weight
+/// (the radius of one mode of the cloud).
+pub fn radius_of_members(
+    particles: &[Particle],
+    centre: [f64; 3],
+    share: f64,
+    scratch: &mut Vec<Ring>,
+    member: impl Fn(&Particle) -> bool,
+) -> f64 {
     let offset = |p: &Particle| (p.pos[0] - centre[0], p.pos[1] - centre[1]);
     scratch.clear();
-    scratch.extend(particles.iter().enumerate().map(|(i, p)| {
+    scratch.extend(particles.iter().enumerate().filter(|(_, p)| member(p)).map(|(i, p)| {
         let (dx, dy) = offset(p);
         Ring {
             d2: dx * dx + dy * dy,

@@ -3,7 +3,7 @@
 //! ```ignore
 //! let mut slam = FootSlam::new(config, start, prior /* Option<Arc<PriorMap>> */);
 //! let estimate: Result<Estimate, InputError> = slam.update(&message);
-//! let path: Vec<PathPoint> = slam.path();      // non-real-time: best particle's full history
+//! let path: Vec<PathPoint> = slam.path();      // non-real-time: the final cloud's ancestry, weighted
 //! let learned: PriorMap = slam.learned_map();  // counts of the best particle
 //! ```
 
@@ -17,10 +17,11 @@ use serde::{Deserialize, Serialize};
 use crate::ancestry::HistoryStore;
 use crate::config::{FilterConfig, MapSharing, StartPose};
 use crate::counts::{FaceCounts, MapStore};
-use crate::estimate::{OffsetSum, Ring, weighted_centre, weighted_radius};
+use crate::estimate::{OffsetSum, Ring, radius_of_members, weighted_centre, weighted_radius};
 use crate::hexgrid::{Crossing, HexGrid, PrismId};
 use crate::levels::Levels;
 use crate::message::NavShoeMessage;
+use crate::modes::ModeFinder;
 use crate::particle::{HEADING_SIGMA_SECONDS, MotionNoise, Particle, Step, StepNoise};
 use crate::path::{LineErrors, Rebuilt, rebuild, wrap_angle};
 use crate::prior_map::PriorMap;
@@ -38,9 +39,28 @@ pub struct Estimate {
     pub z: f64,
     pub level: i32,
     pub heading: f64,
-    /// Radius of the circle around (x, y) that holds 95 % of the particle weight, metres.
+    /// Radius of the circle around (x, y) that holds 95 % of the particle weight, metres (of all
+    /// of it: a cloud with several modes has a radius that reaches the others).
     pub radius95: f64,
     pub converged: bool,
+    /// Separate places the weight gathers in (modes holding at least 5 % of it); (x, y, z) and
+    /// the heading are the heaviest mode's ([`crate::modes`]).
+    #[serde(default = "one_mode")]
+    pub modes: u32,
+    /// The reported mode's share of the weight.
+    #[serde(default = "all_weight")]
+    pub mode_weight: f64,
+    /// Radius around (x, y) holding 95 % of the reported mode's own weight, metres.
+    #[serde(default)]
+    pub mode_radius95: f64,
+}
+
+fn one_mode() -> u32 {
+    1
+}
+
+fn all_weight() -> f64 {
+    1.0
 }
 
 /// One point of the non-real-time path.
@@ -87,6 +107,10 @@ pub enum InputError {
     #[error("field `t` = {t} goes backwards (last: {last})")]
     TimeBackwards { t: f64, last: f64 },
 }
+
+/// Kept poses (of `history_every` moving messages each) between a pose and the cloud whose
+/// ancestors' mean is its non-real-time pose: 4 x 8 messages, half a minute of walking.
+pub const SMOOTHING_LAG: usize = 4;
 
 /// The map nodes of the particle this many places ahead are fetched while one is moved.
 const PREFETCH_AHEAD: usize = 4;
@@ -176,10 +200,13 @@ pub struct FootSlam {
     /// The inputs at which every particle kept a pose: the first, then one every `history_every`
     /// messages in which the unit moved (all particles keep at the same inputs).
     kept_at: Vec<u32>,
+    /// The fixed-lag smoother's pose at each kept input older than the last [`SMOOTHING_LAG`].
+    lagged: Vec<crate::ancestry::Pose>,
     /// Messages with movement since the last kept pose.
     moved_since_kept: u32,
     crossings: Vec<Crossing>,
     radius_scratch: Vec<Ring>,
+    modes: ModeFinder,
     stats: FilterStats,
 }
 
@@ -242,9 +269,11 @@ impl FootSlam {
             histories: HistoryStore::new(),
             inputs: Vec::new(),
             kept_at: Vec::new(),
+            lagged: Vec::new(),
             moved_since_kept: 0,
             crossings: Vec::with_capacity(16),
             radius_scratch: Vec::new(),
+            modes: ModeFinder::default(),
             stats: FilterStats::default(),
             config,
         }
@@ -381,7 +410,26 @@ impl FootSlam {
         if underflowed {
             offsets = OffsetSum::of(&self.particles);
         }
+        if keep {
+            self.smooth_lagged();
+        }
         offsets
+    }
+
+    /// The fixed-lag smoother: once the particles have kept [`SMOOTHING_LAG`] more poses, the
+    /// weighted mean of their ancestors' poses at a kept input is that input's non-real-time
+    /// pose. The lines have had the lag's messages to be weighed but not long enough to have
+    /// merged into one ancestor (as they do over minutes): a mean over the smoothing distribution,
+    /// not one sample of it. N x lag steps back through the ancestry per kept pose.
+    fn smooth_lagged(&mut self) {
+        let Some(k) = (self.kept_at.len()).checked_sub(SMOOTHING_LAG + 1) else {
+            return;
+        };
+        debug_assert_eq!(k, self.lagged.len());
+        let lines: Vec<_> = self.particles.iter().map(|p| (p.history, p.weight)).collect();
+        if let Some(pose) = self.histories.weighted_mean_back(&lines, SMOOTHING_LAG) {
+            self.lagged.push(pose);
+        }
     }
 
     /// Layers per floor when floors are alike (counts folded onto one floor), else None.
@@ -406,10 +454,29 @@ impl FootSlam {
     }
 
     /// The real-time estimate after `m`, the particles' heading offsets summed in `offsets`.
+    /// A cloud whose 95 % radius is larger than this is searched for modes; a narrower one is
+    /// one mode (its mean cannot lie a wall away from most of it).
+    const MODE_SEARCH_RADIUS: f64 = 1.0;
+
+    /// The real-time estimate after `m`, the particles' heading offsets summed in `offsets`: the
+    /// weighted mean of the heaviest mode of the cloud.
     fn estimate(&mut self, m: &NavShoeMessage, offsets: OffsetSum) -> Estimate {
-        let centre = weighted_centre(&self.particles);
-        let heading = wrap_angle(m.heading + offsets.angle());
-        let radius95 = weighted_radius(&self.particles, centre, 0.95, &mut self.radius_scratch);
+        let mean = weighted_centre(&self.particles);
+        let radius = weighted_radius(&self.particles, mean, 0.95, &mut self.radius_scratch);
+        let (centre, heading, radius95, modes, mode_weight, mode_radius95) = if radius <= Self::MODE_SEARCH_RADIUS {
+            (mean, offsets.angle(), radius, 1, 1.0, radius)
+        } else {
+            let modes = self.modes.find(&self.particles);
+            let finder = &self.modes;
+            let member = |p: &Particle| finder.in_heaviest(&modes, p.pos);
+            let mut offset = OffsetSum::default();
+            for p in self.particles.iter().filter(|p| member(p)) {
+                offset.add(p.weight, p.offset.sin_cos());
+            }
+            let own = radius_of_members(&self.particles, modes.centre, 0.95, &mut self.radius_scratch, member);
+            let all = weighted_radius(&self.particles, modes.centre, 0.95, &mut self.radius_scratch);
+            (modes.centre, offset.angle(), all, modes.count, modes.weight, own)
+        };
         Estimate {
             seq: m.seq,
             t: m.t,
@@ -417,9 +484,12 @@ impl FootSlam {
             y: centre[1],
             z: centre[2],
             level: self.level_of(centre[2]),
-            heading,
+            heading: wrap_angle(m.heading + heading),
             radius95,
             converged: radius95 <= self.config.converged_radius,
+            modes,
+            mode_weight,
+            mode_radius95,
         }
     }
 
@@ -511,9 +581,62 @@ impl FootSlam {
             .max_by(|a, b| a.log_likelihood.total_cmp(&b.log_likelihood))
     }
 
-    /// Non-real-time path: the best particle's whole line, one point per fused message (rebuilt
-    /// between its kept poses, see [`crate::path`]).
+    /// Non-real-time path, one point per fused message: at every kept pose the weighted mean of
+    /// the poses that the lines of the final cloud's heaviest mode had there, each line weighted by
+    /// its particle's final weight (the particles' ancestry, [`crate::ancestry`]); rebuilt between
+    /// the kept poses with the lines' mean odometry errors ([`crate::path`]). Where the lines have
+    /// merged into one ancestor this is that ancestor's pose; near the end, where they have not,
+    /// it is the mean of the mode and not one sample of it.
     pub fn path(&self) -> Vec<PathPoint> {
+        let Some(m) = self.inputs.last() else {
+            return Vec::new();
+        };
+        if self.particles.is_empty() {
+            return Vec::new();
+        }
+        let mut scratch = Vec::new();
+        let mean = weighted_centre(&self.particles);
+        let wide = weighted_radius(&self.particles, mean, 0.95, &mut scratch) > Self::MODE_SEARCH_RADIUS;
+        let mut finder = ModeFinder::default();
+        let modes = wide.then(|| finder.find(&self.particles));
+        let members: Vec<&Particle> = self
+            .particles
+            .iter()
+            .filter(|p| modes.as_ref().is_none_or(|modes| finder.in_heaviest(modes, p.pos)))
+            .collect();
+        let total: f64 = members.iter().map(|p| p.weight).sum();
+        if total.is_nan() || total <= 0.0 {
+            return self.best_line_path();
+        }
+        let (mut pos, mut sin, mut cos, mut scale, mut gyro_scale) = ([0.0; 3], 0.0, 0.0, 0.0, 0.0);
+        for p in &members {
+            let w = p.weight / total;
+            for (a, b) in pos.iter_mut().zip(p.pos) {
+                *a += w * b;
+            }
+            let (s, c) = p.offset.sin_cos();
+            (sin, cos) = (sin + w * s, cos + w * c);
+            scale += w * p.scale;
+            gyro_scale += w * p.gyro_scale;
+        }
+        let last = Rebuilt {
+            x: pos[0],
+            y: pos[1],
+            z: pos[2],
+            heading: wrap_angle(m.heading + sin.atan2(cos)),
+        };
+        let lines: Vec<_> = members.iter().map(|p| (p.history, p.weight)).collect();
+        let mut kept = self.histories.weighted_means(&lines);
+        // Before the last lag, the fixed-lag smoother's poses.
+        for (k, lagged) in kept.iter_mut().zip(&self.lagged) {
+            *k = *lagged;
+        }
+        self.points(&kept, last, LineErrors { scale, gyro_scale })
+    }
+
+    /// The best particle's whole line (the highest log-likelihood since the start), one point
+    /// per fused message: one sample of the smoothed path, where [`Self::path`] is its mean.
+    pub fn best_line_path(&self) -> Vec<PathPoint> {
         let (Some(best), Some(m)) = (self.best(), self.inputs.last()) else {
             return Vec::new();
         };
@@ -527,8 +650,12 @@ impl FootSlam {
             scale: best.scale,
             gyro_scale: best.gyro_scale,
         };
-        let kept = self.histories.poses(&best.history);
-        rebuild(&kept, &self.kept_at, last, &self.inputs, errors, &self.noise)
+        self.points(&self.histories.poses(&best.history), last, errors)
+    }
+
+    /// The path through `kept` (one pose per kept input) ending at `last`, one point per input.
+    fn points(&self, kept: &[crate::ancestry::Pose], last: Rebuilt, errors: LineErrors) -> Vec<PathPoint> {
+        rebuild(kept, &self.kept_at, last, &self.inputs, errors, &self.noise)
             .iter()
             .zip(&self.inputs)
             .map(|(pose, input)| PathPoint {
@@ -608,7 +735,8 @@ impl FootSlam {
             histories: self.histories.memory_bytes(),
             poses: self.histories.poses_in_use(),
             inputs: self.inputs.capacity() * std::mem::size_of::<NavShoeMessage>()
-                + self.kept_at.capacity() * std::mem::size_of::<u32>(),
+                + self.kept_at.capacity() * std::mem::size_of::<u32>()
+                + self.lagged.capacity() * std::mem::size_of::<crate::ancestry::Pose>(),
         }
     }
 

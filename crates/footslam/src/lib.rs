@@ -15,6 +15,7 @@
 //! - [`transition`]: the Dirichlet weight of one crossing, with prior pseudo-counts.
 //! - [`counts`]: a particle's transition counts, a persistent copy-on-write trie of tiles.
 //! - [`ancestry`]: each particle's kept poses as an ancestry tree (shared past stored once).
+//! - [`modes`]: the separate places a cloud's weight gathers in (the estimate reports the heaviest).
 //! - [`estimate`]: weighted mean, circular heading and the 95 % radius of the cloud.
 //! - [`vertical`]: the vertical model: each particle's level, heights snapped to floors.
 //! - [`bounds`]: what a gap, a jump or a climb may cost one update.
@@ -33,6 +34,7 @@ pub mod filter;
 pub mod hexgrid;
 pub mod levels;
 pub mod message;
+pub mod modes;
 pub mod particle;
 pub mod path;
 pub mod prior_map;

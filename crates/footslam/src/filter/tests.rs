@@ -110,7 +110,9 @@ fn a_path_rebuilt_from_every_eighth_pose_stays_within_centimetres_of_the_full_hi
         run(&mut sparse, &walk.messages),
         "keeping fewer poses must not change the real-time estimates"
     );
-    let (a, b) = (full.path(), sparse.path());
+    // The rebuild between kept poses, on one line (the smoothed path averages lines, and its lag
+    // is counted in kept poses).
+    let (a, b) = (full.best_line_path(), sparse.best_line_path());
     assert_eq!(a.len(), walk.messages.len());
     assert_eq!(b.len(), a.len());
     let gaps: Vec<f64> = a.iter().zip(&b).map(|(p, q)| (p.x - q.x).hypot(p.y - q.y)).collect();
@@ -317,4 +319,45 @@ fn estimate_follows_a_straight_walk_and_reports_level() {
     assert!((e.x - 22.8).abs() < 1.0, "{}", e.x);
     assert_eq!(e.level, 2);
     assert!(e.heading.abs() < 0.2);
+}
+
+#[test]
+fn a_cloud_with_two_modes_is_reported_at_the_heavier_one_with_an_honest_radius() {
+    let mut slam = FootSlam::new(config(1000, 2), start(), None);
+    let first = message(0, 0.0, 0.0, 0.0, 0.0);
+    slam.update(&first).expect("valid");
+    // 60 % of the weight in one room around (0, 0), 40 % in the next room around (0, 4): their
+    // weighted mean (0, 1.6) lies in the wall between them.
+    let n = slam.particles.len();
+    for (i, p) in slam.particles.iter_mut().enumerate() {
+        let jitter = 0.3 * ((i * 7919 % 101) as f64 / 100.0 - 0.5);
+        let (y, weight) = if i < 600 {
+            (0.0, 0.6 / 600.0)
+        } else {
+            (4.0, 0.4 / 400.0)
+        };
+        p.pos = [jitter, y + jitter, 0.0];
+        p.weight = weight;
+    }
+    assert_eq!(n, 1000);
+    let e = slam.estimate(&first, OffsetSum::of(&slam.particles));
+    assert!(e.x.hypot(e.y) < 0.3, "the estimate lies in the heavier mode: {e:?}");
+    assert_eq!(e.modes, 2);
+    assert!((e.mode_weight - 0.6).abs() < 1e-9, "{e:?}");
+    assert!(e.mode_radius95 < 0.5, "{e:?}");
+    // 95 % of all the weight is only within reach of the other room too.
+    assert!(e.radius95 > 3.5 && !e.converged, "{e:?}");
+}
+
+#[test]
+fn the_smoothed_path_is_no_worse_than_the_real_time_estimates_nor_the_best_line() {
+    let walk = corridor_and_loops(600, Drift::consumer(), 5);
+    let mut slam = FootSlam::new(config(1000, 4), start(), None);
+    let estimates = run(&mut slam, &walk.messages);
+    let rt = mean_error(estimates.iter().map(|e| (e.x, e.y)), &walk.truth);
+    let smoothed = mean_error(slam.path().iter().map(|p| (p.x, p.y)), &walk.truth);
+    let best = mean_error(slam.best_line_path().iter().map(|p| (p.x, p.y)), &walk.truth);
+    eprintln!("real time {rt:.3} m, smoothed {smoothed:.3} m, best line {best:.3} m");
+    assert!(smoothed <= rt, "smoothed {smoothed:.3} m vs real time {rt:.3} m");
+    assert!(smoothed <= best, "smoothed {smoothed:.3} m vs best line {best:.3} m");
 }
