@@ -27,6 +27,8 @@ fn ingest(c: &mut Criterion) {
     config.filter.particles = 64;
     config.limits.requests_per_second = 100_000;
     config.limits.burst = 100_000;
+    config.limits.address_requests_per_second = 100_000;
+    config.limits.address_burst = 100_000;
     config.tokens = vec![TokenConfig {
         name: "admin".into(),
         role: Role::Admin,

@@ -273,7 +273,8 @@ impl ServerProcess {
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
         let mut config = format!(
             "listen = \"127.0.0.1:0\"\ndatabase = {:?}\ndata_dir = {:?}\nweb_dir = {:?}\n\n\
-             [limits]\nrequests_per_second = 100000\nburst = 100000\n\n{}\n\n",
+             [limits]\nrequests_per_second = 100000\nburst = 100000\n\
+             address_requests_per_second = 100000\naddress_burst = 100000\n\n{}\n\n",
             dir.join("lantern.db"),
             dir.join("assets"),
             dir.join("web"),

@@ -55,6 +55,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     config.filter.particles = args.particles;
     config.limits.requests_per_second = 1000;
     config.limits.burst = 1000;
+    // Every simulated unit posts from this machine's address.
+    config.limits.address_requests_per_second = 10_000;
+    config.limits.address_burst = 10_000;
     config.tokens = vec![
         TokenConfig {
             name: "demo-admin".into(),
