@@ -219,7 +219,7 @@ impl Default for Limits {
             plan_features: 50_000,
             plan_vertices: 1_000_000,
             pointcloud_bytes: 4 << 30,
-            pointcloud_points: 20_000_000,
+            pointcloud_points: 8_000_000,
         }
     }
 }
