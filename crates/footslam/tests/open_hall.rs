@@ -1,6 +1,6 @@
-//! The open-hall building with its plan prior (tests/support/open_hall.rs): the cloud must not
-//! lock onto a hypothesis a room away, and the non-real-time path must be no worse than the
-//! real-time estimates. Sensor and filter seeds here are not the ones the model was measured on
+//! The open-hall building (tests/support/open_hall.rs): with its plan prior the cloud must not
+//! lock onto a hypothesis a room away, and without a prior the non-real-time path must be no
+//! worse than the real-time estimates. Sensor and filter seeds here are not the ones the model was measured on
 //! (docs/footslam.md, "Open areas": sensors 1-5, filter seed 1).
 
 #[path = "support/open_hall.rs"]
@@ -37,8 +37,9 @@ fn run(sensor: u64, particles: usize, with_plan: bool) -> [f64; 4] {
 
 #[test]
 fn an_open_hall_with_its_plan_keeps_the_cloud_on_the_walker() {
-    // Before walls were closed on the prism faces and crossings compared with the most walkable
-    // face, the cloud hugged walls and corridor sides: 1.2-1.5 m mean at 10,000 particles.
+    // A bound on today's engine (0.87-1.08 m mean, 2.3-2.6 m max at 2,000 particles), not yet
+    // the 0.3 m: the plan prior is still worse than none in the hall (docs/footslam.md,
+    // "Open areas"). A cloud locked a room away is 3-6 m off.
     for sensor in [6, 7] {
         let [rt_mean, rt_max, non_rt_mean, non_rt_max] = run(sensor, 2000, true);
         eprintln!(
