@@ -114,7 +114,7 @@ pub fn router(app: Arc<AppState>) -> Router {
         )
         .route("/api/v1/incidents/{incident}/export.csv", get(reads::export_csv))
         .route("/api/v1/incidents/{incident}/cot", get(reads::export_cot))
-        .route("/api/v1/incidents/{incident}/live", get(live::websocket))        );
+        .route("/api/v1/incidents/{incident}/live", get(live::websocket));
     #[cfg(feature = "rerun")]
     let api = api.route(
         "/api/v1/incidents/{incident}/responders/{responder}/rerun",
