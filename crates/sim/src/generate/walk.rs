@@ -1,7 +1,8 @@
 //! Walks on a generated building (seeded): from the outdoor start through the entrance, to every
 //! level by the stairs, then a mix of what responders do: visit GTPs, go into rooms and round them,
 //! cross open halls and open-plan floors from side to side, go back the way they came, stop and
-//! turn on the spot. The walk ends once its planned duration is reached.
+//! turn on the spot. The walk ends once its planned duration is reached and every level has been
+//! visited (so a tall building's walk may last longer than planned).
 
 use rand::rngs::StdRng;
 use rand::seq::SliceRandom;
