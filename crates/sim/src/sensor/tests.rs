@@ -197,17 +197,27 @@ fn height_errors_scale_the_stairs_and_offset_each_floor() {
     let exact = SensorModel::mtw(3);
     let real = SensorModel::mtw(3).with_height_errors();
     assert!((0.01..0.03).contains(&real.vertical.scale.abs()), "{:?}", real.vertical);
-    assert_eq!((real.bias_deg_per_min, real.step_scale), (exact.bias_deg_per_min, exact.step_scale));
+    assert_eq!(
+        (real.bias_deg_per_min, real.step_scale),
+        (exact.bias_deg_per_min, exact.step_scale)
+    );
     let (me, mr) = (exact.messages(&w), real.messages(&w));
     let z0 = w.samples[0].z;
     let mut worst: f64 = 0.0;
     for (e, r) in me.iter().zip(&mr) {
         let truth = &w.samples[(e.t * 10.0).round() as usize];
         if w.floors.iter().any(|f| (truth.z - f).abs() < 1e-6) {
-            assert!((e.z - (truth.z - z0)).abs() < 1e-9, "the exact unit holds the floor's height");
+            assert!(
+                (e.z - (truth.z - z0)).abs() < 1e-9,
+                "the exact unit holds the floor's height"
+            );
             worst = worst.max((r.z - e.z).abs());
         }
-        assert_eq!((e.x, e.y), (r.x, r.y), "height errors leave the horizontal output alone");
+        assert_eq!(
+            (e.x, e.y),
+            (r.x, r.y),
+            "height errors leave the horizontal output alone"
+        );
     }
     // Up to four floors of about 3.5 m at 1-3 % plus a few centimetres per floor.
     assert!(worst > 0.03 && worst < 0.6, "largest floor height error {worst:.3} m");
