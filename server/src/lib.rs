@@ -14,6 +14,7 @@
 //! - [`live`]: per-incident state and broadcast; the websocket (snapshot, updates, re-snapshot).
 //! - [`reads`]: positions, trails, non-real-time paths, GeoJSON/CSV/CoT exports.
 //! - [`cot`] and [`tak`]: Cursor on Target events and the push to a TAK server.
+//! - [`alarms`]: incident events to acknowledge (the no-motion alarm), stored and sent as CoT.
 //! - [`incidents`], [`buildings`], [`pointcloud`], [`jobs`]: the operator resources and the
 //!   background jobs (prior build, Potree conversion) with progress.
 //! - [`tokens`]: the admin's endpoints to create, list and revoke stored tokens.
@@ -25,6 +26,7 @@
 //! database.
 
 pub mod admit;
+pub mod alarms;
 pub mod auth;
 pub mod buildings;
 pub mod commit;
@@ -114,7 +116,16 @@ pub fn router(app: Arc<AppState>) -> Router {
         )
         .route("/api/v1/incidents/{incident}/export.csv", get(reads::export_csv))
         .route("/api/v1/incidents/{incident}/cot", get(reads::export_cot))
-        .route("/api/v1/incidents/{incident}/live", get(live::websocket));
+        .route("/api/v1/incidents/{incident}/live", get(live::websocket))
+        .route(
+            "/api/v1/incidents/{incident}/events",
+            post(alarms::raise).get(alarms::list),
+        )
+        .route("/api/v1/incidents/{incident}/events.cot", get(alarms::list_cot))
+        .route(
+            "/api/v1/incidents/{incident}/events/{event}/acknowledge",
+            post(alarms::acknowledge),
+        );
     #[cfg(feature = "rerun")]
     let api = api.route(
         "/api/v1/incidents/{incident}/responders/{responder}/rerun",
