@@ -1,4 +1,4 @@
-//! Floor-plan validation: errors and warnings naming the feature and level (owner: prior engineer).
+//! Floor-plan validation: errors and warnings naming the feature and level.
 //!
 //! [`validate`] lists every problem it finds; [`check`] turns the errors into one [`InvalidPlan`]
 //! and hands back the warnings. The plane geometry the checks need (segment intersection, distance

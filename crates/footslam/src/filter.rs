@@ -1,4 +1,5 @@
-//! The particle filter. CONTRACT for other crates (the engine owner may add, not change):
+//! The particle filter: motion, map weighting, resampling, the real-time estimate and the
+//! non-real-time path. How other crates use it:
 //!
 //! ```ignore
 //! let mut slam = FootSlam::new(config, start, prior /* Option<Arc<PriorMap>> */);

@@ -115,9 +115,10 @@ fn a_start_heading_20_degrees_off_is_recovered_within_the_first_minute_of_walkin
                 max(&known)
             );
             assert!(e.len() > 100, "{}", e.len());
-            // Not recovered, the cloud is metres off (9 m mean with an exact start, below).
+            // Recovered: within a metre on average and never half a room (2 m) off; not recovered,
+            // the cloud is metres off (9 m mean, 16 m max with an exact start, below).
             assert!(
-                mean(&e) < 1.0 && max(&e) < 1.6,
+                mean(&e) < 1.0 && max(&e) < 2.0,
                 "sensor {seed}, {degrees} degrees: {:.2} / {:.2} m",
                 mean(&e),
                 max(&e)

@@ -9,7 +9,7 @@
 //! corridors, halls and open floors.
 //!
 //! The generator knows its own geometry, so it builds the walking graph (`nav`) while it draws the
-//! plan; `walk` turns a seed into a walk on it. The office of issue 2 (`building::office`) stays
+//! plan; `walk` turns a seed into a walk on it. The paper's office (`building::office`) stays
 //! as it is, the fixed member of the family with its own walks.
 
 mod draw;
