@@ -325,7 +325,7 @@ async fn stored_incident(db: &Path) -> (usize, usize) {
                  VALUES (7, ?, ?, ?, ?, 0.5, 0.0, 0.0, ?, ?)",
             )
             .bind(id)
-            .bind(seq)
+            .bind(lantern::seq::to_sql(seq as u64))
             .bind(seq as f64)
             .bind(seq as f64 * 1.2)
             .bind(stairs)
@@ -342,7 +342,7 @@ async fn stored_incident(db: &Path) -> (usize, usize) {
                  VALUES (7, ?, ?, ?, ?, 35.0, ?, 0.0, 0, 1.57, ?, ?)",
             )
             .bind(id)
-            .bind(seq)
+            .bind(lantern::seq::to_sql(seq as u64))
             .bind(at)
             .bind(seq as f64)
             .bind(-1.5 + seq as f64 * 1.2)

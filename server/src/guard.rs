@@ -103,11 +103,14 @@ pub async fn limit_addresses(State(app): State<Arc<AppState>>, request: Request,
 /// Bodies of API requests must say they are JSON; the point-cloud upload takes any bytes.
 pub async fn require_json(request: Request, next: Next) -> Response {
     let method = request.method();
+    // A request has a body only with a non-zero Content-Length or a Transfer-Encoding (RFC 9112,
+    // 6.3): a bodiless POST (asking for a recording, acknowledging an alarm) needs no media type.
+    let headers = request.headers();
     let has_body = matches!(*method, Method::POST | Method::PUT | Method::PATCH)
-        && request
-            .headers()
-            .get(header::CONTENT_LENGTH)
-            .is_none_or(|l| l.as_bytes() != b"0");
+        && (headers.contains_key(header::TRANSFER_ENCODING)
+            || headers
+                .get(header::CONTENT_LENGTH)
+                .is_some_and(|l| l.as_bytes() != b"0"));
     let path = request.uri().path();
     let raw_upload = path.ends_with("/pointcloud");
     if !has_body || raw_upload || !path.starts_with("/api/") {
