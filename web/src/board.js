@@ -26,7 +26,7 @@ export class Board {
     this.actions = actions;
     this.rows = new Map();
     this.scheduled = null;
-    responders.onChange(() => this.schedule());
+    responders.onChange((now) => (now ? this.render() : this.schedule()));
   }
 
   // Data changed: the board is redrawn soon, at most four times a second (its DOM work must not
@@ -40,6 +40,8 @@ export class Board {
   }
 
   render(now = Date.now()) {
+    clearTimeout(this.scheduled);
+    this.scheduled = null;
     const rs = this.responders;
     rs.tick(now);
     const items = [...rs.items.values()];

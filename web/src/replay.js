@@ -58,6 +58,7 @@ export class Replay {
     this.el.banner.hidden = false;
     this.onMode?.(true);
     this.seek(this.t0);
+    this.responders.changed(true);
   }
 
   stop() {
@@ -74,6 +75,7 @@ export class Replay {
     this.el.clock.textContent = '';
     this.el.banner.hidden = true;
     this.onMode?.(false);
+    this.responders.changed(true);
   }
 
   setPlaying(playing) {

@@ -194,8 +194,10 @@ export class Responders {
     this.listeners.push(listener);
   }
 
-  changed() {
-    for (const listener of this.listeners) listener();
+  // `now`: a commander's own action (select, follow, a change of mode) is shown at once; data
+  // arriving may wait for the next batched redraw.
+  changed(now = false) {
+    for (const listener of this.listeners) listener(now);
   }
 
   setRooms(rooms) {
@@ -289,12 +291,12 @@ export class Responders {
   select(id) {
     this.selected = id;
     this.view.invalidate();
-    this.changed();
+    this.changed(true);
   }
 
   follow(id) {
     this.following = this.following === id ? null : id;
-    this.changed();
+    this.changed(true);
     this.view.invalidate();
   }
 
