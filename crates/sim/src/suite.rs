@@ -6,7 +6,7 @@
 //! from 1) is for tuning the filter; `test` (family `Settings::test`, other ranges, building
 //! seeds from 10,001) is what the suite reports.
 
-use footslam::{Level, Levels, LevelsError};
+use footslam::Levels;
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
@@ -70,20 +70,6 @@ pub fn start_heading_error(building_seed: u64, sensor: usize, filter_seed: u64) 
     let mut rng =
         StdRng::seed_from_u64(building_seed.wrapping_mul(1_000_003) ^ (sensor as u64) << 20 ^ filter_seed << 40);
     rng.random_range(-MAX_START_ERROR_DEG..MAX_START_ERROR_DEG).to_radians()
-}
-
-/// The filter's level table from a plan's levels.
-pub fn levels_of(plan: &floorplan::FloorPlan) -> Result<Levels, LevelsError> {
-    Levels::new(
-        plan.levels
-            .iter()
-            .map(|l| Level {
-                level: l.level,
-                elevation: l.elevation,
-                height: l.height,
-            })
-            .collect(),
-    )
 }
 
 /// How many of the fixes (time, reported level) name the level the walker is on (the nearest

@@ -18,7 +18,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use sim::evaluate::{Fix, accuracy, errors_at_gtps, fused_png};
 use sim::generate::walk::walk;
-use sim::suite::{Run, SuiteSet, SuiteTable, levels_of, right_floor, start_heading_error};
+use sim::suite::{Run, SuiteSet, SuiteTable, right_floor, start_heading_error};
 use sim::walks::TrueWalk;
 
 use super::Args;
@@ -97,7 +97,8 @@ pub fn run(args: &Args, n: usize, set: SuiteSet) -> anyhow::Result<()> {
         let building = sim::generate::generate(&settings);
         bar.set_message(building.summary());
         let walk = walk(&building, &walk_settings);
-        let levels = levels_of(&building.plan).with_context(|| format!("the levels of building {}", settings.seed))?;
+        let levels =
+            prior::plan_levels(&building.plan).with_context(|| format!("the levels of building {}", settings.seed))?;
         let prior = if conditions.contains(&"plan") {
             let map = prior::build_from_plan(&building.plan, &prior::PriorConfig::default(), &mut |_| {})
                 .with_context(|| format!("building the prior of generated building {}", settings.seed))?;
