@@ -3,13 +3,13 @@
 //! SQLite (WAL, synchronous = FULL) before its 200. The tracker runs 64 particles so that it
 //! keeps up and the figure is the ingest path's, not the filter's.
 //!
-//! cargo bench -p lantern --bench ingest
+//! cargo bench -p lantern-server --bench ingest
 
 use std::time::Duration;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use lantern::auth::Role;
-use lantern::config::{Config, TokenConfig};
+use lantern_server::auth::Role;
+use lantern_server::config::{Config, TokenConfig};
 use serde_json::json;
 
 const BATCH: u64 = 1000;
@@ -40,7 +40,7 @@ fn ingest(c: &mut Criterion) {
     let (base, http) = runtime.block_on(async {
         let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.expect("bind");
         let base = format!("http://{}", listener.local_addr().expect("addr"));
-        tokio::spawn(lantern::serve(config, listener, std::future::pending()));
+        tokio::spawn(lantern_server::serve(config, listener, std::future::pending()));
         let http = reqwest::Client::new();
         for _ in 0..100 {
             if http

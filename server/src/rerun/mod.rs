@@ -7,7 +7,6 @@
 //! - [`levels`]: which floor a height or a prism belongs to (entities are grouped per level).
 //! - [`plan`]: the floor plan's walls, doors, stairs and GTPs, static, per level.
 //! - [`hexagons`]: prior counters and learned counts as coloured prism centres per level.
-//! - [`truth`]: the true path, GTPs and the error at GTP visits (simulated walks).
 //! - [`incident`]: a whole stored incident from SQLite: every responder's fused track, raw
 //!   inputs and events.
 //! - [`live`]: streaming one responder's filter to a Rerun viewer over gRPC.
@@ -27,7 +26,6 @@ pub mod paths;
 pub mod picture;
 pub mod plan;
 pub mod read;
-pub mod truth;
 
 pub use filter::{FilterRecorder, RecorderOptions};
 pub use levels::Levels;

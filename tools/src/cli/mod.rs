@@ -17,6 +17,8 @@ mod sharing;
 mod sim;
 mod stereo;
 mod track;
+#[cfg(feature = "rerun")]
+mod truth;
 
 #[derive(Parser)]
 #[command(

@@ -94,7 +94,10 @@ particles = 64
 }
 
 fn sha256_hex(s: &str) -> String {
-    lantern::auth::digest(s).iter().map(|b| format!("{b:02x}")).collect()
+    lantern_server::auth::digest(s)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }
 
 impl Server {

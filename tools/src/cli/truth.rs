@@ -1,11 +1,12 @@
-//! What is known on simulated walks: the true path, the GTPs and the error of the real-time
+//! Rerun entities for what is known on simulated walks (here, beside the simulator, so that the
+//! service's recordings need no simulator): the true path, the GTPs and the error of the real-time
 //! estimate at every GTP visit.
 
 use ::rerun::{LineStrips3D, Points3D, RecordingStream, Scalars};
 use sim::evaluate::GtpError;
 use sim::walks::{GtpVisit, TrueWalk};
 
-use super::{palette, paths};
+use lantern_server::rerun::{palette, paths};
 
 /// The true path (one strip) and the visited GTPs, static.
 pub fn log_walk(rec: &RecordingStream, walk: &TrueWalk) -> anyhow::Result<()> {

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use lantern::rerun::{Recording, picture};
+use lantern_server::rerun::{Recording, picture};
 
 #[derive(clap::Subcommand)]
 pub enum Command {

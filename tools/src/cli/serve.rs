@@ -10,6 +10,6 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let config = lantern::Config::load(args.config.as_deref())?;
-    lantern::run(config)
+    let config = lantern_server::Config::load(args.config.as_deref())?;
+    lantern_server::run(config)
 }

@@ -35,7 +35,9 @@ fn messages_path(incident: i64, responder: &str) -> String {
 }
 
 async fn count_rows(dir: &Path, incident: i64, responder: &str) -> Vec<i64> {
-    let pool = lantern::db::open(&dir.join("lantern.db")).await.expect("open db");
+    let pool = lantern_server::db::open(&dir.join("lantern.db"))
+        .await
+        .expect("open db");
     let seqs: Vec<i64> =
         sqlx::query_scalar("SELECT seq FROM messages WHERE incident = ? AND responder = ? ORDER BY seq")
             .bind(incident)
@@ -44,7 +46,9 @@ async fn count_rows(dir: &Path, incident: i64, responder: &str) -> Vec<i64> {
             .await
             .expect("query");
     pool.close().await;
-    seqs.into_iter().map(|s| lantern::seq::from_sql(s) as i64).collect()
+    seqs.into_iter()
+        .map(|s| lantern_server::seq::from_sql(s) as i64)
+        .collect()
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -1006,14 +1010,16 @@ async fn stored_tokens_are_hashed_and_their_roles_allow_and_refuse() {
         assert!(!listed.contains(secret.as_str()), "a secret is listed: {listed}");
     }
     // Only digests are stored.
-    let pool = lantern::db::open(&server.dir.join("lantern.db")).await.expect("db");
+    let pool = lantern_server::db::open(&server.dir.join("lantern.db"))
+        .await
+        .expect("db");
     let digests: Vec<Vec<u8>> = sqlx::query_scalar("SELECT sha256 FROM tokens ORDER BY id")
         .fetch_all(&pool)
         .await
         .expect("tokens");
     pool.close().await;
     assert_eq!(digests.len(), 3);
-    assert_eq!(digests[0], lantern::auth::digest(&field).to_vec());
+    assert_eq!(digests[0], lantern_server::auth::digest(&field).to_vec());
 
     // Revoked: refused from the next request on, and after a restart; the others survive it.
     let (status, revoked) = server

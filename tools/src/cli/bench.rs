@@ -268,7 +268,7 @@ impl ServerProcess {
         let dir = root.join(format!(
             "lantern-bench-{}-{}",
             std::process::id(),
-            lantern::db::now_ms()
+            lantern_server::db::now_ms()
         ));
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
         let mut config = format!(
@@ -299,7 +299,10 @@ impl ServerProcess {
         let mut child = Process::new(&binary)
             .args(["serve", "--config"])
             .arg(&config_path)
-            .env("RUST_LOG", "warn,lantern::live=info,lantern::observe=info")
+            .env(
+                "RUST_LOG",
+                "warn,lantern_server::live=info,lantern_server::observe=info",
+            )
             .stdout(Stdio::piped())
             .stderr(log)
             .spawn()

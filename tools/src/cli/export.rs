@@ -38,14 +38,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let pool = open_with_incident(&args).await?;
         let bytes = match args.format {
             Format::Geojson => {
-                let points = lantern::reads::tracks(&pool, args.incident, None, None).await?;
-                let georef = lantern::reads::georef(&pool, args.incident).await?;
-                lantern::reads::geojson(args.incident, points, georef.as_ref())
+                let points = lantern_server::reads::tracks(&pool, args.incident, None, None).await?;
+                let georef = lantern_server::reads::georef(&pool, args.incident).await?;
+                lantern_server::reads::geojson(args.incident, points, georef.as_ref())
                     .to_string()
                     .into_bytes()
             }
-            Format::Csv => lantern::reads::csv(&lantern::reads::tracks(&pool, args.incident, None, None).await?)?,
-            Format::Cot => lantern::reads::cot_events(&pool, args.incident, 30.0)
+            Format::Csv => {
+                lantern_server::reads::csv(&lantern_server::reads::tracks(&pool, args.incident, None, None).await?)?
+            }
+            Format::Cot => lantern_server::reads::cot_events(&pool, args.incident, 30.0)
                 .await?
                 .into_bytes(),
         };
@@ -64,7 +66,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
 /// The database, once it is known to hold the incident.
 async fn open_with_incident(args: &Args) -> anyhow::Result<sqlx::SqlitePool> {
-    let pool = lantern::db::open(&args.db).await?;
+    let pool = lantern_server::db::open(&args.db).await?;
     let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM incidents WHERE id = ?")
         .bind(args.incident)
         .fetch_optional(&pool)
@@ -83,8 +85,8 @@ async fn open_with_incident(args: &Args) -> anyhow::Result<sqlx::SqlitePool> {
 fn rerun(runtime: &tokio::runtime::Runtime, args: &Args, path: &std::path::Path) -> anyhow::Result<()> {
     let counts = runtime.block_on(async {
         let pool = open_with_incident(args).await?;
-        let rec = lantern::rerun::save(path, &format!("lantern incident {}", args.incident))?;
-        let counts = lantern::rerun::incident::export(&pool, args.incident, &rec).await;
+        let rec = lantern_server::rerun::save(path, &format!("lantern incident {}", args.incident))?;
+        let counts = lantern_server::rerun::incident::export(&pool, args.incident, &rec).await;
         pool.close().await;
         counts
     })?;

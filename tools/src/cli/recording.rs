@@ -38,7 +38,7 @@ pub struct Static<'a> {
 }
 
 #[cfg(feature = "rerun")]
-pub struct Recorder(lantern::rerun::FilterRecorder);
+pub struct Recorder(lantern_server::rerun::FilterRecorder);
 
 #[cfg(not(feature = "rerun"))]
 pub enum Recorder {}
@@ -54,14 +54,15 @@ pub fn open(
     config: &FilterConfig,
     known: Static,
 ) -> anyhow::Result<Option<Recorder>> {
-    use lantern::rerun::{FilterRecorder, RecorderOptions, plan, truth};
+    use super::truth;
+    use lantern_server::rerun::{FilterRecorder, RecorderOptions, plan};
     args.check()?;
     let Some(path) = path else { return Ok(None) };
     let options = RecorderOptions {
         every: args.rerun_every,
         map_every: args.rerun_map_every,
     };
-    let recorder = FilterRecorder::new(lantern::rerun::save(path, name)?, start, config, options);
+    let recorder = FilterRecorder::new(lantern_server::rerun::save(path, name)?, start, config, options);
     if let Some(p) = known.plan {
         plan::log(recorder.stream(), p)?;
     }
@@ -109,7 +110,7 @@ impl Recorder {
     /// messages), everything written out.
     pub fn finish(self, slam: &FootSlam, errors: &[GtpError], stamps: &[(u64, f64)]) -> anyhow::Result<()> {
         let rec = self.0.finish(slam)?;
-        lantern::rerun::truth::log_gtp_errors(&rec, errors, stamps)?;
+        super::truth::log_gtp_errors(&rec, errors, stamps)?;
         rec.flush_blocking()?;
         Ok(())
     }

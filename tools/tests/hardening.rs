@@ -24,7 +24,9 @@ fn east(seq: u64, t: f64) -> Value {
 
 /// Rows of one responder in `table`, as (seq, skipped) for messages.
 async fn stored(dir: &Path, incident: i64, responder: &str) -> Vec<(u64, Option<String>)> {
-    let pool = lantern::db::open(&dir.join("lantern.db")).await.expect("open db");
+    let pool = lantern_server::db::open(&dir.join("lantern.db"))
+        .await
+        .expect("open db");
     let rows: Vec<(i64, Option<String>)> =
         sqlx::query_as("SELECT seq, skipped FROM messages WHERE incident = ? AND responder = ? ORDER BY seq")
             .bind(incident)
@@ -33,11 +35,15 @@ async fn stored(dir: &Path, incident: i64, responder: &str) -> Vec<(u64, Option<
             .await
             .expect("query");
     pool.close().await;
-    rows.into_iter().map(|(s, k)| (lantern::seq::from_sql(s), k)).collect()
+    rows.into_iter()
+        .map(|(s, k)| (lantern_server::seq::from_sql(s), k))
+        .collect()
 }
 
 async fn estimates(dir: &Path, incident: i64, responder: &str) -> i64 {
-    let pool = lantern::db::open(&dir.join("lantern.db")).await.expect("open db");
+    let pool = lantern_server::db::open(&dir.join("lantern.db"))
+        .await
+        .expect("open db");
     let n = sqlx::query_scalar("SELECT COUNT(*) FROM estimates WHERE incident = ? AND responder = ?")
         .bind(incident)
         .bind(responder)

@@ -1,12 +1,12 @@
 //! Rerun recordings written by the real `lantern` binary (`track --rerun`, `eval --rerun`,
 //! `export --rerun`, `rerun picture`), read back with rerun's own decoder
-//! (`lantern::rerun::Recording`): the entities of docs/formats.md "Rerun" with the expected counts
+//! (`lantern_server::rerun::Recording`): the entities of docs/formats.md "Rerun" with the expected counts
 //! and values. Needs `--features rerun`.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use lantern::rerun::{Recording, paths};
+use lantern_server::rerun::{Recording, paths};
 
 mod common;
 
@@ -287,7 +287,7 @@ fn eval_writes_one_recording_per_table_run() {
 /// An incident as the server stores it: building with the office plan, two responders, their
 /// messages (one missing seq, stairs flags, one stored but not fused) and estimates.
 async fn stored_incident(db: &Path) -> (usize, usize) {
-    let pool = lantern::db::open(db).await.unwrap();
+    let pool = lantern_server::db::open(db).await.unwrap();
     let plan = sim::building::office();
     sqlx::query("INSERT INTO buildings (id, name, plan, levels, created_at) VALUES ('office', 'Office', ?, '[]', 0)")
         .bind(plan.to_geojson_string())
@@ -325,7 +325,7 @@ async fn stored_incident(db: &Path) -> (usize, usize) {
                  VALUES (7, ?, ?, ?, ?, 0.5, 0.0, 0.0, ?, ?)",
             )
             .bind(id)
-            .bind(lantern::seq::to_sql(seq as u64))
+            .bind(lantern_server::seq::to_sql(seq as u64))
             .bind(seq as f64)
             .bind(seq as f64 * 1.2)
             .bind(stairs)
@@ -342,7 +342,7 @@ async fn stored_incident(db: &Path) -> (usize, usize) {
                  VALUES (7, ?, ?, ?, ?, 35.0, ?, 0.0, 0, 1.57, ?, ?)",
             )
             .bind(id)
-            .bind(lantern::seq::to_sql(seq as u64))
+            .bind(lantern_server::seq::to_sql(seq as u64))
             .bind(at)
             .bind(seq as f64)
             .bind(-1.5 + seq as f64 * 1.2)

@@ -110,7 +110,7 @@ fn parse_start_sigma(s: &str) -> Result<[f64; 2], String> {
 /// The filter file: `path` if given, else the built-in one.
 pub fn load_filter_file(path: Option<&Path>) -> anyhow::Result<FilterFile> {
     let Some(p) = path else {
-        return lantern::config::builtin_filter_file();
+        return lantern_server::config::builtin_filter_file();
     };
     let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
     toml::from_str(&text).with_context(|| format!("parsing {}", p.display()))

@@ -8,8 +8,8 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::Context;
-use lantern::auth::Role;
-use lantern::config::{Config, TokenConfig};
+use lantern_server::auth::Role;
+use lantern_server::config::{Config, TokenConfig};
 use serde_json::{Value, json};
 
 #[derive(clap::Args)]
@@ -76,14 +76,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             incident: None,
         },
     ];
-    lantern::init_logging(false);
+    lantern_server::init_logging(false);
     let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
     runtime.block_on(async move {
         let listener = tokio::net::TcpListener::bind(config.listen)
             .await
             .with_context(|| format!("binding {}", config.listen))?;
         let addr = listener.local_addr()?;
-        let server = tokio::spawn(lantern::serve(config, listener, lantern::stop_signal()));
+        let server = tokio::spawn(lantern_server::serve(config, listener, lantern_server::stop_signal()));
         let base = format!("http://{addr}");
         let client = Client {
             http: reqwest::Client::new(),
