@@ -13,12 +13,30 @@ pub enum MapSharing {
     DeepCopy,
 }
 
-/// Filter parameters. Defaults follow the paper (10,000 particles, 0.5 m hexagons, six prism
-/// layers per floor); sensor- and prior-dependent values come from `config/` (Table 4).
+/// Filter parameters. Defaults follow the paper (0.5 m hexagons, six prism layers per floor) but
+/// for the particle count, which follows the cloud (the paper's fixed 10,000 is `particles =
+/// 10000`); sensor- and prior-dependent values come from `config/` (Table 4).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct FilterConfig {
+    /// A fixed number of particles. 0 (the default): the count follows the spread of the cloud
+    /// between `particles_min` and `particles_max` (KLD-sampling, [`crate::adaptive`]).
     pub particles: usize,
+    /// Floor of the adaptive count.
+    pub particles_min: usize,
+    /// Ceiling of the adaptive count.
+    pub particles_max: usize,
+    /// KLD-sampling: bound on the Kullback-Leibler divergence between the sampled and the true
+    /// distribution over the bins...
+    pub kld_epsilon: f64,
+    /// ...held with probability 1 - `kld_delta`.
+    pub kld_delta: f64,
+    /// KLD bins: the filter's prisms times this many heading-offset sectors of a full turn.
+    pub kld_heading_bins: u32,
+    /// With an adaptive count, the size is checked after this many messages without a resampling
+    /// (a cloud can spread while its weights stay even), and the cloud is resampled to the new size
+    /// when it differs by more than a fifth. 0: only at resamplings.
+    pub particles_check_every: u32,
     /// Hexagon circumradius, metres.
     pub hexagon_radius: f64,
     /// Floor-to-floor height, metres.
@@ -68,7 +86,13 @@ pub struct FilterConfig {
 impl Default for FilterConfig {
     fn default() -> Self {
         FilterConfig {
-            particles: 10_000,
+            particles: 0,
+            particles_min: 1_000,
+            particles_max: 50_000,
+            kld_epsilon: 0.05,
+            kld_delta: 0.01,
+            kld_heading_bins: 12,
+            particles_check_every: 10,
             hexagon_radius: 0.5,
             floor_height: 3.0,
             layers_per_floor: 6,
@@ -142,12 +166,57 @@ impl StartPose {
     }
 }
 
+/// How many particles a filter runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ParticleCount {
+    Fixed(usize),
+    /// Between a floor and a ceiling, as the cloud needs (KLD-sampling).
+    Adaptive { min: usize, max: usize },
+}
+
+impl std::fmt::Display for ParticleCount {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ParticleCount::Fixed(n) => write!(f, "{n}"),
+            ParticleCount::Adaptive { min, max } => write!(f, "adaptive {min}-{max}"),
+        }
+    }
+}
+
 impl FilterConfig {
+    /// The particle count this configuration asks for.
+    pub fn particle_count(&self) -> ParticleCount {
+        match self.particles {
+            0 => ParticleCount::Adaptive {
+                min: self.particles_min,
+                max: self.particles_max,
+            },
+            n => ParticleCount::Fixed(n),
+        }
+    }
+
     /// Values the filter would replace by defaults, each named (for command-line tools).
     pub fn problems(&self) -> Vec<String> {
         let mut out = Vec::new();
         if self.particles == 0 {
-            out.push("`particles` must be at least 1".to_string());
+            if self.particles_min == 0 {
+                out.push("`particles_min` must be at least 1".to_string());
+            }
+            if self.particles_max < self.particles_min {
+                out.push(format!(
+                    "`particles_max` = {} must be at least `particles_min` = {}",
+                    self.particles_max, self.particles_min
+                ));
+            }
+            if !(self.kld_epsilon.is_finite() && self.kld_epsilon > 0.0) {
+                out.push(format!("`kld_epsilon` = {} must be a positive number", self.kld_epsilon));
+            }
+            if !(self.kld_delta > 0.0 && self.kld_delta < 1.0) {
+                out.push(format!("`kld_delta` = {} must be between 0 and 1", self.kld_delta));
+            }
+            if self.kld_heading_bins == 0 {
+                out.push("`kld_heading_bins` must be at least 1".to_string());
+            }
         }
         for (name, v) in [
             ("hexagon_radius", self.hexagon_radius),

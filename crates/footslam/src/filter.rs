@@ -15,6 +15,7 @@ use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
+use crate::adaptive::{KldBound, Sequential};
 use crate::ancestry::HistoryStore;
 use crate::config::{FilterConfig, MapSharing, StartPose};
 use crate::counts::{FaceCounts, MapStore};
@@ -113,6 +114,10 @@ pub enum InputError {
 /// ancestors' mean is its non-real-time pose: 4 x 8 messages, half a minute of walking.
 pub const SMOOTHING_LAG: usize = 4;
 
+/// A size check between resamplings resamples when the KLD bound's size differs from the present
+/// one by more than this fraction (a resampling costs diversity: not for a few per cent).
+pub const RESIZE_MARGIN: f64 = 0.2;
+
 /// The map nodes of the particle this many places ahead are fetched while one is moved.
 const PREFETCH_AHEAD: usize = 4;
 
@@ -172,6 +177,14 @@ pub struct FilterStats {
     /// Messages after which some particle moved too far to be traced and was relocated (`bounds`).
     #[serde(default)]
     pub relocations: u64,
+    /// Resamplings forced by a size check (the adaptive count), included in `resamplings`.
+    #[serde(default)]
+    pub resizes: u64,
+    /// The fewest and the most particles the cloud has had.
+    #[serde(default)]
+    pub particles_least: usize,
+    #[serde(default)]
+    pub particles_most: usize,
 }
 
 /// The filter: particles, each with a pose, odometry errors, counts and history. `Clone` copies
@@ -208,6 +221,11 @@ pub struct FootSlam {
     crossings: Vec<Crossing>,
     radius_scratch: Vec<Ring>,
     modes: ModeFinder,
+    /// The KLD bound of an adaptive particle count (None: a fixed count).
+    kld: Option<KldBound>,
+    /// Messages since the last resampling or size check.
+    since_size_check: u32,
+    kld_scratch: Vec<(u64, f64)>,
     stats: FilterStats,
 }
 
@@ -228,12 +246,11 @@ impl FootSlam {
     /// A filter for a responder starting at `start`. A prior map with its own grid imposes that
     /// grid (so prism ids match); otherwise the grid follows the configuration, with layer
     /// boundaries half a layer below the start height. Configuration values that make no sense
-    /// (zero particles, non-positive sizes) fall back to the defaults: see
+    /// (a floor of zero particles, non-positive sizes) fall back to the defaults: see
     /// [`FilterConfig::problems`] to report them instead.
     pub fn new(config: FilterConfig, start: StartPose, prior: Option<Arc<PriorMap>>) -> FootSlam {
         let defaults = FilterConfig::default();
         let mut config = config;
-        config.particles = config.particles.max(1);
         config.hexagon_radius = positive_or(config.hexagon_radius, defaults.hexagon_radius);
         config.floor_height = positive_or(config.floor_height, defaults.floor_height);
         config.layers_per_floor = config.layers_per_floor.max(1);
@@ -275,6 +292,9 @@ impl FootSlam {
             crossings: Vec::with_capacity(16),
             radius_scratch: Vec::new(),
             modes: ModeFinder::default(),
+            kld: KldBound::of(&config),
+            since_size_check: 0,
+            kld_scratch: Vec::new(),
             stats: FilterStats::default(),
             config,
         }
@@ -305,11 +325,17 @@ impl FootSlam {
         Ok(estimate)
     }
 
-    /// Places every particle at the start pose, with the start uncertainty and its own errors.
+    /// Places every particle at the start pose, with the start uncertainty and its own errors: a
+    /// fixed count, or as many as KLD-sampling asks for the start's spread (drawn one after
+    /// another until the bins they fill meet the bound).
     fn anchor(&mut self, m: &NavShoeMessage) -> OffsetSum {
-        let n = self.config.particles;
-        let mut particles = Vec::with_capacity(n);
-        for _ in 0..n {
+        let mut sequential = self.kld.map(Sequential::new);
+        let n = match self.kld {
+            None => self.config.particles,
+            Some(bound) => bound.max,
+        };
+        let mut particles = Vec::with_capacity(if sequential.is_some() { 0 } else { n });
+        while particles.len() < n && !sequential.as_ref().is_some_and(Sequential::enough) {
             let rng = &mut self.rng;
             let pos = [
                 self.start.x + self.start.sigma_xy * normal(rng),
@@ -324,7 +350,7 @@ impl FootSlam {
                 gyro_scale: self.config.sigma_gyro_scale * normal(rng),
                 prism: self.grid.prism_of(pos),
                 entered_by: None,
-                weight: 1.0 / n as f64,
+                weight: 1.0,
                 log_likelihood: 0.0,
                 counts: self.maps.new_map(),
                 history: Default::default(),
@@ -334,9 +360,17 @@ impl FootSlam {
                 },
             };
             p.record(wrap_angle(m.heading + offset), &mut self.histories);
+            if let Some(s) = sequential.as_mut() {
+                s.add(p.prism, p.offset);
+            }
             particles.push(p);
         }
+        let weight = 1.0 / particles.len() as f64;
+        for p in particles.iter_mut() {
+            p.weight = weight;
+        }
         self.particles = particles;
+        self.note_size();
         self.kept_at.push(0);
         OffsetSum::of(&self.particles)
     }
@@ -517,19 +551,65 @@ impl FootSlam {
         1.0 / self.particles.iter().map(|p| p.weight * p.weight).sum::<f64>()
     }
 
-    /// Systematic resampling when the effective sample size is below the threshold.
-    fn resample_if_degenerate(&mut self) {
+    /// Particles now (with an adaptive count, the size of the last resampling).
+    pub fn particle_count(&self) -> usize {
+        self.particles.len()
+    }
+
+    fn note_size(&mut self) {
         let n = self.particles.len();
-        if n == 0 || self.effective_sample_size() >= self.config.resample_threshold * n as f64 {
+        let stats = &mut self.stats;
+        stats.particles_least = if stats.particles_least == 0 { n } else { stats.particles_least.min(n) };
+        stats.particles_most = stats.particles_most.max(n);
+    }
+
+    /// The size of the next generation, and whether to draw it now: at a resampling (the effective
+    /// sample size below the threshold) the fixed count or the KLD bound's; between resamplings,
+    /// every `particles_check_every` messages, the KLD bound's when it differs from the present
+    /// size by more than [`RESIZE_MARGIN`] (the count can only change at a resampling, and a cloud
+    /// spreading over an open hall may keep even weights for a long time).
+    fn next_size(&mut self) -> Option<usize> {
+        let n = self.particles.len();
+        let degenerate = self.effective_sample_size() < self.config.resample_threshold * n as f64;
+        let Some(bound) = self.kld else {
+            return degenerate.then_some(n);
+        };
+        self.since_size_check += 1;
+        let check_every = self.config.particles_check_every;
+        if !degenerate && (check_every == 0 || self.since_size_check < check_every) {
+            return None;
+        }
+        self.since_size_check = 0;
+        let size = bound.size_for(&self.particles, &mut self.kld_scratch);
+        if degenerate {
+            return Some(size);
+        }
+        let change = size as f64 / n as f64;
+        if change > 1.0 + RESIZE_MARGIN || change < 1.0 / (1.0 + RESIZE_MARGIN) {
+            self.stats.resizes += 1;
+            Some(size)
+        } else {
+            None
+        }
+    }
+
+    /// Systematic resampling when the effective sample size is below the threshold, or when an
+    /// adaptive count asks for another size ([`Self::next_size`]).
+    fn resample_if_degenerate(&mut self) {
+        if self.particles.is_empty() {
             return;
         }
+        let Some(size) = self.next_size() else {
+            return;
+        };
+        let n = self.particles.len();
         self.stats.resamplings += 1;
-        // Which parent each new particle copies: one uniform draw, n evenly spaced pointers.
-        let offset = self.rng.random::<f64>() / n as f64;
-        let mut parents = Vec::with_capacity(n);
+        // Which parent each new particle copies: one uniform draw, `size` evenly spaced pointers.
+        let offset = self.rng.random::<f64>() / size as f64;
+        let mut parents = Vec::with_capacity(size);
         let (mut cumulative, mut i) = (self.particles[0].weight, 0);
-        for k in 0..n {
-            let pointer = offset + k as f64 / n as f64;
+        for k in 0..size {
+            let pointer = offset + k as f64 / size as f64;
             while pointer > cumulative && i + 1 < n {
                 i += 1;
                 cumulative += self.particles[i].weight;
@@ -538,7 +618,7 @@ impl FootSlam {
         }
         // Children share their parent's map (or copy it whole, for the baseline) and history.
         let deep = self.config.map_sharing == MapSharing::DeepCopy;
-        let weight = 1.0 / n as f64;
+        let weight = 1.0 / size as f64;
         let mut next = std::mem::take(&mut self.resampled);
         next.clear();
         for (k, &i) in parents.iter().enumerate() {
@@ -561,6 +641,16 @@ impl FootSlam {
             });
         }
         self.resampled = std::mem::replace(&mut self.particles, next);
+        if size != n {
+            // A cloud that shrank gives back the room its larger generations held.
+            for generation in [&mut self.particles, &mut self.resampled] {
+                if generation.capacity() > 2 * size {
+                    generation.truncate(size);
+                    generation.shrink_to(size + size / 4);
+                }
+            }
+            self.note_size();
+        }
     }
 
     /// Frees the map nodes and poses that no particle reaches any more, when enough may have piled up.

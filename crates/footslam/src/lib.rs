@@ -8,6 +8,7 @@
 //! - [`levels`]: the building's levels (elevations, heights): which floor a height is on.
 //! - [`prior_map`]: prior counters per prism (from a floor plan, a scan or an earlier walk).
 //! - [`config`]: the one configuration struct of the filter.
+//! - [`adaptive`]: how many particles the cloud needs (KLD-sampling on prisms and headings).
 //! - [`profile`]: per sensor grade and prior kind, the parameters of the paper's Table 4.
 //! - [`filter`]: the particle filter itself and its outputs (real-time estimate, non-real-time path).
 //! - [`particle`]: one particle: motion model (odometry errors) and map weighting of its crossings.
@@ -25,6 +26,7 @@
 //! The crate is pure: no I/O, no async, no clocks. The same seed and the same messages give the
 //! same estimates, bit for bit.
 
+pub mod adaptive;
 pub mod ancestry;
 pub mod bounds;
 pub mod config;
@@ -44,7 +46,7 @@ pub mod transition;
 pub mod validate;
 pub mod vertical;
 
-pub use config::{FilterConfig, MapSharing, StartPose};
+pub use config::{FilterConfig, MapSharing, ParticleCount, StartPose};
 pub use filter::{Estimate, FilterMemory, FilterStats, FootSlam, InputError, ParticleView, PathPoint};
 pub use hexgrid::{Crossing, Face, HexGrid, PrismId};
 pub use levels::{Level, Levels, LevelsError};

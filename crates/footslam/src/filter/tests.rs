@@ -289,7 +289,7 @@ fn start_uncertainty_spreads_the_cloud_and_bad_config_does_not_panic() {
     // 95 % of a 2-D normal with sigma 1 m lies within 2.45 m.
     assert!((e.radius95 - 2.45).abs() < 0.2, "{}", e.radius95);
     let bad = FilterConfig {
-        particles: 0,
+        particles_min: 0,
         hexagon_radius: -1.0,
         ..FilterConfig::default()
     };
