@@ -1,6 +1,6 @@
 //! Messages waiting for the server's acknowledgement, oldest first.
 
-use footslam::NavShoeMessage;
+use navshoe_message::NavShoeMessage;
 use std::collections::VecDeque;
 
 /// A bounded queue: when full, the oldest messages go first (the newest position matters most
@@ -76,7 +76,7 @@ mod tests {
             y: 0.0,
             z: 0.0,
             heading: 0.0,
-            stairs: footslam::Stairs::None,
+            stairs: navshoe_message::Stairs::None,
         }
     }
 

@@ -3,7 +3,7 @@
 
 use crate::backlog::Backlog;
 use crate::backoff::Backoff;
-use footslam::NavShoeMessage;
+use navshoe_message::NavShoeMessage;
 use std::time::{Duration, Instant};
 
 /// Where the messages of one responder go.

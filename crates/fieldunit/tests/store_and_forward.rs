@@ -1,7 +1,7 @@
 //! The uploader against a real HTTP listener on localhost that fails on cue.
 
 use fieldunit::{Backoff, Endpoint, UploadError, Uploader};
-use footslam::{NavShoeMessage, Stairs};
+use navshoe_message::{NavShoeMessage, Stairs};
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpListener;
 use std::sync::{Arc, Mutex};

@@ -1,9 +1,11 @@
 //! Checks on one incoming message before it is fused: every rejection names its field.
 //!
 //! Behaviour (docs/footslam.md, "Bad input"): a NaN or infinite field, a heading outside
-//! [-pi, pi], a jump faster than [`MAX_SPEED`], an out-of-order `seq` and a `t` that goes backwards
-//! are rejected; a repeated `seq` is reported as a duplicate and ignored. A rejected message leaves
+//! [-pi, pi] (beyond the sender's rounding), a jump faster than [`MAX_SPEED`], an out-of-order
+//! `seq` and a `t` that goes backwards are rejected; a repeated `seq` is reported as a duplicate and ignored. A rejected message leaves
 //! the filter unchanged: the next message is compared with the last fused one.
+
+use navshoe_message::FieldError;
 
 use crate::filter::InputError;
 use crate::message::NavShoeMessage;
@@ -16,20 +18,13 @@ pub const MAX_SPEED: f64 = 10.0;
 /// [`MAX_SPEED`] (36 km: no building is larger), so positions stay where the grid can number them.
 pub const MAX_JUMP_SECONDS: f64 = 3600.0;
 
-/// Headings may exceed pi by this much through rounding in the sender.
-const HEADING_SLACK: f64 = 1e-9;
-
-/// Field checks that need no history.
+/// Field checks that need no history: the message's own (`navshoe_message::check_fields`), the
+/// same the server applies at its door.
 pub fn check_fields(m: &NavShoeMessage) -> Result<(), InputError> {
-    for (field, value) in [("t", m.t), ("x", m.x), ("y", m.y), ("z", m.z), ("heading", m.heading)] {
-        if !value.is_finite() {
-            return Err(InputError::NonFinite { field });
-        }
-    }
-    if m.heading.abs() > std::f64::consts::PI + HEADING_SLACK {
-        return Err(InputError::HeadingOutOfRange { value: m.heading });
-    }
-    Ok(())
+    navshoe_message::check_fields(m).map_err(|e| match e {
+        FieldError::NonFinite { field } => InputError::NonFinite { field },
+        FieldError::HeadingOutOfRange { value } => InputError::HeadingOutOfRange { value },
+    })
 }
 
 /// Checks against the last fused message.

@@ -5,7 +5,7 @@
 //! height update (removing vertical drift); more means stairs, and the next level stance starts a
 //! new floor at its own height.
 
-use footslam::Stairs;
+use navshoe_message::Stairs;
 
 /// The floor the foot is on, or the stairs it is climbing.
 pub struct FloorTracker {

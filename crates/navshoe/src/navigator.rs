@@ -11,7 +11,7 @@ use crate::ekf::{ErrorFilter, GYRO_BIAS, POS, ProcessNoise, VEL};
 use crate::floor::FloorTracker;
 use crate::sample::{ImuSample, Warning};
 use crate::strapdown::Strapdown;
-use footslam::{NavShoeMessage, Stairs};
+use navshoe_message::{NavShoeMessage, Stairs};
 use nalgebra::Vector3;
 use std::collections::VecDeque;
 

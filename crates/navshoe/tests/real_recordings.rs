@@ -142,5 +142,5 @@ fn messages_come_once_per_second_with_increasing_seq() {
         assert!(pair[1].heading.abs() <= std::f64::consts::PI);
     }
     // The level walk never reports stairs.
-    assert!(nav.messages.iter().all(|m| m.stairs == footslam::Stairs::None));
+    assert!(nav.messages.iter().all(|m| m.stairs == navshoe_message::Stairs::None));
 }
