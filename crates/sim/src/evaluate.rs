@@ -99,6 +99,15 @@ fn first_seed() -> u64 {
     1
 }
 
+/// A table's particle count: a fixed number, or "adaptive" for 0 (the count follows the cloud,
+/// `footslam::adaptive`).
+pub fn particles_label(particles: usize) -> String {
+    match particles {
+        0 => "adaptive".to_string(),
+        n => n.to_string(),
+    }
+}
+
 /// The paper's table for one walk.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Table {
@@ -153,7 +162,7 @@ impl Table {
             self.walk,
             self.minutes,
             self.distance_m / 1000.0,
-            self.particles
+            particles_label(self.particles)
         );
         for c in &self.columns {
             s += &format!(" {c} mean | {c} max |");

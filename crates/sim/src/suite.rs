@@ -202,7 +202,7 @@ impl SuiteTable {
         };
         let mut s = format!(
             "### Suite, {}: {} generated buildings ({set}), walks of about {:.0} min, {} particles, start heading off by up to {MAX_START_ERROR_DEG:.0} deg\n\n",
-            self.condition, self.buildings, self.minutes, self.particles
+            self.condition, self.buildings, self.minutes, crate::evaluate::particles_label(self.particles)
         );
         s += "| sensor | runs | RT mean | RT max | RT worst max | non-RT mean | non-RT max | non-RT worst max | right floor % | diverged runs | non-RT <= RT |\n";
         s += "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";

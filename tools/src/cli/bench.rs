@@ -13,8 +13,13 @@
 //! waits until they are fused, so that the measured updates are those of filters carrying the
 //! map of an incident under way (an update costs more as the map grows).
 //!
-//! `--sweep 25,50,100` runs each N in turn (a fresh server each) and names the largest N whose
-//! p99 met `--target-ms`; it stops at the first N that misses. `--sim-minutes 60` instead posts
+//! Each run is made with the adaptive particle count (KLD-sampling between `--particles-min` and
+//! `--particles-max`) and with a fixed count (`--particles`), in turn (`--count` picks one); the
+//! run prints the particles per responder over time beside the latency, from the server's
+//! `lantern_filter_particles` gauge read every `--sample-seconds`.
+//!
+//! `--sweep 25,50,100` runs each N in turn (a fresh server each), for each count, and names for
+//! each the largest N whose p99 met `--target-ms`; a count stops at its first N that misses. `--sim-minutes 60` instead posts
 //! 60 simulated minutes per responder (the walk, then standing at its end) as fast as `--speed`
 //! allows, waits until all are fused and reports the memory (bounded by `--seconds` and
 //! `--drain-seconds`).
@@ -53,9 +58,21 @@ pub struct LoadArgs {
     /// Responder counts to run in turn, e.g. `25,50,100`: reports the largest whose p99 met --target-ms.
     #[arg(long, value_delimiter = ',')]
     sweep: Vec<usize>,
-    /// Particles per responder filter.
+    /// Particles per responder filter in the fixed-count runs.
     #[arg(long, default_value_t = 10_000)]
     particles: usize,
+    /// Floor of the adaptive count in the adaptive runs.
+    #[arg(long, default_value_t = 1_000)]
+    particles_min: usize,
+    /// Ceiling of the adaptive count in the adaptive runs.
+    #[arg(long, default_value_t = 50_000)]
+    particles_max: usize,
+    /// Which particle counts to run: adaptive, fixed, or both (in that order).
+    #[arg(long, value_delimiter = ',', default_value = "adaptive,fixed")]
+    count: Vec<CountArg>,
+    /// Seconds between two readings of the particle counts during a run.
+    #[arg(long, default_value_t = 10.0)]
+    sample_seconds: f64,
     /// Measured seconds per run, after the warm-up (with --sim-minutes: the most the posting may take).
     #[arg(long, default_value_t = 60.0)]
     seconds: f64,
@@ -95,6 +112,28 @@ pub struct LoadArgs {
     seed: u64,
 }
 
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+enum CountArg {
+    Adaptive,
+    Fixed,
+}
+
+impl CountArg {
+    /// The `[filter]` lines of the server's configuration, and the label of the report.
+    fn filter_table(self, args: &LoadArgs) -> (String, String) {
+        match self {
+            CountArg::Adaptive => (
+                format!(
+                    "particles_min = {}\nparticles_max = {}",
+                    args.particles_min, args.particles_max
+                ),
+                format!("{}-{}", args.particles_min, args.particles_max),
+            ),
+            CountArg::Fixed => (format!("particles = {}", args.particles), args.particles.to_string()),
+        }
+    }
+}
+
 pub fn run(command: Command) -> anyhow::Result<()> {
     match command {
         Command::Load(args) => load(args),
@@ -112,6 +151,15 @@ fn load(args: LoadArgs) -> anyhow::Result<()> {
         "--seconds must be > 0 and --warmup >= 0"
     );
     anyhow::ensure!(args.particles > 0, "--particles must be > 0");
+    anyhow::ensure!(
+        args.particles_min > 0 && args.particles_min <= args.particles_max,
+        "--particles-min must be > 0 and at most --particles-max"
+    );
+    anyhow::ensure!(
+        args.sample_seconds > 0.0 && args.sample_seconds.is_finite(),
+        "--sample-seconds must be a positive number"
+    );
+    anyhow::ensure!(!args.count.is_empty(), "--count: adaptive, fixed or both");
     if let Some(m) = args.sim_minutes {
         anyhow::ensure!(m > 0.0 && m.is_finite(), "--sim-minutes must be a positive number");
     }
@@ -122,29 +170,36 @@ fn load(args: LoadArgs) -> anyhow::Result<()> {
     };
     anyhow::ensure!(counts.iter().all(|&n| n > 0), "responder counts must be > 0");
     let runtime = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
-    println!("{}", Report::header());
-    let mut best = None;
-    for &n in &counts {
-        let report = runtime.block_on(one_run(&args, n))?;
-        println!("{}", report.line());
-        if let Some(path) = &args.json {
-            let mut file = std::fs::OpenOptions::new().create(true).append(true).open(path)?;
-            writeln!(file, "{}", report.json())?;
+    let mut held = Vec::new();
+    for &count in &args.count {
+        println!("{}", Report::header());
+        let mut best = None;
+        for &n in &counts {
+            let report = runtime.block_on(one_run(&args, n, count))?;
+            println!("{}", report.line());
+            println!("      particles per responder over time: {}", report.particles_line());
+            if let Some(path) = &args.json {
+                let mut file = std::fs::OpenOptions::new().create(true).append(true).open(path)?;
+                writeln!(file, "{}", report.json())?;
+            }
+            if report.met(args.target_ms) {
+                best = Some(n);
+            } else if counts.len() > 1 {
+                println!("N = {n} missed the target: sweep stopped");
+                break;
+            }
         }
-        if report.met(args.target_ms) {
-            best = Some(n);
-        } else if counts.len() > 1 {
-            println!("N = {n} missed the target: sweep stopped");
-            break;
-        }
+        held.push((count.filter_table(&args).1, best));
     }
     if counts.len() > 1 {
-        match best {
-            Some(n) => println!(
-                "largest N with p99 <= {} ms and every frame delivered: {n} ({} particles)",
-                args.target_ms, args.particles
-            ),
-            None => println!("no N met p99 <= {} ms", args.target_ms),
+        for (label, best) in &held {
+            match best {
+                Some(n) => println!(
+                    "largest N with p99 <= {} ms and every frame delivered, {label} particles: {n}",
+                    args.target_ms
+                ),
+                None => println!("{label} particles: no N met p99 <= {} ms", args.target_ms),
+            }
         }
     }
     Ok(())
@@ -154,7 +209,10 @@ fn load(args: LoadArgs) -> anyhow::Result<()> {
 #[derive(Default)]
 struct Report {
     responders: usize,
-    particles: usize,
+    /// A fixed count, or the adaptive count's floor and ceiling.
+    particles: String,
+    /// Seconds into the measurement, and the mean particles per responder then.
+    particles_over_time: Vec<(f64, f64)>,
     speed: f64,
     seconds: f64,
     posts: usize,
@@ -225,8 +283,20 @@ impl Report {
         )
     }
 
+    /// The particle counts over time: seconds into the measurement and mean per responder.
+    fn particles_line(&self) -> String {
+        let readings: Vec<String> = self
+            .particles_over_time
+            .iter()
+            .map(|(t, n)| format!("{t:.0} s: {n:.0}"))
+            .collect();
+        if readings.is_empty() { "-".into() } else { readings.join(", ") }
+    }
+
     fn json(&self) -> Value {
-        json!({"responders": self.responders, "particles": self.particles, "speed": self.speed,
+        json!({"responders": self.responders, "particles": self.particles,
+            "particles_over_time": self.particles_over_time.iter().map(|(t, n)| json!({"s": t, "mean": n})).collect::<Vec<_>>(),
+            "speed": self.speed,
             "seconds": self.seconds, "posts": self.posts, "post_errors": self.post_errors,
             "messages": self.messages, "frames": self.frames, "missing": self.missing,
             "resnapshots": self.resnapshots, "messages_per_s": self.messages as f64 / self.seconds,
@@ -268,7 +338,7 @@ impl ServerProcess {
         let dir = root.join(format!(
             "lantern-bench-{}-{}",
             std::process::id(),
-            lantern_server::db::now_ms()
+            lantern_server::store::now_ms()
         ));
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
         let mut config = format!(
@@ -392,7 +462,8 @@ fn unit_messages(
 /// Send times of the messages in flight, by (responder index, seq).
 type InFlight = Arc<Mutex<HashMap<(usize, u64), Instant>>>;
 
-async fn one_run(args: &LoadArgs, n: usize) -> anyhow::Result<Report> {
+async fn one_run(args: &LoadArgs, n: usize, count: CountArg) -> anyhow::Result<Report> {
+    let (filter_table, particles) = count.filter_table(args);
     let (admin, commander) = (token(), token());
     let mut tokens = vec![
         ("admin".to_string(), admin.clone(), None),
@@ -405,10 +476,7 @@ async fn one_run(args: &LoadArgs, n: usize) -> anyhow::Result<Report> {
     let settings = ServerSettings {
         binary: args.server.as_deref(),
         data_dir: args.data_dir.as_deref(),
-        tables: format!(
-            "[filter]\nparticles = {}\n\n[trackers]\nworkers = {}",
-            args.particles, args.workers
-        ),
+        tables: format!("[filter]\n{filter_table}\n\n[trackers]\nworkers = {}", args.workers),
     };
     let server = ServerProcess::start(&settings, &tokens)?;
     let http = reqwest::Client::new();
@@ -542,10 +610,28 @@ async fn one_run(args: &LoadArgs, n: usize) -> anyhow::Result<Report> {
     }
     let mut report = Report {
         responders: n,
-        particles: args.particles,
+        particles,
         speed: args.speed,
         load_before,
         ..Report::default()
+    };
+    // The particle counts, read from the server every --sample-seconds from the start of the
+    // measurement (seconds into it, mean per responder).
+    let readings: Arc<Mutex<Vec<(f64, f64)>>> = Arc::default();
+    let sampler = {
+        let (http, base, readings) = (http.clone(), server.base.clone(), readings.clone());
+        let every = Duration::from_secs_f64(args.sample_seconds);
+        tokio::spawn(async move {
+            let mut at = measure_from;
+            loop {
+                tokio::time::sleep_until(at).await;
+                if let Some(total) = server_particles(&http, &base).await {
+                    let t = (Instant::now() - measure_from).as_secs_f64();
+                    readings.lock().expect("readings").push((t, total / n as f64));
+                }
+                at += every;
+            }
+        })
     };
     let bound = tokio::time::sleep_until(post_until + Duration::from_secs_f64(args.drain_seconds));
     tokio::pin!(bound);
@@ -580,6 +666,8 @@ async fn one_run(args: &LoadArgs, n: usize) -> anyhow::Result<Report> {
         .filter(|&&sent| sent >= measure_from)
         .count();
     (report.update_ms, report.wait_ms, report.filter_mb) = server_metrics(&http, &server.base).await;
+    sampler.abort();
+    report.particles_over_time = std::mem::take(&mut *readings.lock().expect("readings"));
     reader.abort();
     (report.frames, report.resnapshots) = *counters.lock().expect("counters");
     match closed.lock().expect("closed").take() {
@@ -685,6 +773,13 @@ async fn server_metrics(http: &reqwest::Client, base: &str) -> (Option<f64>, Opt
         mean("lantern_tracker_wait_seconds"),
         value("lantern_filter_bytes").map(|b| b / 1048576.0),
     )
+}
+
+/// The particles of every running filter together (`lantern_filter_particles`).
+async fn server_particles(http: &reqwest::Client, base: &str) -> Option<f64> {
+    let text = http.get(format!("{base}/metrics")).send().await.ok()?.text().await.ok()?;
+    text.lines()
+        .find_map(|l| l.strip_prefix("lantern_filter_particles ")?.trim().parse::<f64>().ok())
 }
 
 /// One simulated field unit.

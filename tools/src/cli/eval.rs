@@ -32,9 +32,8 @@ pub struct Args {
     /// Which walk: short, long or all.
     #[arg(long, default_value = "all")]
     walk: String,
-    /// Particles per filter (default from the configuration: 10,000).
-    #[arg(long)]
-    particles: Option<usize>,
+    #[command(flatten)]
+    particles: super::track::ParticleArgs,
     /// Filter seeds for the convergence test (0 skips it).
     #[arg(long, default_value_t = 10)]
     seeds: u64,

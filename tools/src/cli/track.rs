@@ -37,9 +37,8 @@ pub struct Args {
     /// Prior kind for the profile when --prior is given: plan, scan or learned.
     #[arg(long, default_value = "plan")]
     prior_kind: String,
-    /// Number of particles (default from the configuration: 10,000).
-    #[arg(long)]
-    particles: Option<usize>,
+    #[command(flatten)]
+    particles: ParticleArgs,
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Sensor grade: mtw or mti600 (selects sigma_heading, sigma_scale, PMWF).
@@ -66,6 +65,48 @@ pub struct Args {
     /// error at each visit in the Rerun recording.
     #[arg(long, value_name = "TRUTH.jsonl", requires = "rerun")]
     rerun_truth: Option<PathBuf>,
+}
+
+/// How many particles: a fixed count, or the bounds of the adaptive one (KLD-sampling).
+#[derive(clap::Args, Clone, Copy, Debug, Default)]
+pub struct ParticleArgs {
+    /// A fixed number of particles. Without it (and without `particles` in the configuration) the
+    /// count follows the cloud between --particles-min and --particles-max.
+    #[arg(long, value_parser = parse_count)]
+    pub particles: Option<usize>,
+    /// Floor of the adaptive count (configuration `particles_min`: 1,000).
+    #[arg(long, conflicts_with = "particles", value_parser = parse_count)]
+    pub particles_min: Option<usize>,
+    /// Ceiling of the adaptive count (configuration `particles_max`: 50,000).
+    #[arg(long, conflicts_with = "particles", value_parser = parse_count)]
+    pub particles_max: Option<usize>,
+}
+
+impl ParticleArgs {
+    /// The flags over the configuration: --particles fixes the count; either bound makes it
+    /// adaptive even where the configuration fixes it.
+    pub fn apply(&self, config: &mut FilterConfig) {
+        if let Some(n) = self.particles {
+            config.particles = n;
+        }
+        if self.particles_min.is_some() || self.particles_max.is_some() {
+            config.particles = 0;
+        }
+        if let Some(n) = self.particles_min {
+            config.particles_min = n;
+        }
+        if let Some(n) = self.particles_max {
+            config.particles_max = n;
+        }
+    }
+}
+
+fn parse_count(s: &str) -> Result<usize, String> {
+    match s.trim().parse::<usize>() {
+        Ok(0) => Err("must be at least 1".into()),
+        Ok(n) => Ok(n),
+        Err(e) => Err(format!("`{s}` is not a number of particles: {e}")),
+    }
 }
 
 fn parse_start(s: &str) -> Result<[f64; 4], String> {
@@ -121,13 +162,11 @@ pub fn filter_config(
     file: &FilterFile,
     grade: &str,
     prior: &str,
-    particles: Option<usize>,
+    particles: ParticleArgs,
     seed: u64,
 ) -> anyhow::Result<FilterConfig> {
     let mut config = file.config_for(grade, prior).map_err(anyhow::Error::msg)?;
-    if let Some(n) = particles {
-        config.particles = n;
-    }
+    particles.apply(&mut config);
     config.seed = seed;
     let problems = config.problems();
     if !problems.is_empty() {
@@ -277,13 +316,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let s = slam.stats();
     eprintln!(
-        "{} messages: {} fused, {} duplicates ignored, {} rejected, {} gaps; {} resamplings; filter memory {:.1} MB",
+        "{} messages: {} fused, {} duplicates ignored, {} rejected, {} gaps; {} resamplings; particles {} ({}: {}-{}, {} at the end); filter memory {:.1} MB",
         messages.len(),
         s.fused,
         s.duplicates,
         s.rejected,
         s.gaps,
         s.resamplings,
+        slam.config().particle_count(),
+        if slam.config().particles == 0 {
+            "the cloud had"
+        } else {
+            "fixed"
+        },
+        s.particles_least,
+        s.particles_most,
+        slam.particle_count(),
         slam.memory_bytes() as f64 / 1e6
     );
     eprintln!("filter memory by part: {}", slam.memory());
