@@ -28,6 +28,17 @@ pub struct Rules {
     pub extent_m: f64,
 }
 
+impl Rules {
+    /// The bounds of the configuration (`limits.*`, `trackers.catch_up`).
+    pub fn of(config: &crate::config::Config) -> Rules {
+        Rules {
+            seq_jump: config.limits.seq_jump,
+            catch_up: config.trackers.catch_up,
+            extent_m: config.limits.message_extent_m,
+        }
+    }
+}
+
 /// Why a stored message is not fused: the `messages.skipped` column and the reply's `reason`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]

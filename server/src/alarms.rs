@@ -11,16 +11,15 @@ use axum::http::{StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde::Deserialize;
 use serde_json::{Value, json};
-use sqlx::Row;
 use tokio::io::AsyncWriteExt;
 
 use crate::auth::Caller;
 use crate::config::{Tak, TakProtocol};
 use crate::cot;
-use crate::db::now_ms;
 use crate::error::{ApiError, ApiResult};
-use crate::registry;
+use crate::lookup;
 use crate::state::AppState;
+use crate::store::events::{self, EventRow};
 
 /// The kinds of event; the only one so far.
 const NO_MOTION: &str = "no_motion";
@@ -85,22 +84,22 @@ struct Event {
 }
 
 impl Event {
-    fn from_row(row: &sqlx::sqlite::SqliteRow) -> Event {
+    fn from_row(row: EventRow) -> Event {
         Event {
-            id: row.get("id"),
-            incident: row.get("incident"),
-            responder: row.get("responder"),
-            callsign: row.get::<Option<String>, _>("callsign").unwrap_or_default(),
-            kind: row.get("kind"),
-            at: row.get("at"),
-            still_s: row.get("still_s"),
-            x: row.get("x"),
-            y: row.get("y"),
-            z: row.get("z"),
-            level: row.get("level"),
-            raised_by: row.get("raised_by"),
-            acknowledged_at: row.get("acknowledged_at"),
-            acknowledged_by: row.get("acknowledged_by"),
+            id: row.id,
+            incident: row.incident,
+            responder: row.responder,
+            callsign: row.callsign.unwrap_or_default(),
+            kind: row.kind,
+            at: row.at,
+            still_s: row.still_s,
+            x: row.x,
+            y: row.y,
+            z: row.z,
+            level: row.level,
+            raised_by: row.raised_by,
+            acknowledged_at: row.acknowledged_at,
+            acknowledged_by: row.acknowledged_by,
         }
     }
 
@@ -170,25 +169,9 @@ impl Event {
     }
 }
 
-/// The stored events with their responder's callsign; `WHERE` follows.
-macro_rules! select_events {
-    ($rest:literal) => {
-        concat!(
-            "SELECT e.*, r.callsign FROM incident_events e ",
-            "LEFT JOIN responders r ON r.incident = e.incident AND r.id = e.responder ",
-            $rest
-        )
-    };
-}
-
 async fn load(app: &AppState, incident: i64, event: i64) -> ApiResult<Event> {
-    let row = sqlx::query(select_events!("WHERE e.incident = ? AND e.id = ?"))
-        .bind(incident)
-        .bind(event)
-        .fetch_optional(&app.pool)
-        .await?;
-    row.as_ref()
-        .map(Event::from_row)
+    let row = app.store.event(incident, event).await?;
+    row.map(Event::from_row)
         .ok_or_else(|| ApiError::not_found(format!("incident {incident} has no event {event}")))
 }
 
@@ -202,52 +185,28 @@ pub async fn raise(
     body: String,
 ) -> ApiResult<(StatusCode, Json<Value>)> {
     caller.require_reader_of(incident)?;
-    registry::incident_exists(&app, incident).await?;
+    lookup::incident_exists(&app.store, incident).await?;
     let new: NewEvent = serde_json::from_str(&body).map_err(|e| ApiError::bad_request(format!("event: {e}")))?;
     new.check()?;
-    let known = sqlx::query("SELECT 1 FROM responders WHERE incident = ? AND id = ?")
-        .bind(incident)
-        .bind(&new.responder)
-        .fetch_optional(&app.pool)
-        .await?;
-    if known.is_none() {
+    if app.store.responder(incident, &new.responder).await?.is_none() {
         return Err(ApiError::unprocessable(format!(
             "event: field `responder`: incident {incident} has no responder `{}`",
             new.responder
         )));
     }
-    let mut tx = app.pool.begin().await?;
-    let open: Option<i64> = sqlx::query_scalar(
-        "SELECT id FROM incident_events WHERE incident = ? AND responder = ? AND kind = ? AND acknowledged_at IS NULL",
-    )
-    .bind(incident)
-    .bind(&new.responder)
-    .bind(&new.kind)
-    .fetch_optional(&mut *tx)
-    .await?;
-    let (status, id) = match open {
-        Some(id) => (StatusCode::OK, id),
-        None => {
-            let id: i64 = sqlx::query_scalar(
-                "INSERT INTO incident_events (incident, responder, kind, at, still_s, x, y, z, level, raised_by) \
-                 VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?) RETURNING id",
-            )
-            .bind(incident)
-            .bind(&new.responder)
-            .bind(&new.kind)
-            .bind(now_ms())
-            .bind(new.still_s)
-            .bind(new.x)
-            .bind(new.y)
-            .bind(new.z)
-            .bind(new.level)
-            .bind(&caller.name)
-            .fetch_one(&mut *tx)
-            .await?;
-            (StatusCode::CREATED, id)
-        }
-    };
-    tx.commit().await?;
+    let (id, created) = app
+        .store
+        .raise_event(&events::NewEvent {
+            incident,
+            responder: &new.responder,
+            kind: &new.kind,
+            still_s: new.still_s,
+            position: [new.x, new.y, new.z],
+            level: new.level,
+            raised_by: &caller.name,
+        })
+        .await?;
+    let status = if created { StatusCode::CREATED } else { StatusCode::OK };
     let event = load(&app, incident, id).await?;
     if status == StatusCode::CREATED {
         tracing::warn!(incident, responder = %event.responder, still_s = event.still_s, "no-motion alarm raised");
@@ -265,19 +224,9 @@ pub async fn acknowledge(
 ) -> ApiResult<Json<Value>> {
     caller.require_reader_of(incident)?;
     load(&app, incident, event).await?;
-    let changed = sqlx::query(
-        "UPDATE incident_events SET acknowledged_at = ?, acknowledged_by = ? \
-         WHERE incident = ? AND id = ? AND acknowledged_at IS NULL",
-    )
-    .bind(now_ms())
-    .bind(&caller.name)
-    .bind(incident)
-    .bind(event)
-    .execute(&app.pool)
-    .await?
-    .rows_affected();
+    let changed = app.store.acknowledge_event(incident, event, &caller.name).await?;
     let event = load(&app, incident, event).await?;
-    if changed > 0 {
+    if changed {
         tracing::info!(incident, responder = %event.responder, by = %caller.name, "no-motion alarm acknowledged");
         send(&app, &event).await;
     }
@@ -285,11 +234,13 @@ pub async fn acknowledge(
 }
 
 async fn all(app: &AppState, incident: i64) -> ApiResult<Vec<Event>> {
-    let rows = sqlx::query(select_events!("WHERE e.incident = ? ORDER BY e.id"))
-        .bind(incident)
-        .fetch_all(&app.pool)
-        .await?;
-    Ok(rows.iter().map(Event::from_row).collect())
+    Ok(app
+        .store
+        .events(incident)
+        .await?
+        .into_iter()
+        .map(Event::from_row)
+        .collect())
 }
 
 /// `GET /api/v1/incidents/{incident}/events` (commander): all events, oldest first.
@@ -299,7 +250,7 @@ pub async fn list(
     Path(incident): Path<i64>,
 ) -> ApiResult<Json<Vec<Value>>> {
     caller.require_reader_of(incident)?;
-    registry::incident_exists(&app, incident).await?;
+    lookup::incident_exists(&app.store, incident).await?;
     Ok(Json(all(&app, incident).await?.iter().map(Event::json).collect()))
 }
 
@@ -311,8 +262,8 @@ pub async fn list_cot(
     Path(incident): Path<i64>,
 ) -> ApiResult<Response> {
     caller.require_reader_of(incident)?;
-    registry::incident_exists(&app, incident).await?;
-    let Some(g) = crate::reads::georef(&app.pool, incident).await? else {
+    lookup::incident_exists(&app.store, incident).await?;
+    let Some(g) = app.store.georef(incident).await? else {
         return Err(ApiError::unprocessable(format!(
             "incident {incident}: neither it nor its building has a geo-reference"
         )));
@@ -334,7 +285,7 @@ fn stale_s(app: &AppState) -> f64 {
 /// unreachable TAK server must not hold up the commander's acknowledgement).
 async fn send(app: &AppState, event: &Event) {
     let Some(tak) = app.config.tak.clone() else { return };
-    let g = match crate::reads::georef(&app.pool, event.incident).await {
+    let g = match app.store.georef(event.incident).await {
         Ok(Some(g)) => g,
         _ => return,
     };

@@ -1,55 +1,21 @@
 //! Bearer tokens -> roles. Tokens come from the config and from the `tokens` table (created by
-//! an admin, `crate::tokens`); both are kept only as SHA-256 digests. Each token has its own rate
+//! an admin, `crate::tokens`); both are kept only as SHA-256 digests. (The request extractor
+//! that authenticates a request is `crate::caller`.) Each token has its own rate
 //! limit (a flood from one token gets 429, the others go on). When neither holds an admin token
 //! at the first start, one is generated, stored hashed and printed once.
 
 use std::collections::HashMap;
 use std::num::NonZeroU32;
-use std::sync::{Arc, RwLock};
+use std::sync::RwLock;
 
-use axum::extract::FromRequestParts;
-use axum::http::request::Parts;
 use governor::{DefaultKeyedRateLimiter, Quota, RateLimiter};
-use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use crate::config::{Limits, TokenConfig};
 use crate::error::ApiError;
-use crate::state::AppState;
-
-/// What a token may do; each role includes the ones before it, except that `field` units
-/// only post messages.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Role {
-    #[serde(alias = "field-unit")]
-    Field,
-    Commander,
-    Operator,
-    Admin,
-}
-
-impl Role {
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Role::Field => "field",
-            Role::Commander => "commander",
-            Role::Operator => "operator",
-            Role::Admin => "admin",
-        }
-    }
-
-    /// `field` (or `field-unit`), `commander`, `operator` or `admin`.
-    pub fn parse(s: &str) -> Option<Role> {
-        match s {
-            "field" | "field-unit" => Some(Role::Field),
-            "commander" => Some(Role::Commander),
-            "operator" => Some(Role::Operator),
-            "admin" => Some(Role::Admin),
-            _ => None,
-        }
-    }
-}
+pub use crate::role::Role;
+use crate::store::Store;
+use crate::store::tokens::NewToken;
 
 /// The authenticated caller of one request.
 #[derive(Clone, Debug)]
@@ -193,27 +159,20 @@ impl Tokens {
 
     /// Loads the live tokens of the `tokens` table; at the first start, with no admin token in
     /// the config, creates one and returns it (its only appearance in clear).
-    pub async fn load(&self, pool: &sqlx::SqlitePool) -> anyhow::Result<Option<String>> {
-        use sqlx::Row;
-        let rows =
-            sqlx::query("SELECT id, name, role, sha256, responder, incident FROM tokens WHERE revoked_at IS NULL")
-                .fetch_all(pool)
-                .await?;
-        for row in &rows {
-            let role: String = row.get("role");
-            let bytes: Vec<u8> = row.get("sha256");
-            let (Some(role), Ok(digest)) = (Role::parse(&role), <[u8; 32]>::try_from(bytes.as_slice())) else {
-                anyhow::bail!("tokens row {}: bad role or digest", row.get::<i64, _>("id"));
+    pub async fn load(&self, store: &Store) -> anyhow::Result<Option<String>> {
+        for row in store.live_tokens().await? {
+            let (Some(role), Ok(digest)) = (Role::parse(&row.role), <[u8; 32]>::try_from(row.sha256.as_slice())) else {
+                anyhow::bail!("tokens row {}: bad role or digest", row.id);
             };
             let caller = Caller {
-                name: row.get("name"),
+                name: row.name,
                 role,
-                responder: row.get("responder"),
-                incident: row.get("incident"),
+                responder: row.responder,
+                incident: row.incident,
             };
-            self.insert_stored(row.get("id"), digest, caller);
+            self.insert_stored(row.id, digest, caller);
         }
-        let any_stored: i64 = sqlx::query("SELECT COUNT(*) FROM tokens").fetch_one(pool).await?.get(0);
+        let any_stored = store.token_count().await?;
         let config_admin = self.by_digest.values().any(|c| c.role == Role::Admin);
         if any_stored > 0 || config_admin {
             return Ok(None);
@@ -225,7 +184,7 @@ impl Tokens {
             responder: None,
             incident: None,
         };
-        let id = insert_token(pool, &caller, &digest(&secret)).await?;
+        let id = insert_token(store, &caller, &digest(&secret)).await?;
         self.insert_stored(id, digest(&secret), caller);
         Ok(Some(secret))
     }
@@ -263,20 +222,15 @@ pub fn new_secret() -> String {
 }
 
 /// Stores a token's digest; returns its row id.
-pub async fn insert_token(pool: &sqlx::SqlitePool, caller: &Caller, digest: &[u8; 32]) -> sqlx::Result<i64> {
-    use sqlx::Row;
-    let row = sqlx::query(
-        "INSERT INTO tokens (name, role, sha256, responder, incident, created_at) VALUES (?, ?, ?, ?, ?, ?) RETURNING id",
-    )
-    .bind(&caller.name)
-    .bind(caller.role.as_str())
-    .bind(digest.as_slice())
-    .bind(&caller.responder)
-    .bind(caller.incident)
-    .bind(crate::db::now_ms())
-    .fetch_one(pool)
-    .await?;
-    Ok(row.get(0))
+pub async fn insert_token(store: &Store, caller: &Caller, digest: &[u8; 32]) -> sqlx::Result<i64> {
+    let token = NewToken {
+        name: &caller.name,
+        role: caller.role.as_str(),
+        sha256: digest,
+        responder: caller.responder.as_deref(),
+        incident: caller.incident,
+    };
+    store.insert_token(&token).await
 }
 
 fn parse_hex_digest(hex: &str) -> Option<[u8; 32]> {
@@ -289,28 +243,4 @@ fn parse_hex_digest(hex: &str) -> Option<[u8; 32]> {
         *byte = u8::from_str_radix(hex.get(2 * i..2 * i + 2)?, 16).ok()?;
     }
     Some(out)
-}
-
-/// `Authorization: Bearer <token>`, or `?token=<token>` (browsers cannot set headers on a
-/// websocket).
-fn presented_token(parts: &Parts) -> Option<String> {
-    if let Some(value) = parts.headers.get(axum::http::header::AUTHORIZATION) {
-        let value = value.to_str().ok()?;
-        return value.strip_prefix("Bearer ").map(|t| t.trim().to_string());
-    }
-    let query = parts.uri.query()?;
-    query
-        .split('&')
-        .find_map(|pair| pair.strip_prefix("token=").map(str::to_string))
-}
-
-impl FromRequestParts<Arc<AppState>> for Caller {
-    type Rejection = ApiError;
-
-    async fn from_request_parts(parts: &mut Parts, state: &Arc<AppState>) -> Result<Caller, ApiError> {
-        let token = presented_token(parts).ok_or_else(|| {
-            ApiError::unauthorized("missing `Authorization: Bearer <token>` header (or `token` query parameter)".into())
-        })?;
-        state.tokens.authenticate(&token)
-    }
 }

@@ -11,14 +11,15 @@ use axum::response::{IntoResponse, Response};
 use futures_util::TryStreamExt;
 use serde::Deserialize;
 use serde_json::{Value, json};
-use sqlx::Row;
 use tokio::io::AsyncWriteExt;
 
 use crate::auth::Caller;
-use crate::db::now_ms;
 use crate::error::{ApiError, ApiResult};
 use crate::jobs::run_job;
+use crate::lookup;
 use crate::state::AppState;
+use crate::store::buildings::BuildingRow;
+use crate::store::is_unique_violation;
 
 #[derive(Deserialize)]
 pub struct CreateQuery {
@@ -76,105 +77,36 @@ pub async fn create(
         app.clone(),
         job,
         "building the prior from the plan",
-        build_prior(app.clone(), id.clone(), plan, job, (0.0, 1.0)),
+        crate::prior_job::build_prior(app.clone(), id.clone(), plan, job, (0.0, 1.0)),
     ));
     Ok((StatusCode::CREATED, Json(json!({"id": id, "job": job}))))
 }
 
 /// Stores a building with its plan (as given in `text`); 409 if the id is taken.
 async fn insert_row(app: &AppState, id: &str, plan: &floorplan::FloorPlan, text: &str) -> ApiResult<()> {
-    let levels = serde_json::to_string(&plan.levels).map_err(|e| ApiError::internal(e.to_string()))?;
-    let georef = plan
-        .georef
-        .as_ref()
-        .map(|g| serde_json::to_string(g).unwrap_or_default());
-    let inserted =
-        sqlx::query("INSERT INTO buildings (id, name, plan, levels, georef, created_at) VALUES (?, ?, ?, ?, ?, ?)")
-            .bind(id)
-            .bind(&plan.name)
-            .bind(text)
-            .bind(levels)
-            .bind(georef)
-            .bind(now_ms())
-            .execute(&app.pool)
-            .await;
-    if let Err(sqlx::Error::Database(e)) = &inserted
-        && e.is_unique_violation()
-    {
-        return Err(ApiError::conflict(format!("building `{id}` exists")));
+    match app.store.insert_building(id, plan, text).await {
+        Err(e) if is_unique_violation(&e) => Err(ApiError::conflict(format!("building `{id}` exists"))),
+        other => Ok(other?),
     }
-    inserted?;
-    Ok(())
 }
 
-/// Stores a building whose plan was made here (reconstructed from its point cloud).
-pub async fn insert_building(app: &AppState, id: &str, plan: &floorplan::FloorPlan) -> ApiResult<()> {
-    insert_row(app, id, plan, &plan.to_geojson_string()).await
-}
-
-/// The prior pipeline on a blocking thread, reporting progress within `span` of the job, then
-/// the blob in SQLite.
-pub async fn build_prior(
-    app: Arc<AppState>,
-    building: String,
-    plan: floorplan::FloorPlan,
-    job: i64,
-    span: (f64, f64),
-) -> Result<(String, Value), String> {
-    let progress_app = app.clone();
-    let built = tokio::task::spawn_blocking(move || {
-        let cfg = prior::PriorConfig::default();
-        let mut progress = |f: f64| progress_app.jobs.set_progress(job, span.0 + (span.1 - span.0) * f);
-        let map = prior::build::build_from_plan(&plan, &cfg, &mut progress)?;
-        Ok::<_, prior::PriorError>(prior::format::write_prior(&prior::format::PriorFile::for_plan(
-            &plan, map,
-        )))
-    })
-    .await
-    .map_err(|e| format!("prior build panicked: {e}"))?
-    .map_err(|e| format!("prior build: {e}"))?;
-    let bytes = built.len();
-    sqlx::query("INSERT OR REPLACE INTO priors (building, kind, data, created_at) VALUES (?, 'plan', ?, ?)")
-        .bind(&building)
-        .bind(built)
-        .bind(now_ms())
-        .execute(&app.pool)
-        .await
-        .map_err(|e| format!("storing the prior: {e}"))?;
-    app.priors.forget(&building);
-    Ok((
-        format!("prior of `{building}` built"),
-        json!({"building": building, "prior": "plan", "bytes": bytes}),
-    ))
-}
-
-async fn building_json(app: &AppState, row: &sqlx::sqlite::SqliteRow) -> ApiResult<Value> {
-    let id: String = row.get("id");
-    let levels: String = row.get("levels");
-    let priors = sqlx::query("SELECT kind FROM priors WHERE building = ? ORDER BY kind")
-        .bind(&id)
-        .fetch_all(&app.pool)
-        .await?;
-    let assets = sqlx::query("SELECT name FROM assets WHERE building = ? AND name = 'potree'")
-        .bind(&id)
-        .fetch_optional(&app.pool)
-        .await?;
+async fn building_json(app: &AppState, row: &BuildingRow) -> ApiResult<Value> {
+    let priors = app.store.prior_kinds(&row.id).await?;
+    let has_pointcloud = app.store.has_asset(&row.id, "potree").await?;
     Ok(json!({
-        "id": id,
-        "name": row.get::<String, _>("name"),
-        "levels": serde_json::from_str::<Value>(&levels).unwrap_or(Value::Null),
-        "georef": row.get::<Option<String>, _>("georef").and_then(|g| serde_json::from_str::<Value>(&g).ok()),
-        "has_pointcloud": assets.is_some(),
-        "priors": priors.iter().map(|r| r.get::<String, _>("kind")).collect::<Vec<_>>(),
+        "id": row.id,
+        "name": row.name,
+        "levels": serde_json::from_str::<Value>(&row.levels).unwrap_or(Value::Null),
+        "georef": row.georef.as_deref().and_then(|g| serde_json::from_str::<Value>(g).ok()),
+        "has_pointcloud": has_pointcloud,
+        "priors": priors,
     }))
 }
 
 #[utoipa::path(get, path = "/api/v1/buildings", tag = "buildings", responses((status = 200, description = "all buildings")))]
 pub async fn list(State(app): State<Arc<AppState>>, caller: Caller) -> ApiResult<Json<Vec<Value>>> {
     caller.require_reader()?;
-    let rows = sqlx::query("SELECT * FROM buildings ORDER BY id")
-        .fetch_all(&app.pool)
-        .await?;
+    let rows = app.store.buildings().await?;
     let mut out = Vec::with_capacity(rows.len());
     for row in &rows {
         out.push(building_json(&app, row).await?);
@@ -182,19 +114,11 @@ pub async fn list(State(app): State<Arc<AppState>>, caller: Caller) -> ApiResult
     Ok(Json(out))
 }
 
-async fn building_row(app: &AppState, id: &str) -> ApiResult<sqlx::sqlite::SqliteRow> {
-    let row = sqlx::query("SELECT * FROM buildings WHERE id = ?")
-        .bind(id)
-        .fetch_optional(&app.pool)
-        .await?;
-    row.ok_or_else(|| ApiError::not_found(format!("building `{id}` does not exist")))
-}
-
 #[utoipa::path(get, path = "/api/v1/buildings/{building}", tag = "buildings", params(("building" = String, Path)),
     responses((status = 200, description = "`{id,name,levels,has_pointcloud,priors}`"), (status = 404, description = "no such building")))]
 pub async fn get(State(app): State<Arc<AppState>>, caller: Caller, Path(id): Path<String>) -> ApiResult<Json<Value>> {
     caller.require_reader()?;
-    let row = building_row(&app, &id).await?;
+    let row = lookup::building(&app.store, &id).await?;
     Ok(Json(building_json(&app, &row).await?))
 }
 
@@ -202,16 +126,15 @@ pub async fn get(State(app): State<Arc<AppState>>, caller: Caller, Path(id): Pat
     responses((status = 200, description = "the floor plan, Lantern GeoJSON")))]
 pub async fn plan(State(app): State<Arc<AppState>>, caller: Caller, Path(id): Path<String>) -> ApiResult<Response> {
     caller.require_reader()?;
-    let row = building_row(&app, &id).await?;
-    let plan: String = row.get("plan");
-    Ok(([(header::CONTENT_TYPE, "application/geo+json")], plan).into_response())
+    let row = lookup::building(&app.store, &id).await?;
+    Ok(([(header::CONTENT_TYPE, "application/geo+json")], row.plan).into_response())
 }
 
 /// The plan of a building, parsed.
 pub async fn load_plan(app: &AppState, id: &str) -> ApiResult<floorplan::FloorPlan> {
-    let row = building_row(app, id).await?;
-    let text: String = row.get("plan");
-    floorplan::FloorPlan::from_geojson_str(&text).map_err(|e| ApiError::internal(format!("stored plan of `{id}`: {e}")))
+    let row = lookup::building(&app.store, id).await?;
+    floorplan::FloorPlan::from_geojson_str(&row.plan)
+        .map_err(|e| ApiError::internal(format!("stored plan of `{id}`: {e}")))
 }
 
 #[derive(Deserialize)]
@@ -229,13 +152,9 @@ pub async fn prior_hexagons(
     Query(q): Query<HexagonQuery>,
 ) -> ApiResult<Json<Value>> {
     caller.require_reader()?;
-    let row = sqlx::query("SELECT data FROM priors WHERE building = ? AND kind = 'plan'")
-        .bind(&id)
-        .fetch_optional(&app.pool)
-        .await?;
-    let row = row.ok_or_else(|| ApiError::not_found(format!("building `{id}` has no prior (yet)")))?;
-    let file = prior::format::read_prior(&row.get::<Vec<u8>, _>("data"))
-        .map_err(|e| ApiError::internal(format!("stored prior: {e}")))?;
+    let data = app.store.prior_data(&id, "plan").await?;
+    let data = data.ok_or_else(|| ApiError::not_found(format!("building `{id}` has no prior (yet)")))?;
+    let file = prior::format::read_prior(&data).map_err(|e| ApiError::internal(format!("stored prior: {e}")))?;
     let grid = file
         .map
         .grid
@@ -292,7 +211,7 @@ pub async fn upload_pointcloud(
     caller.require_operator()?;
     valid_id(&id)?;
     // A building without a plan is made from its cloud: reconstruction, then prior.
-    let known = match building_row(&app, &id).await {
+    let known = match lookup::building(&app.store, &id).await {
         Ok(_) => true,
         Err(e) if e.status == StatusCode::NOT_FOUND => false,
         Err(e) => return Err(e),
@@ -339,15 +258,7 @@ pub async fn upload_pointcloud(
             Json(json!({"job": job, "bytes": bytes, "reconstruct": true})),
         ));
     }
-    sqlx::query(
-        "INSERT OR REPLACE INTO assets (building, name, path, bytes, created_at) VALUES (?, 'upload', ?, ?, ?)",
-    )
-    .bind(&id)
-    .bind(path.display().to_string())
-    .bind(bytes as i64)
-    .bind(now_ms())
-    .execute(&app.pool)
-    .await?;
+    app.store.put_asset(&id, "upload", &path, bytes).await?;
     let job = app
         .jobs
         .create("pointcloud", "waiting to process the point cloud")

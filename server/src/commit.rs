@@ -1,27 +1,18 @@
 //! Group commit of ingested messages: one transaction, and so one sync of the disk, for all the
 //! posts that arrive while the previous commit is being synced.
 //!
-//! With synchronous = FULL each commit waits for the disk; SQLite takes one writer at a time.
+//! With synchronous = FULL (and PostgreSQL's synchronous commit) each commit waits for the disk;
+//! SQLite takes one writer at a time.
 //! Committed one by one, a hundred posts a second queue behind each other's syncs, and on a
 //! busy disk (a sync of 20-100 ms) the queue never empties. Here the posts waiting are taken
 //! together: the acknowledgement of each still follows the commit that holds its messages.
 
-use footslam::NavShoeMessage;
 use tokio::sync::{mpsc, oneshot};
 
-use crate::admit::{Admission, Rules};
+use crate::admit::Admission;
 use crate::error::{ApiError, ApiResult};
-
-/// One post on its way to the store.
-pub struct Post {
-    pub incident: i64,
-    pub responder: String,
-    pub messages: Vec<NavShoeMessage>,
-    /// The responder's last accepted message before this post.
-    pub last: Option<NavShoeMessage>,
-    pub rules: Rules,
-    pub received_at: i64,
-}
+use crate::store::Store;
+use crate::store::messages::Post;
 
 struct Request {
     post: Post,
@@ -38,9 +29,9 @@ const GROUP: usize = 256;
 
 impl Committer {
     /// Starts the committing task (from within the runtime).
-    pub fn start(pool: sqlx::SqlitePool) -> Committer {
+    pub fn start(store: Store) -> Committer {
         let (requests, rx) = mpsc::channel(4 * GROUP);
-        tokio::spawn(run(pool, rx));
+        tokio::spawn(run(store, rx));
         Committer { requests }
     }
 
@@ -57,11 +48,12 @@ impl Committer {
     }
 }
 
-async fn run(pool: sqlx::SqlitePool, mut rx: mpsc::Receiver<Request>) {
+async fn run(store: Store, mut rx: mpsc::Receiver<Request>) {
     let mut group = Vec::with_capacity(GROUP);
     while rx.recv_many(&mut group, GROUP).await > 0 {
         metrics::histogram!("lantern_commit_group_posts").record(group.len() as f64);
-        match commit(&pool, &group).await {
+        let posts: Vec<&Post> = group.iter().map(|r| &r.post).collect();
+        match store.commit_posts(&posts).await {
             Ok(results) => {
                 for (request, stored) in group.drain(..).zip(results) {
                     let _ = request.reply.send(Ok(stored));
@@ -76,16 +68,4 @@ async fn run(pool: sqlx::SqlitePool, mut rx: mpsc::Receiver<Request>) {
             }
         }
     }
-}
-
-async fn commit(pool: &sqlx::SqlitePool, group: &[Request]) -> sqlx::Result<Vec<Admission>> {
-    // IMMEDIATE: admission reads before it writes, and a read lock cannot wait to become a
-    // write lock (SQLite answers "database is locked" at once); this waits for the write lock.
-    let mut tx = pool.begin_with("BEGIN IMMEDIATE").await?;
-    let mut results = Vec::with_capacity(group.len());
-    for r in group {
-        results.push(crate::ingest::insert(&mut tx, &r.post).await?);
-    }
-    tx.commit().await?;
-    Ok(results)
 }

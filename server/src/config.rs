@@ -8,8 +8,10 @@ use std::path::{Path, PathBuf};
 use figment::Figment;
 use figment::providers::{Env, Format, Serialized, Toml};
 use serde::{Deserialize, Serialize};
+use sha2::Digest;
 
-use crate::auth::Role;
+use crate::role::Role;
+pub use crate::tls::Tls;
 
 /// The filter configuration built in (config/filter.toml): defaults and the profiles per sensor
 /// grade and prior kind, for the trackers, `lantern track` and `lantern eval`.
@@ -26,7 +28,8 @@ pub fn builtin_filter_file() -> anyhow::Result<footslam::FilterFile> {
 pub struct Config {
     /// Address to listen on; port 0 picks a free port (printed at start).
     pub listen: SocketAddr,
-    /// SQLite database file; created with its folder on first start.
+    /// The database: a SQLite file (created with its folder on first start), or a PostgreSQL
+    /// server, `postgres://user@host/db` (shared by several servers: `[cluster]`).
     pub database: PathBuf,
     /// Folder for uploaded point clouds and their derived assets.
     pub data_dir: PathBuf,
@@ -39,6 +42,7 @@ pub struct Config {
     pub filter: footslam::FilterConfig,
     pub trackers: Trackers,
     pub live: Live,
+    pub cluster: Cluster,
     pub tak: Option<Tak>,
     /// Rerun viewer that operators can stream a responder's filter to (builds with the `rerun`
     /// feature), e.g. `rerun+http://127.0.0.1:9876/proxy`.
@@ -48,22 +52,6 @@ pub struct Config {
     pub cors_origins: Vec<String>,
     /// HTTPS with this certificate and key; without it plain HTTP, for a trusted network only.
     pub tls: Option<Tls>,
-}
-
-/// The server's certificate (PEM chain, leaf first) and private key (PEM, PKCS#8, PKCS#1 or
-/// SEC1), reloaded on SIGHUP or when a file changes.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Tls {
-    pub cert: PathBuf,
-    pub key: PathBuf,
-    /// Seconds between checks of the files' modification times.
-    #[serde(default = "default_tls_check")]
-    pub check_s: f64,
-}
-
-fn default_tls_check() -> f64 {
-    5.0
 }
 
 /// One API token. Give `token` (plain) or `sha256` (hex digest of the token, so the config
@@ -149,6 +137,34 @@ pub struct Live {
     pub send_timeout_ms: u64,
 }
 
+/// Several servers on one PostgreSQL database (ignored on SQLite): each incident is tracked by
+/// the server that holds its lease.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Cluster {
+    /// This server's name in the leases; default: host name, process id and a random suffix.
+    pub server_id: Option<String>,
+    /// How long a lease lasts unless renewed, milliseconds: a dead holder's incidents are taken
+    /// over after at most this (plus `renew_ms`).
+    pub lease_ms: u64,
+    /// How often the leases are renewed and free ones taken, milliseconds.
+    pub renew_ms: u64,
+    /// How often messages stored by other servers (and, for incidents tracked elsewhere, their
+    /// estimates) are read, milliseconds.
+    pub poll_ms: u64,
+}
+
+impl Default for Cluster {
+    fn default() -> Self {
+        Cluster {
+            server_id: None,
+            lease_ms: 5_000,
+            renew_ms: 1_000,
+            poll_ms: 250,
+        }
+    }
+}
+
 /// Cursor on Target push to a TAK server.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -192,6 +208,7 @@ impl Default for Config {
             filter: footslam::FilterConfig::default(),
             trackers: Trackers::default(),
             live: Live::default(),
+            cluster: Cluster::default(),
             tak: None,
             rerun_address: None,
             cors_origins: Vec::new(),
@@ -248,7 +265,7 @@ impl Default for Live {
 
 /// The top-level keys that `LANTERN_*` variables may set. Other `LANTERN_*` names (a shell's
 /// `LANTERN_BIN`, say) belong to other tools and are left alone rather than refused.
-const CONFIG_KEYS: [&str; 13] = [
+const CONFIG_KEYS: [&str; 14] = [
     "listen",
     "database",
     "data_dir",
@@ -259,6 +276,7 @@ const CONFIG_KEYS: [&str; 13] = [
     "filter",
     "trackers",
     "live",
+    "cluster",
     "tak",
     "cors_origins",
     "tls",
@@ -311,8 +329,13 @@ impl Config {
         }
         anyhow::ensure!(self.trackers.queue > 0, "trackers.queue must be > 0");
         anyhow::ensure!(self.live.channel > 0, "live.channel must be > 0");
-        anyhow::ensure!(self.filter.particles > 0, "filter.particles must be > 0");
-        crate::guard::cors(&self.cors_origins)?;
+        anyhow::ensure!(
+            self.cluster.renew_ms > 0 && self.cluster.renew_ms < self.cluster.lease_ms,
+            "cluster.renew_ms must be > 0 and below cluster.lease_ms (a lease must be renewed before it expires)"
+        );
+        let problems = self.filter.problems();
+        anyhow::ensure!(problems.is_empty(), "filter: {}", problems.join("; "));
+        crate::cors::layer(&self.cors_origins)?;
         if let Some(tls) = &self.tls {
             // A missing or broken certificate is refused now, not at the first connection.
             crate::tls::Certificates::load(tls)?;
@@ -339,7 +362,7 @@ fn example_token(t: &TokenConfig) -> Option<&'static str> {
     EXAMPLES.into_iter().find(|e| match (&t.token, &t.sha256) {
         (Some(plain), _) => plain == e,
         (None, Some(hex)) => {
-            let d = crate::auth::digest(e);
+            let d: [u8; 32] = sha2::Sha256::digest(e.as_bytes()).into();
             hex.eq_ignore_ascii_case(&d.iter().map(|b| format!("{b:02x}")).collect::<String>())
         }
         (None, None) => false,

@@ -3,7 +3,7 @@
 
 use floorplan::GeoReference;
 
-use crate::live::Fix;
+use crate::position::Fix;
 
 /// WGS-84 ellipsoid.
 const A: f64 = 6_378_137.0;

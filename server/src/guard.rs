@@ -1,81 +1,23 @@
-//! The HTTP layer's defences, in front of every route: a rate limit per client address that runs
-//! before authentication (and a stricter one for failed authentications, so guessing tokens or
-//! flooding with bad ones costs the server almost nothing), the media type of bodies (415), the
-//! security headers of every response, and CORS (off unless origins are configured).
+//! The HTTP layer's defences, in front of every route: the rate limit per client address that
+//! runs before authentication (`crate::address_limits`), the media type of bodies (415) and the
+//! security headers of every response. CORS is `crate::cors`.
 
-use std::collections::HashMap;
-use std::net::IpAddr;
-use std::num::NonZeroU32;
-use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant};
+use std::sync::Arc;
+use std::time::Instant;
 
+use crate::error::ApiError;
+use crate::live::Peer;
+use crate::state::AppState;
 use axum::extract::{ConnectInfo, Request, State};
 use axum::http::{HeaderValue, Method, StatusCode, header};
 use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
-use governor::clock::{Clock, DefaultClock};
-use governor::{DefaultKeyedRateLimiter, Quota, RateLimiter};
-
-use crate::config::Limits;
-use crate::error::ApiError;
-use crate::live::Peer;
-use crate::state::AppState;
 
 /// The viewer's policy: its own scripts only; the point-cloud library starts its decoders as
 /// workers from blob URLs; styles set inline by the viewer; no framing by other sites.
 pub const CONTENT_SECURITY_POLICY: &str = "default-src 'self'; script-src 'self'; worker-src 'self' blob: data:; \
      style-src 'self' 'unsafe-inline'; img-src 'self' data: blob:; connect-src 'self'; object-src 'none'; \
      base-uri 'self'; form-action 'self'; frame-ancestors 'none'";
-
-/// Addresses remembered at most; beyond it the ones no longer blocked are forgotten.
-const MAX_BLOCKED: usize = 65_536;
-
-/// Per-address limits, checked before a token is looked at.
-pub struct AddressLimits {
-    requests: DefaultKeyedRateLimiter<IpAddr>,
-    failures: DefaultKeyedRateLimiter<IpAddr>,
-    /// Addresses that spent their failed-authentication budget, until when.
-    blocked: Mutex<HashMap<IpAddr, Instant>>,
-}
-
-impl AddressLimits {
-    pub fn new(limits: &Limits) -> AddressLimits {
-        let quota = |per_second: u32, burst: u32| {
-            Quota::per_second(NonZeroU32::new(per_second).unwrap_or(NonZeroU32::MIN))
-                .allow_burst(NonZeroU32::new(burst).unwrap_or(NonZeroU32::MIN))
-        };
-        AddressLimits {
-            requests: RateLimiter::keyed(quota(limits.address_requests_per_second, limits.address_burst)),
-            failures: RateLimiter::keyed(quota(limits.failed_auth_per_second, limits.failed_auth_burst)),
-            blocked: Mutex::default(),
-        }
-    }
-
-    /// `Err(seconds to wait)` when the address may not be served now.
-    fn admit(&self, ip: IpAddr, now: Instant) -> Result<(), u64> {
-        if let Some(until) = self.blocked.lock().expect("blocked lock").get(&ip)
-            && *until > now
-        {
-            return Err((*until - now).as_secs().max(1));
-        }
-        self.requests
-            .check_key(&ip)
-            .map_err(|not_until| not_until.wait_time_from(DefaultClock::default().now()).as_secs().max(1))
-    }
-
-    /// A request from `ip` was refused for its credentials.
-    fn failed(&self, ip: IpAddr, now: Instant) {
-        if self.failures.check_key(&ip).is_ok() {
-            return;
-        }
-        let mut blocked = self.blocked.lock().expect("blocked lock");
-        if blocked.len() >= MAX_BLOCKED {
-            blocked.retain(|_, until| *until > now);
-        }
-        // Blocked until the failure budget has refilled a little.
-        blocked.insert(ip, now + Duration::from_secs(10));
-    }
-}
 
 /// The rate limits per client address, before any other work.
 pub async fn limit_addresses(State(app): State<Arc<AppState>>, request: Request, next: Next) -> Response {
@@ -155,24 +97,6 @@ pub async fn security_headers(request: Request, next: Next) -> Response {
     response
 }
 
-/// CORS for the configured origins only; none configured: no CORS headers at all, so browsers
-/// keep other sites' pages from reading the API.
-pub fn cors(origins: &[String]) -> anyhow::Result<Option<tower_http::cors::CorsLayer>> {
-    if origins.is_empty() {
-        return Ok(None);
-    }
-    let mut allowed = Vec::with_capacity(origins.len());
-    for (i, o) in origins.iter().enumerate() {
-        allowed.push(HeaderValue::from_str(o).map_err(|e| anyhow::anyhow!("cors_origins[{i}] `{o}`: {e}"))?);
-    }
-    Ok(Some(
-        tower_http::cors::CorsLayer::new()
-            .allow_origin(allowed)
-            .allow_methods([Method::GET, Method::POST, Method::PUT, Method::DELETE])
-            .allow_headers([header::AUTHORIZATION, header::CONTENT_TYPE]),
-    ))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -196,27 +120,5 @@ mod tests {
         ] {
             assert!(!is_json(bad), "{bad}");
         }
-    }
-
-    #[test]
-    fn failed_authentications_block_the_address_after_the_burst() {
-        let limits = Limits {
-            failed_auth_per_second: 1,
-            failed_auth_burst: 3,
-            ..Limits::default()
-        };
-        let a = AddressLimits::new(&limits);
-        let (bad, good): (IpAddr, IpAddr) = ("10.0.0.1".parse().unwrap(), "10.0.0.2".parse().unwrap());
-        let now = Instant::now();
-        for _ in 0..4 {
-            assert!(a.admit(bad, now).is_ok());
-            a.failed(bad, now);
-        }
-        assert!(a.admit(bad, now).is_err(), "blocked after 3 failures");
-        assert!(a.admit(good, now).is_ok(), "another address is not");
-        assert!(
-            a.admit(bad, now + Duration::from_secs(11)).is_ok(),
-            "and the block ends"
-        );
     }
 }

@@ -8,13 +8,13 @@ use axum::http::StatusCode;
 use footslam::StartPose;
 use serde::Deserialize;
 use serde_json::{Value, json};
-use sqlx::Row;
 
 use crate::auth::Caller;
-use crate::db::now_ms;
 use crate::error::{ApiError, ApiResult};
-use crate::registry::{self, ResponderMeta};
+use crate::lookup;
 use crate::state::AppState;
+use crate::store::incidents::{IncidentRow, ResponderMeta};
+use crate::store::is_unique_violation;
 
 /// A start pose on the wire: building frame, metres and radians.
 #[derive(Clone, Debug, Deserialize, utoipa::ToSchema)]
@@ -86,45 +86,32 @@ pub async fn create(
             .await
             .map_err(|_| ApiError::bad_request(format!("`building`: building `{b}` does not exist")))?;
     }
-    let row = sqlx::query(
-        "INSERT INTO incidents (name, building, start, georef, created_at) VALUES (?, ?, ?, ?, ?) RETURNING id",
-    )
-    .bind(&new.name)
-    .bind(&new.building)
-    .bind(serde_json::to_string(&start).unwrap_or_default())
-    .bind(
-        new.georef
-            .as_ref()
-            .map(|g| serde_json::to_string(g).unwrap_or_default()),
-    )
-    .bind(now_ms())
-    .fetch_one(&app.pool)
-    .await?;
-    let id: i64 = row.get(0);
+    let id = app
+        .store
+        .insert_incident(&new.name, new.building.as_deref(), &start, new.georef.as_ref())
+        .await?;
     app.hubs.get(id);
     Ok((StatusCode::CREATED, Json(json!({"id": id}))))
 }
 
-fn incident_json(row: &sqlx::sqlite::SqliteRow) -> Value {
-    let parse = |s: Option<String>| s.and_then(|s| serde_json::from_str::<Value>(&s).ok());
+fn incident_json(row: &IncidentRow) -> Value {
+    let parse = |s: Option<&str>| s.and_then(|s| serde_json::from_str::<Value>(s).ok());
     json!({
-        "id": row.get::<i64, _>("id"),
-        "name": row.get::<String, _>("name"),
-        "building": row.get::<Option<String>, _>("building"),
-        "start": parse(row.get("start")),
-        "georef": parse(row.get("georef")),
-        "created_at": row.get::<i64, _>("created_at"),
+        "id": row.id,
+        "name": row.name,
+        "building": row.building,
+        "start": parse(Some(&row.start)),
+        "georef": parse(row.georef.as_deref()),
+        "created_at": row.created_at,
     })
 }
 
 #[utoipa::path(get, path = "/api/v1/incidents", tag = "incidents", responses((status = 200, description = "all incidents")))]
 pub async fn list(State(app): State<Arc<AppState>>, caller: Caller) -> ApiResult<Json<Vec<Value>>> {
     caller.require_reader()?;
-    let rows = sqlx::query("SELECT * FROM incidents ORDER BY id")
-        .fetch_all(&app.pool)
-        .await?;
+    let rows = app.store.incidents().await?;
     // A commander bound to one incident sees only that one.
-    let visible = |r: &&sqlx::sqlite::SqliteRow| caller.require_reader_of(r.get("id")).is_ok();
+    let visible = |r: &&IncidentRow| caller.require_reader_of(r.id).is_ok();
     Ok(Json(rows.iter().filter(visible).map(incident_json).collect()))
 }
 
@@ -132,12 +119,7 @@ pub async fn list(State(app): State<Arc<AppState>>, caller: Caller) -> ApiResult
     responses((status = 200, description = "the incident"), (status = 404, description = "no such incident")))]
 pub async fn get(State(app): State<Arc<AppState>>, caller: Caller, Path(id): Path<i64>) -> ApiResult<Json<Value>> {
     caller.require_reader_of(id)?;
-    let row = sqlx::query("SELECT * FROM incidents WHERE id = ?")
-        .bind(id)
-        .fetch_optional(&app.pool)
-        .await?;
-    row.map(|r| Json(incident_json(&r)))
-        .ok_or_else(|| ApiError::not_found(format!("incident {id} does not exist")))
+    Ok(Json(incident_json(&lookup::incident(&app.store, id).await?)))
 }
 
 #[derive(Deserialize, utoipa::ToSchema)]
@@ -193,46 +175,29 @@ pub async fn create_responder(
         grade: new.grade,
         start,
     };
-    let inserted = sqlx::query(
-        "INSERT INTO responders (incident, id, callsign, team, grade, start, created_at) VALUES (?, ?, ?, ?, ?, ?, ?)",
-    )
-    .bind(incident)
-    .bind(&meta.id)
-    .bind(&meta.callsign)
-    .bind(&meta.team)
-    .bind(&meta.grade)
-    .bind(serde_json::to_string(&meta.start).unwrap_or_default())
-    .bind(now_ms())
-    .execute(&app.pool)
-    .await;
-    if let Err(sqlx::Error::Database(e)) = &inserted
-        && e.is_unique_violation()
-    {
-        return Err(ApiError::conflict(format!(
-            "responder `{}` exists in incident {incident}",
-            meta.id
-        )));
+    match app.store.insert_responder(&meta).await {
+        Err(e) if is_unique_violation(&e) => {
+            return Err(ApiError::conflict(format!(
+                "responder `{}` exists in incident {incident}",
+                meta.id
+            )));
+        }
+        other => other?,
     }
-    inserted?;
     app.hubs.get(incident).register(&meta);
     Ok((StatusCode::CREATED, Json(json!({"id": meta.id}))))
 }
 
 /// The start pose: given, or a named entry point of the plan, or the incident's default.
 async fn responder_start(app: &AppState, incident: i64, new: &NewResponder) -> ApiResult<StartPose> {
-    let row = sqlx::query("SELECT start, building FROM incidents WHERE id = ?")
-        .bind(incident)
-        .fetch_optional(&app.pool)
-        .await?;
-    let row = row.ok_or_else(|| ApiError::not_found(format!("incident {incident} does not exist")))?;
-    let default: StartPose =
-        serde_json::from_str(&row.get::<String, _>("start")).map_err(|e| ApiError::internal(e.to_string()))?;
+    let row = lookup::incident(&app.store, incident).await?;
+    let default: StartPose = serde_json::from_str(&row.start).map_err(|e| ApiError::internal(e.to_string()))?;
     match (&new.start, &new.entry) {
         (Some(_), Some(_)) => Err(ApiError::bad_request("give `start` or `entry`, not both".into())),
         (Some(pose), None) => pose.check("start"),
         (None, Some(entry)) => {
-            let building: Option<String> = row.get("building");
-            let building = building
+            let building = row
+                .building
                 .ok_or_else(|| ApiError::bad_request(format!("`entry` = `{entry}`: the incident has no building")))?;
             let plan = crate::buildings::load_plan(app, &building).await?;
             let (level, [x, y]) = plan.gtp(entry).ok_or_else(|| {
@@ -259,8 +224,8 @@ pub async fn list_responders(
     Path(incident): Path<i64>,
 ) -> ApiResult<Json<Vec<Value>>> {
     caller.require_reader_of(incident)?;
-    registry::incident_exists(&app, incident).await?;
-    let all = registry::responders(&app, Some(incident)).await?;
+    lookup::incident_exists(&app.store, incident).await?;
+    let all = app.store.responders(Some(incident)).await?;
     let out = all
         .into_iter()
         .map(|m| json!({"id": m.id, "callsign": m.callsign, "team": m.team, "grade": m.grade, "start": m.start}))

@@ -1,35 +1,39 @@
 //! `POST /api/v1/incidents/{incident}/responders/{responder}/messages`: one NavShoe message or a
 //! batch (a unit catching up after a radio gap).
 //!
-//! Steps: check the token may post for this responder; parse and validate every message (the
-//! engine's field rules, naming the message and the field: 400); decide against the stored ones
-//! which are duplicates, which the filter takes and which it would refuse, and why
-//! (`crate::admit`); commit the new ones to SQLite in one transaction (posts arriving together
-//! share one transaction, `crate::commit`); only then hand the accepted ones, in seq order, to
-//! the responder's tracker and answer 200 with what became of each.
+//! Steps: check the token may post for this responder; parse and validate every message
+//! (`navshoe_message::check_fields`, the rule the engine applies too, naming the message and the
+//! field: 400); decide against the stored ones which are duplicates, which the filter takes and
+//! which it would refuse, and why (`crate::admit`); commit the new ones in one transaction (posts
+//! arriving together share one transaction, `crate::commit`, into `crate::store::messages`); only
+//! then hand the accepted ones, in seq order, to the responder's tracker and answer 200 with what
+//! became of each.
+//!
+//! On a shared database a server that does not hold the incident's lease stores the messages
+//! and answers the same; the holder's tracker reads them from the store (`crate::cluster`).
+//! The holder itself hands its tracker what the store holds after the last message it handed,
+//! which includes what other servers stored in between.
 
-use std::collections::HashMap;
 use std::sync::Arc;
 
 use axum::Json;
 use axum::body::Bytes;
 use axum::extract::{Path, State};
-use footslam::{InputError, NavShoeMessage, Stairs};
+use navshoe_message::{NavShoeMessage, Stairs, check_fields};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
-use sqlx::Row;
 
-use crate::admit::{self, Admission, Rejected, Skip};
+use crate::admit::{Rejected, Rules};
 use crate::auth::Caller;
-use crate::commit::Post;
-use crate::db::now_ms;
 use crate::error::{ApiError, ApiResult};
-use crate::registry::{self, stairs_from_str, stairs_str};
-use crate::seq;
+use crate::lookup;
 use crate::state::AppState;
-use crate::tracker::{Command, StoredMessage};
+use crate::store::messages::{Post, StoredMessage};
+use crate::store::now_ms;
+use crate::tracker::replay::{Handing, feed};
+use crate::tracker::{Command, start};
 
-/// A message on the wire: as `footslam::NavShoeMessage`, with unknown fields refused.
+/// A message on the wire: as `navshoe_message::NavShoeMessage`, with unknown fields refused.
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct WireMessage {
@@ -78,16 +82,23 @@ pub async fn post_messages(
     // New messages queue behind the stored ones: not before the replay is queued.
     app.replay.queued().await?;
     // A running tracker means the responder exists: no database read on the common path.
+    let holds = app.trackers.holds(incident);
     let tracker = match app.trackers.get(incident, &responder) {
-        Some(tracker) => tracker,
-        None => registry::tracker(&app, &registry::responder(&app, incident, &responder).await?).await?,
+        Some(tracker) => Some(tracker),
+        None if holds && !app.store.is_shared() => {
+            Some(start::tracker(&app, &lookup::responder(&app.store, incident, &responder).await?).await?)
+        }
+        None => None,
     };
 
     // Admit, commit, then enqueue, under the responder's lock: the tracker sees commit order.
-    let lane = app.ingest_lane(incident, &responder);
+    let lane = app.lanes.get(incident, &responder);
     let mut lane = lane.lock().await;
+    if tracker.is_none() && lane.responder.is_none() {
+        lane.responder = Some(lookup::responder(&app.store, incident, &responder).await?);
+    }
     if !lane.loaded {
-        lane.last = last_accepted(&app.pool, incident, &responder).await?;
+        lane.last = app.store.last_accepted(incident, &responder).await?;
         lane.loaded = true;
     }
     let received_at = now_ms();
@@ -96,7 +107,7 @@ pub async fn post_messages(
         responder: responder.clone(),
         messages,
         last: lane.last.clone(),
-        rules: app.admission_rules(),
+        rules: Rules::of(&app.config),
         received_at,
     };
     let admission = app.committer.store(post).await?;
@@ -134,43 +145,26 @@ pub async fn post_messages(
     metrics::counter!("lantern_messages_total").increment(reply.accepted as u64);
     metrics::counter!("lantern_messages_duplicate_total").increment(reply.duplicates as u64);
     metrics::counter!("lantern_messages_rejected_total").increment(reply.rejected.len() as u64);
-    if !fused.is_empty() {
+    if fused.is_empty() || !holds {
+        return Ok(Json(reply));
+    }
+    if app.store.is_shared() {
+        // What the store holds after the last handed message: this post's, and any stored
+        // through other servers since.
+        let meta = match &lane.responder {
+            Some(meta) => meta.clone(),
+            None => lookup::responder(&app.store, incident, &responder).await?,
+        };
+        feed(&app, &meta, &mut lane, Handing::Fuse)
+            .await
+            .map_err(|e| ApiError::unavailable(format!("{e:#}")))?;
+    } else if let Some(tracker) = tracker {
         tracker
             .send(Command::Fuse(fused))
             .await
             .map_err(|e| ApiError::unavailable(e.to_string()))?;
     }
     Ok(Json(reply))
-}
-
-/// The last accepted (not skipped) message of a responder, as stored.
-pub async fn last_accepted(
-    pool: &sqlx::SqlitePool,
-    incident: i64,
-    responder: &str,
-) -> sqlx::Result<Option<NavShoeMessage>> {
-    let row = sqlx::query(
-        "SELECT seq, t, x, y, z, heading, stairs FROM messages
-         WHERE incident = ? AND responder = ? AND skipped IS NULL ORDER BY seq DESC LIMIT 1",
-    )
-    .bind(incident)
-    .bind(responder)
-    .fetch_optional(pool)
-    .await?;
-    Ok(row.as_ref().map(message_from_row))
-}
-
-/// A message from a row with the columns `seq, t, x, y, z, heading, stairs`.
-pub fn message_from_row(r: &sqlx::sqlite::SqliteRow) -> NavShoeMessage {
-    NavShoeMessage {
-        seq: seq::from_sql(r.get("seq")),
-        t: r.get("t"),
-        x: r.get("x"),
-        y: r.get("y"),
-        z: r.get("z"),
-        heading: r.get("heading"),
-        stairs: stairs_from_str(r.get("stairs")),
-    }
 }
 
 /// One object or an array of objects; every problem names the message index and the field.
@@ -210,72 +204,8 @@ fn parse(body: &[u8], limit: usize) -> ApiResult<Vec<NavShoeMessage>> {
             heading: wire.heading,
             stairs: wire.stairs,
         };
-        validate(&message).map_err(|e| ApiError::bad_request(format!("{at} (seq {}): {e}", message.seq)))?;
+        check_fields(&message).map_err(|e| ApiError::bad_request(format!("{at} (seq {}): {e}", message.seq)))?;
         messages.push(message);
     }
     Ok(messages)
-}
-
-/// The engine's field rules that do not depend on the filter's state.
-pub fn validate(m: &NavShoeMessage) -> Result<(), InputError> {
-    for (field, value) in [("t", m.t), ("x", m.x), ("y", m.y), ("z", m.z), ("heading", m.heading)] {
-        if !value.is_finite() {
-            return Err(InputError::NonFinite { field });
-        }
-    }
-    if m.heading.abs() > std::f64::consts::PI {
-        return Err(InputError::HeadingOutOfRange { value: m.heading });
-    }
-    Ok(())
-}
-
-/// Admits the post's messages against what is stored and inserts them in the caller's
-/// transaction (`crate::commit` commits it). A post of seq jumps only stores nothing.
-pub async fn insert(tx: &mut sqlx::SqliteConnection, post: &Post) -> sqlx::Result<Admission> {
-    // The stored messages with this post's seqs: duplicates, or a counter that started again.
-    let mut stored = HashMap::new();
-    // SQLite allows 32766 bound values per statement.
-    for chunk in post.messages.chunks(1000) {
-        let mut query =
-            sqlx::QueryBuilder::new("SELECT seq, t, x, y, z, heading, stairs FROM messages WHERE incident = ");
-        query
-            .push_bind(post.incident)
-            .push(" AND responder = ")
-            .push_bind(&post.responder);
-        query.push(" AND seq IN (");
-        let mut seqs = query.separated(", ");
-        for m in chunk {
-            seqs.push_bind(seq::to_sql(m.seq));
-        }
-        seqs.push_unseparated(")");
-        for row in query.build().fetch_all(&mut *tx).await? {
-            let m = message_from_row(&row);
-            stored.insert(m.seq, m);
-        }
-    }
-    let admission = admit::admit(post.last.as_ref(), post.messages.clone(), &stored, post.rules);
-    if admission.only_seq_jumps() {
-        return Ok(admission);
-    }
-    // 11 values per row.
-    for chunk in admission.store.chunks(1000) {
-        let mut query = sqlx::QueryBuilder::new(
-            "INSERT INTO messages (incident, responder, seq, t, x, y, z, heading, stairs, received_at, skipped) ",
-        );
-        query.push_values(chunk, |mut b, (m, skipped)| {
-            b.push_bind(post.incident)
-                .push_bind(&post.responder)
-                .push_bind(seq::to_sql(m.seq))
-                .push_bind(m.t)
-                .push_bind(m.x)
-                .push_bind(m.y)
-                .push_bind(m.z)
-                .push_bind(m.heading)
-                .push_bind(stairs_str(m.stairs))
-                .push_bind(post.received_at)
-                .push_bind(skipped.map(Skip::code));
-        });
-        query.build().execute(&mut *tx).await?;
-    }
-    Ok(admission)
 }

@@ -1,54 +1,74 @@
 //! The Lantern operations-centre service: field units post NavShoe messages once a second, one
 //! FootSLAM filter per responder fuses them, and every open viewer is pushed the fused positions.
 //!
+//! The flow of a message: handler ([`ingest`]) -> store ([`commit`] into [`store::messages`]) ->
+//! tracker ([`tracker`]) -> hub ([`hub`]) -> socket ([`live`]). Nothing calls back up the chain.
+//!
 //! Layout, one file per concept:
-//! - [`config`]: TOML defaults with `LANTERN_*` environment overrides.
-//! - [`db`]: the SQLite pool and the migrations in `migrations/`.
-//! - [`auth`]: bearer tokens -> roles (field, commander, operator, admin), per-token rate limits.
-//! - [`error`]: JSON problem-details bodies `{"error","message",...}` naming what is wrong.
-//! - [`ingest`]: POST messages (one or a batch): validated, committed, then queued to the tracker;
-//!   [`commit`]: the group commit that shares one transaction among the posts arriving together.
-//! - [`tracker`]: one filter thread per responder, bounded queues, the batched estimate writer.
-//! - [`registry`]: incidents and responders as stored; trackers started with their priors, and
-//!   rebuilt at start by replaying stored messages.
-//! - [`live`]: per-incident state and broadcast; the websocket (snapshot, updates, re-snapshot).
-//! - [`reads`]: positions, trails, non-real-time paths, GeoJSON/CSV/CoT exports.
-//! - [`cot`] and [`tak`]: Cursor on Target events and the push to a TAK server.
-//! - [`alarms`]: incident events to acknowledge (the no-motion alarm), stored and sent as CoT.
-//! - [`incidents`], [`buildings`], [`pointcloud`], [`jobs`]: the operator resources and the
-//!   background jobs (prior build, Potree conversion) with progress.
-//! - [`tokens`]: the admin's endpoints to create, list and revoke stored tokens.
-//! - [`observe`]: health, readiness, metrics, the OpenAPI document.
-//! - `rerun` (cargo feature `rerun`): Rerun recordings of filter runs and of whole incidents.
+//!
+//! | concept | file |
+//! |---|---|
+//! | configuration (TOML, `LANTERN_*` overrides), roles of tokens | [`config`], [`role`] |
+//! | the shared state of the handlers (state only) | [`state`] |
+//! | **storage**: every SQL statement, SQLite or PostgreSQL | [`store`] (`store/mod.rs`: pools, migrations `migrations/{sqlite,postgres}`) |
+//! | messages, estimates, incidents + responders, buildings + priors (cache) + assets, tokens, jobs (with live progress), incident events, leases | `store/`[`messages`](store::messages), [`estimates`](store::estimates), [`incidents`](store::incidents), [`buildings`](store::buildings), [`tokens`](store::tokens), [`jobs`](store::jobs), [`events`](store::events), [`leases`](store::leases) |
+//! | a message's `seq` in a signed 64-bit column | [`seq`] |
+//! | bearer tokens -> callers, per-token rate limits; the request extractor | [`auth`], [`caller`] |
+//! | per-address rate limits, media types, security headers; CORS | [`address_limits`], [`guard`], [`cors`] |
+//! | problem-details errors; "must exist" lookups (404) | [`error`], [`lookup`] |
+//! | POST messages: parse, admit (why not fused), group commit | [`ingest`], [`admit`], [`commit`] |
+//! | one lane (lock, last accepted message) per responder | [`lanes`] |
+//! | trackers: the filter thread and its queue | [`tracker`] (`tracker/mod.rs`) |
+//! | a tracker's start (profile, prior, levels, seed); rebuild from the store; `/readyz` progress; the estimate writer | `tracker/`[`start`](tracker::start), [`replay`](tracker::replay), [`readiness`](tracker::readiness), [`writer`](tracker::writer) |
+//! | several servers on PostgreSQL: leases, take-over, feed, following | [`cluster`] |
+//! | where a responder is: `Fix`, `TrackPoint`, `ResponderState` | [`position`] |
+//! | per-incident live state and broadcast; the websocket | [`hub`], [`live`] |
+//! | positions, trails, paths, GeoJSON/CSV/CoT exports | [`reads`] |
+//! | Cursor on Target; the TAK push; alarms to acknowledge | [`cot`], [`tak`], [`alarms`] |
+//! | operator resources: incidents, buildings (plans), point clouds, the prior job, jobs | [`incidents`], [`buildings`], [`plan_limits`], [`pointcloud`], [`prior_job`], [`jobs`] |
+//! | the admin's stored tokens | [`tokens`] |
+//! | health, readiness, metrics, OpenAPI | [`observe`] |
+//! | HTTPS in the server (certificates reloaded) | [`tls`] |
+//! | Rerun recordings (cargo feature `rerun`) | `rerun/` |
+//!
+//! No file imports one that imports it back (`scripts/import_cycles.py server/src`).
 //!
 //! [`serve`] is the one entry point: it runs until its shutdown future resolves, then stops
 //! taking requests, lets the trackers fuse what is queued, flushes the estimates and closes the
 //! database.
 
+pub mod address_limits;
 pub mod admit;
 pub mod alarms;
 pub mod auth;
 pub mod buildings;
+pub mod caller;
+pub mod cluster;
 pub mod commit;
 pub mod config;
+pub mod cors;
 pub mod cot;
-pub mod db;
 pub mod error;
 pub mod guard;
+pub mod hub;
 pub mod incidents;
 pub mod ingest;
 pub mod jobs;
+pub mod lanes;
 pub mod live;
+pub mod lookup;
 pub mod observe;
 pub mod plan_limits;
 pub mod pointcloud;
+pub mod position;
+pub mod prior_job;
 pub mod reads;
-pub mod registry;
-pub mod replay;
 #[cfg(feature = "rerun")]
 pub mod rerun;
+pub mod role;
 pub mod seq;
 pub mod state;
+pub mod store;
 pub mod tak;
 pub mod tls;
 pub mod tokens;
@@ -131,7 +151,7 @@ pub fn router(app: Arc<AppState>) -> Router {
         "/api/v1/incidents/{incident}/responders/{responder}/rerun",
         post(rerun::live::start).delete(rerun::live::stop),
     );
-    let cors = guard::cors(&app.config.cors_origins).unwrap_or_else(|e| {
+    let cors = cors::layer(&app.config.cors_origins).unwrap_or_else(|e| {
         // `Config::check` refuses bad origins at start; a router built without it gets no CORS.
         tracing::error!("CORS off: {e}");
         None
@@ -161,18 +181,22 @@ pub async fn serve(
     shutdown: impl Future<Output = ()> + Send + 'static,
 ) -> anyhow::Result<()> {
     limit_malloc_arenas();
-    let pool = db::open(&config.database).await?;
+    let store = store::Store::open(&config.database).await?;
     // The estimate writer, fed by every tracker; bounded, so a slow disk slows the trackers.
     let (writer_tx, writer_rx) = mpsc::channel(8192);
-    let writer = tokio::spawn(tracker::write_estimates(pool.clone(), writer_rx));
+    let writer = tokio::spawn(tracker::writer::write_estimates(store.clone(), writer_rx));
     let app = Arc::new(AppState::new(
         config.clone(),
-        pool.clone(),
+        store.clone(),
         observe::recorder(),
-        writer_tx,
+        tracker::writer::EstimateWriter::new(writer_tx),
     )?);
-    app.jobs.fail_interrupted().await?;
-    if let Some(secret) = app.tokens.load(&pool).await? {
+    if store.is_shared() {
+        tracing::info!(server = %app.server_id, "shared PostgreSQL database: incidents go by lease");
+    } else {
+        app.jobs.fail_interrupted().await?;
+    }
+    if let Some(secret) = app.tokens.load(&store).await? {
         // Its only appearance in clear: the database keeps its digest. (Not `println!`: a closed
         // stdout must not stop the server.)
         use std::io::Write;
@@ -187,14 +211,14 @@ pub async fn serve(
     let replaying = {
         let app = app.clone();
         tokio::spawn(async move {
-            match registry::replay_all(&app).await {
+            match tracker::replay::replay_all(&app).await {
                 Ok(replayed) => {
-                    app.replay.set(replay::Stage::Queued);
+                    app.replay.set(tracker::readiness::Stage::Queued);
                     tracing::info!(replayed, "stored messages queued to the trackers");
                 }
                 Err(e) => {
                     tracing::error!("replaying the stored messages: {e:#}");
-                    app.replay.set(replay::Stage::Failed(format!("{e:#}")));
+                    app.replay.set(tracker::readiness::Stage::Failed(format!("{e:#}")));
                 }
             }
         })
@@ -202,6 +226,10 @@ pub async fn serve(
 
     let (stop_tx, stop_rx) = watch::channel(false);
     let memory_log = tokio::spawn(observe::log_memory(app.clone(), stop_rx.clone()));
+    // Several servers on one database: the incident leases, take-over and following.
+    let cluster = store
+        .is_shared()
+        .then(|| tokio::spawn(cluster::run(app.clone(), stop_rx.clone())));
     let tak = config
         .tak
         .clone()
@@ -233,12 +261,20 @@ pub async fn serve(
         let _ = t.await;
     }
     let _ = memory_log.await;
+    if let Some(c) = cluster {
+        let _ = c.await;
+    }
     let draining = app.clone();
     tokio::task::spawn_blocking(move || draining.trackers.drain()).await?;
-    app.close_writer();
+    app.writer.close();
+    let server_id = app.server_id.clone();
     drop(app);
     writer.await?;
-    pool.close().await;
+    // The leases go once the estimates are stored: the other servers take over at once.
+    if let Err(e) = store.release_leases(&server_id).await {
+        tracing::warn!("releasing the incident leases: {e}");
+    }
+    store.close().await;
     tracing::info!("stopped");
     Ok(())
 }

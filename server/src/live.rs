@@ -1,5 +1,5 @@
-//! The live picture of each incident: every responder's latest fused state, and a broadcast
-//! channel of updates that websocket clients follow.
+//! The live stream of an incident over a websocket: the hub's (`crate::hub`) snapshot, then its
+//! updates.
 //!
 //! A client first gets a snapshot, then an update per fused message. Each client has a writer
 //! that sends as fast as the client reads: what arrived while it was sending is taken together,
@@ -16,104 +16,20 @@
 //! its size at [`MIN_READ_RATE`].) A separate reader notices a client that leaves. Trackers
 //! never wait for clients.
 
-use std::collections::{BTreeMap, HashMap, VecDeque};
-use std::sync::{Arc, Mutex, RwLock};
+use std::sync::Arc;
 use std::time::Duration;
 
 use axum::extract::ws::{Message, Utf8Bytes, WebSocket, WebSocketUpgrade};
 use axum::extract::{Path, State};
 use axum::response::Response;
 use futures_util::{SinkExt, StreamExt};
-use serde::Serialize;
 use tokio::sync::broadcast;
 
 use crate::auth::Caller;
 use crate::error::ApiResult;
-use crate::registry::ResponderMeta;
+use crate::hub::{IncidentHub, Update};
+use crate::lookup;
 use crate::state::AppState;
-
-/// Where a fused estimate puts a responder: `footslam::Estimate` without its seq, under the same
-/// names. One struct for the live state, the stored tracks (`crate::reads::TrackPoint`) and the
-/// CoT reports; serialized flat into them.
-#[derive(Clone, Debug, Serialize, PartialEq)]
-pub struct Fix {
-    pub t: f64,
-    pub x: f64,
-    pub y: f64,
-    pub z: f64,
-    pub level: i32,
-    pub heading: f64,
-    /// Radius of the circle around (x, y) that holds 95 % of the particle weight, metres.
-    pub radius95: f64,
-    pub converged: bool,
-}
-
-impl From<&footslam::Estimate> for Fix {
-    fn from(e: &footslam::Estimate) -> Fix {
-        let footslam::Estimate {
-            seq: _,
-            t,
-            x,
-            y,
-            z,
-            level,
-            heading,
-            radius95,
-            converged,
-            ..
-        } = *e;
-        Fix {
-            t,
-            x,
-            y,
-            z,
-            level,
-            heading,
-            radius95,
-            converged,
-        }
-    }
-}
-
-/// One responder as the viewer shows it (`docs/api.md`, `ResponderState`).
-#[derive(Clone, Debug, Serialize, PartialEq)]
-pub struct ResponderState {
-    pub id: String,
-    pub callsign: String,
-    pub team: String,
-    /// Last fused message; `None` before the first.
-    pub seq: Option<u64>,
-    #[serde(flatten)]
-    pub fix: Fix,
-    /// Unix ms (server clock) of the last fused message.
-    pub last_message_at: Option<i64>,
-    /// The last `live.trail` points, oldest first: `[x, y, z, level, t]`.
-    pub trail: VecDeque<[f64; 5]>,
-}
-
-impl ResponderState {
-    /// Before any message: at the start pose, not converged.
-    pub fn at_start(meta: &ResponderMeta) -> ResponderState {
-        ResponderState {
-            id: meta.id.clone(),
-            callsign: meta.callsign.clone(),
-            team: meta.team.clone(),
-            seq: None,
-            fix: Fix {
-                t: 0.0,
-                x: meta.start.x,
-                y: meta.start.y,
-                z: meta.start.z,
-                level: meta.start.level,
-                heading: meta.start.heading,
-                radius95: 0.0,
-                converged: false,
-            },
-            last_message_at: None,
-            trail: VecDeque::new(),
-        }
-    }
-}
 
 /// Without the socket's counters: the slowest reading, bytes per second, that a client is
 /// allowed on top of `live.send_timeout_ms` per frame (a 640 kB snapshot gets 5 s + 10 s).
@@ -122,130 +38,6 @@ pub const MIN_READ_RATE: f64 = 65_536.0;
 /// How long one frame may wait for the client: the timeout, plus its size at [`MIN_READ_RATE`].
 pub fn frame_deadline(timeout: Duration, bytes: usize) -> Duration {
     timeout + Duration::from_secs_f64(bytes as f64 / MIN_READ_RATE)
-}
-
-/// One update on the channel: the responder it is about and the frame.
-#[derive(Clone)]
-struct Update {
-    responder: Arc<str>,
-    frame: Utf8Bytes,
-}
-
-/// One incident's live picture.
-pub struct IncidentHub {
-    pub incident: i64,
-    updates: broadcast::Sender<Update>,
-    states: RwLock<BTreeMap<String, ResponderState>>,
-    trail: usize,
-}
-
-impl IncidentHub {
-    fn new(incident: i64, channel: usize, trail: usize) -> IncidentHub {
-        let (updates, _) = broadcast::channel(channel);
-        IncidentHub {
-            incident,
-            updates,
-            states: RwLock::new(BTreeMap::new()),
-            trail,
-        }
-    }
-
-    /// Adds a responder at its start pose (no-op if it is there).
-    pub fn register(&self, meta: &ResponderMeta) {
-        let mut states = self.states.write().expect("live states lock");
-        states
-            .entry(meta.id.clone())
-            .or_insert_with(|| ResponderState::at_start(meta));
-    }
-
-    /// Records a fused estimate and sends the update to every client (never waits). The update
-    /// goes out under the states lock: a snapshot holds either it or none of the later ones.
-    pub fn publish(&self, responder: &str, e: &footslam::Estimate, received_at: i64) {
-        let mut states = self.states.write().expect("live states lock");
-        let Some(s) = states.get_mut(responder) else { return };
-        (s.seq, s.fix, s.last_message_at) = (Some(e.seq), Fix::from(e), Some(received_at));
-        s.trail.push_back([e.x, e.y, e.z, f64::from(e.level), e.t]);
-        while s.trail.len() > self.trail {
-            s.trail.pop_front();
-        }
-        let frame = serde_json::json!({"type": "update", "responder": s}).to_string();
-        // No receivers is fine: nobody is watching.
-        let _ = self.updates.send(Update {
-            responder: Arc::from(responder),
-            frame: Utf8Bytes::from(frame),
-        });
-    }
-
-    /// A new client's receiver and its first snapshot: the updates it will receive are all newer
-    /// than the snapshot.
-    fn subscribe(&self) -> (broadcast::Receiver<Update>, Utf8Bytes) {
-        let states = self.states.read().expect("live states lock");
-        (self.updates.subscribe(), self.snapshot_of(&states))
-    }
-
-    /// A fresh snapshot for a client that fell behind, its receiver moved past every update
-    /// the snapshot covers; the number of updates skipped. `None` if the channel is closed.
-    fn resnapshot(&self, updates: &mut broadcast::Receiver<Update>) -> Option<(Utf8Bytes, u64)> {
-        let states = self.states.read().expect("live states lock");
-        let mut skipped = 0;
-        loop {
-            match updates.try_recv() {
-                Ok(_) => skipped += 1,
-                Err(broadcast::error::TryRecvError::Lagged(n)) => skipped += n,
-                Err(broadcast::error::TryRecvError::Empty) => break,
-                Err(broadcast::error::TryRecvError::Closed) => return None,
-            }
-        }
-        Some((self.snapshot_of(&states), skipped))
-    }
-
-    /// Every responder's current state, by id.
-    pub fn states(&self) -> Vec<ResponderState> {
-        self.states
-            .read()
-            .expect("live states lock")
-            .values()
-            .cloned()
-            .collect()
-    }
-
-    pub fn snapshot_frame(&self) -> Utf8Bytes {
-        self.snapshot_of(&self.states.read().expect("live states lock"))
-    }
-
-    fn snapshot_of(&self, states: &BTreeMap<String, ResponderState>) -> Utf8Bytes {
-        let responders: Vec<&ResponderState> = states.values().collect();
-        let frame = serde_json::json!({"type": "snapshot", "incident": self.incident, "responders": responders});
-        Utf8Bytes::from(frame.to_string())
-    }
-}
-
-/// The hubs of all incidents.
-pub struct Hubs {
-    hubs: Mutex<HashMap<i64, Arc<IncidentHub>>>,
-    channel: usize,
-    trail: usize,
-}
-
-impl Hubs {
-    pub fn new(channel: usize, trail: usize) -> Hubs {
-        Hubs {
-            hubs: Mutex::new(HashMap::new()),
-            channel,
-            trail,
-        }
-    }
-
-    pub fn get(&self, incident: i64) -> Arc<IncidentHub> {
-        let mut hubs = self.hubs.lock().expect("hubs lock");
-        hubs.entry(incident)
-            .or_insert_with(|| Arc::new(IncidentHub::new(incident, self.channel, self.trail)))
-            .clone()
-    }
-
-    pub fn all(&self) -> Vec<Arc<IncidentHub>> {
-        self.hubs.lock().expect("hubs lock").values().cloned().collect()
-    }
 }
 
 /// A connection as accepted: the peer's address and, on Linux, its socket, so that the live
@@ -325,7 +117,7 @@ pub async fn websocket(
     upgrade: WebSocketUpgrade,
 ) -> ApiResult<Response> {
     caller.require_reader_of(incident)?;
-    crate::registry::incident_exists(&app, incident).await?;
+    lookup::incident_exists(&app.store, incident).await?;
     let hub = app.hubs.get(incident);
     let timeout = Duration::from_millis(app.config.live.send_timeout_ms);
     let socket = extensions
@@ -475,6 +267,7 @@ async fn next_frames(updates: &mut broadcast::Receiver<Update>, hub: &IncidentHu
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::store::incidents::ResponderMeta;
 
     fn hub(channel: usize) -> IncidentHub {
         let hub = IncidentHub::new(1, channel, 60);

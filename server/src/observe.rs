@@ -13,8 +13,8 @@ use serde_json::{Value, json};
 use utoipa::OpenApi;
 
 use crate::error::ApiError;
-use crate::replay::Stage;
 use crate::state::AppState;
+use crate::tracker::readiness::Stage;
 
 /// The process-wide metrics recorder (installed once, shared by every server in the process).
 pub fn recorder() -> PrometheusHandle {
@@ -91,6 +91,7 @@ pub fn resident_bytes() -> Option<u64> {
 pub fn record_memory(app: &AppState) -> (usize, Option<u64>) {
     let filters = app.trackers.filter_bytes();
     metrics::gauge!("lantern_filter_bytes").set(filters as f64);
+    metrics::gauge!("lantern_filter_particles").set(app.trackers.filter_particles() as f64);
     let resident = resident_bytes();
     if let Some(r) = resident {
         metrics::gauge!("lantern_resident_bytes").set(r as f64);
@@ -154,7 +155,7 @@ pub async fn log_memory(app: Arc<AppState>, mut stop: tokio::sync::watch::Receiv
     ),
     components(schemas(
         crate::ingest::IngestReply,
-        crate::jobs::JobView,
+        crate::store::jobs::JobView,
         crate::incidents::NewIncident,
         crate::incidents::NewResponder,
         crate::incidents::WirePose

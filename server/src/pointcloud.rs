@@ -13,7 +13,6 @@ use std::sync::Arc;
 use pointcloud::PointSource;
 use serde_json::{Value, json};
 
-use crate::db::now_ms;
 use crate::state::AppState;
 
 /// How the uploaded file is read.
@@ -129,16 +128,15 @@ async fn record_octree(
     out_dir: &std::path::Path,
     summary: &potree::Summary,
 ) -> Result<(), String> {
-    sqlx::query(
-        "INSERT OR REPLACE INTO assets (building, name, path, bytes, created_at) VALUES (?, 'potree', ?, ?, ?)",
-    )
-    .bind(building)
-    .bind(out_dir.display().to_string())
-    .bind((summary.octree_bytes + summary.hierarchy_bytes) as i64)
-    .bind(now_ms())
-    .execute(&app.pool)
-    .await
-    .map_err(|e| format!("recording the octree: {e}"))?;
+    app.store
+        .put_asset(
+            building,
+            "potree",
+            out_dir,
+            summary.octree_bytes + summary.hierarchy_bytes,
+        )
+        .await
+        .map_err(|e| format!("recording the octree: {e}"))?;
     Ok(())
 }
 
@@ -222,23 +220,18 @@ pub async fn process_new_building(
         .iter()
         .filter(|f| matches!(f.kind, floorplan::FeatureKind::Door { .. }))
         .count();
-    crate::buildings::insert_building(&app, &building, &plan)
+    app.store
+        .insert_building(&building, &plan, &plan.to_geojson_string())
         .await
         .map_err(|e| format!("creating building `{building}` from its reconstruction: {e}"))?;
     let bytes = std::fs::metadata(&upload).map(|m| m.len()).unwrap_or(0);
-    sqlx::query(
-        "INSERT OR REPLACE INTO assets (building, name, path, bytes, created_at) VALUES (?, 'upload', ?, ?, ?)",
-    )
-    .bind(&building)
-    .bind(upload.display().to_string())
-    .bind(bytes as i64)
-    .bind(now_ms())
-    .execute(&app.pool)
-    .await
-    .map_err(|e| format!("recording the upload: {e}"))?;
+    app.store
+        .put_asset(&building, "upload", &upload, bytes)
+        .await
+        .map_err(|e| format!("recording the upload: {e}"))?;
     record_octree(&app, &building, &out_dir, &summary).await?;
     let (_, prior) =
-        crate::buildings::build_prior(app.clone(), building.clone(), plan.clone(), job, (0.8, 1.0)).await?;
+        crate::prior_job::build_prior(app.clone(), building.clone(), plan.clone(), job, (0.8, 1.0)).await?;
     Ok((
         format!(
             "{} points: octree of {} nodes; plan reconstructed ({} levels, {walls} walls, {doors} doors); prior built",

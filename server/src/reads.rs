@@ -1,6 +1,6 @@
 //! Reads of an incident: current positions, trails over a time range, the non-real-time path,
 //! and the exports (GeoJSON, CSV, Cursor on Target). The export bodies are built by functions
-//! that take the pool, so `lantern export` produces the same bytes offline.
+//! that take the store, so `lantern export` produces the same bytes offline.
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -10,68 +10,17 @@ use axum::extract::{Path, Query, State};
 use axum::http::header;
 use axum::response::{IntoResponse, Response};
 use floorplan::GeoReference;
-use serde::{Deserialize, Serialize};
+use serde::Deserialize;
 use serde_json::{Value, json};
-use sqlx::sqlite::SqliteRow;
-use sqlx::{Row, SqlitePool};
 
 use crate::auth::Caller;
 use crate::cot;
 use crate::error::{ApiError, ApiResult};
-use crate::live::{Fix, ResponderState};
-use crate::registry;
+use crate::lookup;
+use crate::position::ResponderState;
+pub use crate::position::TrackPoint;
 use crate::state::AppState;
-
-/// One stored fused estimate.
-#[derive(Clone, Debug, Serialize, PartialEq)]
-pub struct TrackPoint {
-    #[serde(skip)]
-    pub responder: String,
-    pub seq: u64,
-    /// Unix ms (server clock) the message was received.
-    pub at: i64,
-    #[serde(flatten)]
-    pub fix: Fix,
-}
-
-/// The fix of a row of `estimates`.
-fn fix_of(r: &SqliteRow) -> Fix {
-    Fix {
-        t: r.get("t"),
-        x: r.get("x"),
-        y: r.get("y"),
-        z: r.get("z"),
-        level: r.get("level"),
-        heading: r.get("heading"),
-        radius95: r.get("radius95"),
-        converged: r.get("converged"),
-    }
-}
-
-/// Stored estimates of an incident with `from <= at <= to` (unix ms), by responder then seq.
-pub async fn tracks(
-    pool: &SqlitePool,
-    incident: i64,
-    from: Option<i64>,
-    to: Option<i64>,
-) -> sqlx::Result<Vec<TrackPoint>> {
-    let rows =
-        sqlx::query("SELECT * FROM estimates WHERE incident = ? AND at >= ? AND at <= ? ORDER BY responder, seq")
-            .bind(incident)
-            .bind(from.unwrap_or(i64::MIN))
-            .bind(to.unwrap_or(i64::MAX))
-            .fetch_all(pool)
-            .await?;
-    Ok(rows
-        .iter()
-        .map(|r| TrackPoint {
-            responder: r.get("responder"),
-            seq: crate::seq::from_sql(r.get("seq")),
-            at: r.get("at"),
-            fix: fix_of(r),
-        })
-        .collect())
-}
+use crate::store::Store;
 
 fn by_responder(points: Vec<TrackPoint>) -> BTreeMap<String, Vec<TrackPoint>> {
     let mut out: BTreeMap<String, Vec<TrackPoint>> = BTreeMap::new();
@@ -79,17 +28,6 @@ fn by_responder(points: Vec<TrackPoint>) -> BTreeMap<String, Vec<TrackPoint>> {
         out.entry(p.responder.clone()).or_default().push(p);
     }
     out
-}
-
-/// The incident's geo-reference, else its building's.
-pub async fn georef(pool: &SqlitePool, incident: i64) -> sqlx::Result<Option<GeoReference>> {
-    let row = sqlx::query("SELECT i.georef AS own, b.georef AS building FROM incidents i LEFT JOIN buildings b ON b.id = i.building WHERE i.id = ?")
-        .bind(incident)
-        .fetch_optional(pool)
-        .await?;
-    let Some(row) = row else { return Ok(None) };
-    let text: Option<String> = row.get::<Option<String>, _>("own").or(row.get("building"));
-    Ok(text.and_then(|t| serde_json::from_str(&t).ok()))
 }
 
 /// GeoJSON FeatureCollection: one LineString per responder. Coordinates are WGS-84
@@ -164,40 +102,27 @@ pub fn csv(points: &[TrackPoint]) -> anyhow::Result<Vec<u8>> {
 }
 
 /// The last stored position of every responder as CoT events, one per line.
-pub async fn cot_events(pool: &SqlitePool, incident: i64, stale_s: f64) -> anyhow::Result<String> {
-    let g = georef(pool, incident).await?.ok_or_else(|| {
+pub async fn cot_events(store: &Store, incident: i64, stale_s: f64) -> anyhow::Result<String> {
+    let g = store.georef(incident).await?.ok_or_else(|| {
         anyhow::anyhow!("incident {incident} has no geo-reference (give `georef` to the incident or its building)")
     })?;
-    let rows = sqlx::query(
-        "SELECT e.*, r.callsign, r.team FROM estimates e JOIN responders r ON r.incident = e.incident AND r.id = e.responder
-         WHERE e.incident = ? AND e.seq = (SELECT MAX(seq) FROM estimates WHERE incident = e.incident AND responder = e.responder)
-         ORDER BY e.responder",
-    )
-    .bind(incident)
-    .fetch_all(pool)
-    .await?;
-    let building: Option<String> = sqlx::query_scalar("SELECT building FROM incidents WHERE id = ?")
-        .bind(incident)
-        .fetch_optional(pool)
-        .await?
-        .flatten();
+    let last = store.last_positions(incident).await?;
+    let building = store.incident(incident).await?.and_then(|i| i.building);
     let levels = match building {
-        Some(b) => crate::registry::building_levels(pool, &b)
-            .await
-            .map_err(|e| anyhow::anyhow!("{}", e.message))?,
+        Some(b) => store.building_levels(&b).await?,
         None => None,
     };
     let mut out = String::new();
-    for r in &rows {
-        let fix = fix_of(r);
+    for p in &last {
+        let fix = &p.point.fix;
         let report = cot::Report {
             incident,
-            responder: r.get("responder"),
-            callsign: r.get("callsign"),
-            team: r.get("team"),
+            responder: &p.point.responder,
+            callsign: &p.callsign,
+            team: &p.team,
             floor: levels.as_ref().map(|l| l.elevation(fix.level)),
-            fix: &fix,
-            at: r.get("at"),
+            fix,
+            at: p.point.at,
         };
         out.push_str(&cot::event(&g, &report, stale_s));
         out.push('\n');
@@ -213,7 +138,7 @@ pub async fn positions(
     Path(incident): Path<i64>,
 ) -> ApiResult<Json<Vec<ResponderState>>> {
     caller.require_reader_of(incident)?;
-    registry::incident_exists(&app, incident).await?;
+    lookup::incident_exists(&app.store, incident).await?;
     Ok(Json(app.hubs.get(incident).states()))
 }
 
@@ -234,8 +159,8 @@ pub async fn trails(
     Query(range): Query<Range>,
 ) -> ApiResult<Json<Value>> {
     caller.require_reader_of(incident)?;
-    registry::incident_exists(&app, incident).await?;
-    let points = tracks(&app.pool, incident, range.from, range.to).await?;
+    lookup::incident_exists(&app.store, incident).await?;
+    let points = app.store.tracks(incident, range.from, range.to).await?;
     let responders: Vec<Value> = by_responder(points)
         .into_iter()
         .map(|(id, points)| json!({"id": id, "points": points}))
@@ -252,7 +177,14 @@ pub async fn path(
     Path((incident, responder)): Path<(i64, String)>,
 ) -> ApiResult<Json<Value>> {
     caller.require_reader_of(incident)?;
-    let meta = registry::responder(&app, incident, &responder).await?;
+    let meta = lookup::responder(&app.store, incident, &responder).await?;
+    if !app.trackers.holds(incident) {
+        let holder = app.store.lease_holder(incident).await?;
+        return Err(ApiError::unavailable(format!(
+            "incident {incident} is tracked by server `{}`: its path is there",
+            holder.as_deref().unwrap_or("(none yet)")
+        )));
+    }
     let tracker = app
         .trackers
         .get(incident, &meta.id)
@@ -301,23 +233,23 @@ enum Export {
 /// One export of an incident the caller may read, with its content type.
 async fn export(app: &AppState, caller: &Caller, incident: i64, format: Export) -> ApiResult<Response> {
     caller.require_reader_of(incident)?;
-    registry::incident_exists(app, incident).await?;
+    lookup::incident_exists(&app.store, incident).await?;
     let (content_type, body) = match format {
         Export::Geojson => {
-            let points = tracks(&app.pool, incident, None, None).await?;
-            let g = georef(&app.pool, incident).await?;
+            let points = app.store.tracks(incident, None, None).await?;
+            let g = app.store.georef(incident).await?;
             (
                 "application/geo+json",
                 geojson(incident, points, g.as_ref()).to_string().into_bytes(),
             )
         }
         Export::Csv => {
-            let points = tracks(&app.pool, incident, None, None).await?;
+            let points = app.store.tracks(incident, None, None).await?;
             ("text/csv", csv(&points).map_err(|e| ApiError::internal(e.to_string()))?)
         }
         Export::Cot => {
             let stale = app.config.tak.as_ref().map_or(30.0, |t| t.stale_s);
-            let body = cot_events(&app.pool, incident, stale)
+            let body = cot_events(&app.store, incident, stale)
                 .await
                 .map_err(|e| ApiError::unprocessable(e.to_string()))?;
             ("application/xml", body.into_bytes())

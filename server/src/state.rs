@@ -1,38 +1,27 @@
-//! The state every handler shares.
-
-use std::collections::HashMap;
-use std::sync::{Arc, Mutex};
+//! The state every handler shares: the configuration, the store and the service's live parts
+//! (tokens, hubs, trackers, jobs, lanes). Only state: what is done with it is in the files of
+//! the parts.
 
 use metrics_exporter_prometheus::PrometheusHandle;
-use tokio::sync::mpsc;
 
-use crate::admit::Rules;
+use crate::address_limits::AddressLimits;
 use crate::auth::Tokens;
 use crate::commit::Committer;
 use crate::config::Config;
-use crate::error::{ApiError, ApiResult};
-use crate::guard::AddressLimits;
-use crate::jobs::Jobs;
-use crate::live::Hubs;
-use crate::registry::PriorCache;
-use crate::replay::Replay;
-use crate::tracker::{EstimateRow, Trackers};
-
-/// What ingest knows of one responder between posts, under its lock.
-#[derive(Default)]
-pub struct Lane {
-    /// `last` has been read from the store.
-    pub loaded: bool,
-    /// The last accepted message: the next one is checked against it.
-    pub last: Option<footslam::NavShoeMessage>,
-}
-
-/// A per-responder async lock and its lane, by (incident, responder).
-type IngestLanes = Mutex<HashMap<(i64, String), Arc<tokio::sync::Mutex<Lane>>>>;
+use crate::hub::Hubs;
+use crate::lanes::Lanes;
+use crate::store::Store;
+use crate::store::buildings::PriorCache;
+use crate::store::jobs::Jobs;
+use crate::tracker::Trackers;
+use crate::tracker::readiness::Replay;
+use crate::tracker::writer::EstimateWriter;
 
 pub struct AppState {
     pub config: Config,
-    pub pool: sqlx::SqlitePool,
+    pub store: Store,
+    /// This server's name in the incident leases (a shared database).
+    pub server_id: String,
     /// Group commit of ingested messages.
     pub committer: Committer,
     pub tokens: Tokens,
@@ -48,9 +37,9 @@ pub struct AppState {
     /// Serialises tracker creation (two first messages must not start two filters).
     pub tracker_start: tokio::sync::Mutex<()>,
     /// One lock per responder held from admission to enqueue, so trackers see commit order.
-    ingest_lanes: IngestLanes,
-    /// Taken away at shutdown so the writer ends once the trackers are gone.
-    writer: Mutex<Option<mpsc::Sender<EstimateRow>>>,
+    pub lanes: Lanes,
+    /// The trackers' way to the estimate writer.
+    pub writer: EstimateWriter,
     /// The trackers' rebuild from the stored messages at start (`/readyz`).
     pub replay: Replay,
 }
@@ -58,53 +47,40 @@ pub struct AppState {
 impl AppState {
     pub fn new(
         config: Config,
-        pool: sqlx::SqlitePool,
+        store: Store,
         metrics: PrometheusHandle,
-        writer: mpsc::Sender<EstimateRow>,
+        writer: EstimateWriter,
     ) -> anyhow::Result<AppState> {
         let tokens = Tokens::new(&config.tokens, &config.limits)?;
+        let server_id = config.cluster.server_id.clone().unwrap_or_else(default_server_id);
         Ok(AppState {
             hubs: Hubs::new(config.live.channel, config.live.trail),
             tokens,
             address_limits: AddressLimits::new(&config.limits),
-            trackers: Trackers::new(config.trackers.workers),
+            trackers: Trackers::new(config.trackers.workers, store.is_shared()),
             priors: PriorCache::default(),
             profiles: crate::config::builtin_filter_file()?,
-            jobs: Jobs::new(pool.clone()),
+            jobs: Jobs::new(store.clone()),
             metrics,
             tracker_start: tokio::sync::Mutex::new(()),
-            ingest_lanes: Mutex::new(HashMap::new()),
-            writer: Mutex::new(Some(writer)),
+            lanes: Lanes::default(),
+            writer,
             replay: Replay::default(),
-            committer: Committer::start(pool.clone()),
-            pool,
+            committer: Committer::start(store.clone()),
+            server_id,
+            store,
             config,
         })
     }
+}
 
-    pub fn ingest_lane(&self, incident: i64, responder: &str) -> Arc<tokio::sync::Mutex<Lane>> {
-        let mut lanes = self.ingest_lanes.lock().expect("ingest lanes");
-        lanes.entry((incident, responder.to_string())).or_default().clone()
-    }
-
-    /// The bounds ingest admits messages by (`limits.*`, `trackers.catch_up`).
-    pub fn admission_rules(&self) -> Rules {
-        Rules {
-            seq_jump: self.config.limits.seq_jump,
-            catch_up: self.config.trackers.catch_up,
-            extent_m: self.config.limits.message_extent_m,
-        }
-    }
-
-    pub fn estimate_writer(&self) -> ApiResult<mpsc::Sender<EstimateRow>> {
-        let writer = self.writer.lock().expect("writer lock");
-        writer
-            .clone()
-            .ok_or_else(|| ApiError::unavailable("the server is shutting down".into()))
-    }
-
-    /// Drops the state's own writer handle (the trackers hold the others).
-    pub fn close_writer(&self) {
-        self.writer.lock().expect("writer lock").take();
-    }
+/// Host name, process id and a random suffix: unique among the servers on one database.
+fn default_server_id() -> String {
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .ok()
+        .map(|h| h.trim().to_string())
+        .filter(|h| !h.is_empty())
+        .unwrap_or_else(|| "lantern".into());
+    let suffix: u16 = rand::RngExt::random(&mut rand::rng());
+    format!("{host}-{}-{suffix:04x}", std::process::id())
 }

@@ -63,19 +63,17 @@ pub async fn push(app: Arc<AppState>, tak: Tak, mut stop: watch::Receiver<bool>)
             _ = every.tick() => {}
             _ = stop.changed() => return,
         }
-        let incidents: Vec<i64> = match sqlx::query_scalar("SELECT id FROM incidents")
-            .fetch_all(&app.pool)
-            .await
-        {
+        let incidents: Vec<i64> = match app.store.incident_ids().await {
             Ok(ids) => ids,
             Err(e) => {
                 tracing::warn!("TAK push: {e}");
                 continue;
             }
         };
-        for incident in incidents {
+        // On a shared database each incident is pushed by the server that tracks it.
+        for incident in incidents.into_iter().filter(|&i| app.trackers.holds(i)) {
             // Incidents without a geo-reference cannot be placed on a map: skipped.
-            let Ok(text) = crate::reads::cot_events(&app.pool, incident, tak.stale_s).await else {
+            let Ok(text) = crate::reads::cot_events(&app.store, incident, tak.stale_s).await else {
                 continue;
             };
             let events: Vec<&str> = text.lines().collect();

@@ -5,7 +5,7 @@
 //! nothing but its own task.
 
 use std::net::SocketAddr;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, RwLock};
 use std::time::{Duration, SystemTime};
 
@@ -13,12 +13,27 @@ use rustls::pki_types::pem::PemObject;
 use rustls::pki_types::{CertificateDer, PrivateKeyDer};
 use rustls::server::{ClientHello, ResolvesServerCert};
 use rustls::sign::CertifiedKey;
+use serde::{Deserialize, Serialize};
 use tokio::net::{TcpListener, TcpStream};
 use tokio::sync::{Semaphore, mpsc, watch};
 use tokio_rustls::TlsAcceptor;
 use tokio_rustls::server::TlsStream;
 
-use crate::config::Tls;
+/// The server's certificate (PEM chain, leaf first) and private key (PEM, PKCS#8, PKCS#1 or
+/// SEC1), reloaded on SIGHUP or when a file changes.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Tls {
+    pub cert: PathBuf,
+    pub key: PathBuf,
+    /// Seconds between checks of the files' modification times.
+    #[serde(default = "default_tls_check")]
+    pub check_s: f64,
+}
+
+fn default_tls_check() -> f64 {
+    5.0
+}
 
 /// A handshake not done within this time is dropped.
 const HANDSHAKE: Duration = Duration::from_secs(10);

@@ -9,12 +9,11 @@ use axum::extract::{Path, State};
 use axum::http::StatusCode;
 use serde::Deserialize;
 use serde_json::{Value, json};
-use sqlx::Row;
 
 use crate::auth::{Caller, Role, digest, insert_token, new_secret};
-use crate::db::now_ms;
 use crate::error::{ApiError, ApiResult};
 use crate::state::AppState;
+use crate::store::is_unique_violation;
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -81,8 +80,8 @@ pub async fn create(
         )));
     }
     let secret = new_secret();
-    let id = match insert_token(&app.pool, &token, &digest(&secret)).await {
-        Err(sqlx::Error::Database(e)) if e.is_unique_violation() => {
+    let id = match insert_token(&app.store, &token, &digest(&secret)).await {
+        Err(e) if is_unique_violation(&e) => {
             return Err(ApiError::conflict(format!(
                 "a token named `{}` exists (revoked names stay taken)",
                 token.name
@@ -113,15 +112,9 @@ pub async fn list(State(app): State<Arc<AppState>>, caller: Caller) -> ApiResult
                 "incident": c.incident, "source": "config", "created_at": null, "revoked_at": null})
         })
         .collect();
-    let rows =
-        sqlx::query("SELECT id, name, role, responder, incident, created_at, revoked_at FROM tokens ORDER BY id")
-            .fetch_all(&app.pool)
-            .await?;
-    out.extend(rows.iter().map(|r| {
-        json!({"id": r.get::<i64, _>("id"), "name": r.get::<String, _>("name"), "role": r.get::<String, _>("role"),
-            "responder": r.get::<Option<String>, _>("responder"), "incident": r.get::<Option<i64>, _>("incident"),
-            "source": "database", "created_at": r.get::<i64, _>("created_at"),
-            "revoked_at": r.get::<Option<i64>, _>("revoked_at")})
+    out.extend(app.store.tokens().await?.into_iter().map(|r| {
+        json!({"id": r.id, "name": r.name, "role": r.role, "responder": r.responder, "incident": r.incident,
+            "source": "database", "created_at": r.created_at, "revoked_at": r.revoked_at})
     }));
     Ok(Json(out))
 }
@@ -131,18 +124,12 @@ pub async fn list(State(app): State<Arc<AppState>>, caller: Caller) -> ApiResult
         (status = 403, description = "not an admin"), (status = 404, description = "no such stored token")))]
 pub async fn revoke(State(app): State<Arc<AppState>>, caller: Caller, Path(id): Path<i64>) -> ApiResult<Json<Value>> {
     caller.require_admin()?;
-    let row =
-        sqlx::query("UPDATE tokens SET revoked_at = COALESCE(revoked_at, ?) WHERE id = ? RETURNING name, revoked_at")
-            .bind(now_ms())
-            .bind(id)
-            .fetch_optional(&app.pool)
-            .await?;
-    let row = row.ok_or_else(|| {
+    let (name, revoked_at) = app.store.revoke_token(id).await?.ok_or_else(|| {
         ApiError::not_found(format!(
             "no stored token {id} (config tokens are revoked by editing the config)"
         ))
     })?;
     app.tokens.revoke_stored(id);
-    tracing::info!(id, name = %row.get::<String, _>("name"), by = %caller.name, "token revoked");
-    Ok(Json(json!({"id": id, "revoked_at": row.get::<i64, _>("revoked_at")})))
+    tracing::info!(id, name = %name, by = %caller.name, "token revoked");
+    Ok(Json(json!({"id": id, "revoked_at": revoked_at})))
 }

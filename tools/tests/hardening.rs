@@ -24,7 +24,7 @@ fn east(seq: u64, t: f64) -> Value {
 
 /// Rows of one responder in `table`, as (seq, skipped) for messages.
 async fn stored(dir: &Path, incident: i64, responder: &str) -> Vec<(u64, Option<String>)> {
-    let pool = lantern_server::db::open(&dir.join("lantern.db"))
+    let pool = lantern_server::store::open_sqlite(&dir.join("lantern.db"))
         .await
         .expect("open db");
     let rows: Vec<(i64, Option<String>)> =
@@ -41,7 +41,7 @@ async fn stored(dir: &Path, incident: i64, responder: &str) -> Vec<(u64, Option<
 }
 
 async fn estimates(dir: &Path, incident: i64, responder: &str) -> i64 {
-    let pool = lantern_server::db::open(&dir.join("lantern.db"))
+    let pool = lantern_server::store::open_sqlite(&dir.join("lantern.db"))
         .await
         .expect("open db");
     let n = sqlx::query_scalar("SELECT COUNT(*) FROM estimates WHERE incident = ? AND responder = ?")

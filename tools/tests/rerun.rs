@@ -287,7 +287,7 @@ fn eval_writes_one_recording_per_table_run() {
 /// An incident as the server stores it: building with the office plan, two responders, their
 /// messages (one missing seq, stairs flags, one stored but not fused) and estimates.
 async fn stored_incident(db: &Path) -> (usize, usize) {
-    let pool = lantern_server::db::open(db).await.unwrap();
+    let pool = lantern_server::store::open_sqlite(db).await.unwrap();
     let plan = sim::building::office();
     sqlx::query("INSERT INTO buildings (id, name, plan, levels, created_at) VALUES ('office', 'Office', ?, '[]', 0)")
         .bind(plan.to_geojson_string())

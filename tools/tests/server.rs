@@ -35,7 +35,7 @@ fn messages_path(incident: i64, responder: &str) -> String {
 }
 
 async fn count_rows(dir: &Path, incident: i64, responder: &str) -> Vec<i64> {
-    let pool = lantern_server::db::open(&dir.join("lantern.db"))
+    let pool = lantern_server::store::open_sqlite(&dir.join("lantern.db"))
         .await
         .expect("open db");
     let seqs: Vec<i64> =
@@ -1010,7 +1010,7 @@ async fn stored_tokens_are_hashed_and_their_roles_allow_and_refuse() {
         assert!(!listed.contains(secret.as_str()), "a secret is listed: {listed}");
     }
     // Only digests are stored.
-    let pool = lantern_server::db::open(&server.dir.join("lantern.db"))
+    let pool = lantern_server::store::open_sqlite(&server.dir.join("lantern.db"))
         .await
         .expect("db");
     let digests: Vec<Vec<u8>> = sqlx::query_scalar("SELECT sha256 FROM tokens ORDER BY id")

@@ -1,4 +1,4 @@
-//! A whole stored incident as one recording, from SQLite (`lantern export --incident ID --rerun`):
+//! A whole stored incident as one recording, from the store (`lantern export --incident ID --rerun`):
 //! every responder's fused track (a point and 95 % disc per estimate, the whole track as a strip),
 //! the raw NavShoe inputs (aligned at the responder's start pose, as the filter anchors them),
 //! the events, and the building's floor plan when the incident has one.
@@ -11,12 +11,13 @@ use std::collections::BTreeMap;
 
 use ::rerun::{LineStrips3D, Points3D, RecordingStream, Scalars, TextLog};
 use anyhow::Context;
-use footslam::{NavShoeMessage, Stairs, StartPose};
-use sqlx::{Row, SqlitePool};
+use footslam::{Stairs, StartPose};
 
 use super::filter::aligned;
 use super::{palette, paths, plan};
-use crate::reads::TrackPoint;
+use crate::position::TrackPoint;
+use crate::store::Store;
+use crate::store::messages::StoredMessage as Stored;
 
 /// What was written, for the command's summary and the tests.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -35,36 +36,35 @@ struct Responder {
     created_at: i64,
 }
 
-struct Stored {
-    message: NavShoeMessage,
-    received_at: i64,
-}
-
-/// Writes incident `incident` of `pool` into `rec` and flushes it.
-pub async fn export(pool: &SqlitePool, incident: i64, rec: &RecordingStream) -> anyhow::Result<IncidentCounts> {
-    let row = sqlx::query("SELECT building FROM incidents WHERE id = ?")
-        .bind(incident)
-        .fetch_optional(pool)
+/// Writes incident `incident` of `store` into `rec` and flushes it.
+pub async fn export(store: &Store, incident: i64, rec: &RecordingStream) -> anyhow::Result<IncidentCounts> {
+    let row = store
+        .incident(incident)
         .await?
         .with_context(|| format!("incident {incident} does not exist"))?;
-    let building: Option<String> = row.get("building");
     let mut counts = IncidentCounts::default();
-    if let Some(building) = building {
-        let text: Option<String> = sqlx::query_scalar("SELECT plan FROM buildings WHERE id = ?")
-            .bind(&building)
-            .fetch_optional(pool)
-            .await?;
-        if let Some(text) = text {
-            let plan = floorplan::FloorPlan::from_geojson_str(&text)
-                .map_err(|e| anyhow::anyhow!("stored plan of building {building}: {e}"))?;
-            counts.plan_levels = plan::log(rec, &plan)?.len();
-        }
+    if let Some(building) = row.building
+        && let Some(stored) = store.building(&building).await?
+    {
+        let plan = floorplan::FloorPlan::from_geojson_str(&stored.plan)
+            .map_err(|e| anyhow::anyhow!("stored plan of building {building}: {e}"))?;
+        counts.plan_levels = plan::log(rec, &plan)?.len();
     }
 
-    let responders = responders(pool, incident).await?;
-    let mut messages = messages(pool, incident).await?;
+    let responders: Vec<Responder> = store
+        .responders_since(Some(incident))
+        .await?
+        .into_iter()
+        .map(|(meta, created_at)| Responder {
+            id: meta.id,
+            callsign: meta.callsign,
+            start: meta.start,
+            created_at,
+        })
+        .collect();
+    let mut messages = store.incident_messages(incident).await?;
     let mut tracks: BTreeMap<String, Vec<TrackPoint>> = BTreeMap::new();
-    for p in crate::reads::tracks(pool, incident, None, None).await? {
+    for p in store.tracks(incident, None, None).await? {
         tracks.entry(p.responder.clone()).or_default().push(p);
     }
     counts.responders = responders.len();
@@ -171,55 +171,4 @@ fn log_responder(
         &strip(navshoe, palette::NAVSHOE),
     )?;
     Ok(events)
-}
-
-async fn responders(pool: &SqlitePool, incident: i64) -> anyhow::Result<Vec<Responder>> {
-    let rows = sqlx::query("SELECT id, callsign, start, created_at FROM responders WHERE incident = ? ORDER BY id")
-        .bind(incident)
-        .fetch_all(pool)
-        .await?;
-    rows.iter()
-        .map(|row| {
-            let id: String = row.get("id");
-            let start: String = row.get("start");
-            let start = serde_json::from_str(&start).with_context(|| format!("stored start pose of responder {id}"))?;
-            Ok(Responder {
-                callsign: row.get("callsign"),
-                created_at: row.get("created_at"),
-                start,
-                id,
-            })
-        })
-        .collect()
-}
-
-async fn messages(pool: &SqlitePool, incident: i64) -> anyhow::Result<BTreeMap<String, Vec<Stored>>> {
-    let rows = sqlx::query(
-        "SELECT responder, seq, t, x, y, z, heading, stairs, received_at FROM messages
-         WHERE incident = ? ORDER BY responder, seq",
-    )
-    .bind(incident)
-    .fetch_all(pool)
-    .await?;
-    let mut out: BTreeMap<String, Vec<Stored>> = BTreeMap::new();
-    for r in &rows {
-        let stairs = match r.get::<String, _>("stairs").as_str() {
-            "up" => Stairs::Up,
-            "down" => Stairs::Down,
-            _ => Stairs::None,
-        };
-        out.entry(r.get("responder")).or_default().push(Stored {
-            message: NavShoeMessage {
-                seq: crate::seq::from_sql(r.get("seq")),
-                t: r.get("t"),
-                x: r.get("x"),
-                y: r.get("y"),
-                z: r.get("z"),
-                heading: r.get("heading"),
-                stairs,
-            },
-            received_at: r.get("received_at"),
-        });
-    }
-    Ok(out)
 }

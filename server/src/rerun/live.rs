@@ -9,73 +9,17 @@
 
 use std::sync::Arc;
 
-use ::rerun::{RecordingStream, RecordingStreamBuilder};
 use axum::Json;
 use axum::extract::{Path, State};
 use axum::http::StatusCode;
-use footslam::{Estimate, FootSlam, InputError, NavShoeMessage, StartPose};
 use serde_json::{Value, json};
 
-use super::filter::{FilterRecorder, RecorderOptions};
+use super::stream::{Start, connect};
 use crate::auth::Caller;
 use crate::error::{ApiError, ApiResult};
-use crate::registry;
+use crate::lookup;
 use crate::state::AppState;
 use crate::tracker::Command;
-
-/// What the tracker thread is handed to start streaming.
-pub struct Start {
-    pub stream: RecordingStream,
-    pub start: StartPose,
-}
-
-/// The tracker thread's side: the recorder while a stream is on.
-#[derive(Default)]
-pub struct Live {
-    recorder: Option<FilterRecorder>,
-    responder: String,
-}
-
-impl Live {
-    pub fn new(responder: &str) -> Live {
-        Live {
-            recorder: None,
-            responder: responder.to_string(),
-        }
-    }
-
-    /// Starts (Some) or stops (None) streaming this tracker's filter.
-    pub fn set(&mut self, start: Option<Start>, slam: &FootSlam) {
-        if let Some(old) = self.recorder.take() {
-            let _ = old.stream().flush_blocking();
-        }
-        self.recorder = start.map(|s| {
-            // Every message: a responder sends one a second, the viewer wants to see each.
-            FilterRecorder::new(s.stream, &s.start, slam.config(), RecorderOptions::default())
-        });
-    }
-
-    pub fn is_on(&self) -> bool {
-        self.recorder.is_some()
-    }
-
-    /// After each update: what the filter did with `m`.
-    pub fn record(&mut self, slam: &FootSlam, m: &NavShoeMessage, result: &Result<Estimate, InputError>) {
-        let Some(recorder) = &mut self.recorder else { return };
-        if let Err(e) = recorder.message(slam, m, result) {
-            tracing::warn!(responder = %self.responder, "Rerun stream ended: {e}");
-            self.recorder = None;
-        }
-    }
-}
-
-/// A stream to the configured viewer, named after the responder.
-pub fn connect(address: &str, incident: i64, responder: &str) -> anyhow::Result<RecordingStream> {
-    RecordingStreamBuilder::new(super::APP_ID)
-        .recording_name(format!("incident {incident}, responder {responder}"))
-        .connect_grpc_opts(address)
-        .map_err(|e| anyhow::anyhow!("Rerun viewer address `{address}`: {e}"))
-}
 
 #[utoipa::path(post, path = "/api/v1/incidents/{incident}/responders/{responder}/rerun", tag = "incidents",
     params(("incident" = i64, Path), ("responder" = String, Path)),
@@ -90,9 +34,9 @@ pub async fn start(
     let address = app.config.rerun_address.clone().ok_or_else(|| {
         ApiError::conflict("no Rerun viewer is configured: set `rerun_address` in the server config".into())
     })?;
-    let meta = registry::responder(&app, incident, &responder).await?;
+    let meta = lookup::responder(&app.store, incident, &responder).await?;
     let stream = connect(&address, incident, &responder).map_err(|e| ApiError::unprocessable(e.to_string()))?;
-    let tracker = registry::tracker(&app, &meta).await?;
+    let tracker = crate::tracker::start::tracker(&app, &meta).await?;
     let start = Start {
         stream,
         start: meta.start.clone(),
@@ -117,7 +61,7 @@ pub async fn stop(
     Path((incident, responder)): Path<(i64, String)>,
 ) -> ApiResult<Json<Value>> {
     caller.require_operator()?;
-    registry::responder(&app, incident, &responder).await?;
+    lookup::responder(&app.store, incident, &responder).await?;
     if let Some(tracker) = app.trackers.get(incident, &responder) {
         tracker
             .send(Command::Rerun(None))

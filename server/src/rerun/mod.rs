@@ -7,9 +7,10 @@
 //! - [`levels`]: which floor a height or a prism belongs to (entities are grouped per level).
 //! - [`plan`]: the floor plan's walls, doors, stairs and GTPs, static, per level.
 //! - [`hexagons`]: prior counters and learned counts as coloured prism centres per level.
-//! - [`incident`]: a whole stored incident from SQLite: every responder's fused track, raw
+//! - [`incident`]: a whole stored incident from the store: every responder's fused track, raw
 //!   inputs and events.
-//! - [`live`]: streaming one responder's filter to a Rerun viewer over gRPC.
+//! - [`live`]: the operator's endpoints that stream one responder's filter to a Rerun viewer;
+//!   [`stream`]: the connection (gRPC) and the tracker thread's recorder.
 //! - [`read`]: reads a recording back with rerun's own decoder (tests, `lantern rerun`).
 //! - [`picture`]: a PNG of what a recording holds (no viewer needed).
 //! - [`palette`]: the colours.
@@ -26,6 +27,7 @@ pub mod paths;
 pub mod picture;
 pub mod plan;
 pub mod read;
+pub mod stream;
 
 pub use filter::{FilterRecorder, RecorderOptions};
 pub use levels::Levels;

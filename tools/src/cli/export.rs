@@ -1,7 +1,9 @@
-//! `lantern export`: a stored incident's fused tracks from the server's SQLite database, offline,
-//! as the same bytes the server's export endpoints give.
+//! `lantern export`: a stored incident's fused tracks from the server's database (its SQLite file,
+//! or its PostgreSQL URL), offline, as the same bytes the server's export endpoints give.
 
 use std::path::PathBuf;
+
+use lantern_server::store::{Location, Store};
 
 #[derive(Clone, Copy, clap::ValueEnum)]
 enum Format {
@@ -12,7 +14,7 @@ enum Format {
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// The server's database file.
+    /// The server's database: its SQLite file, or a `postgres://` URL.
     #[arg(long, default_value = "data/lantern.db")]
     db: PathBuf,
     #[arg(long)]
@@ -29,29 +31,29 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    anyhow::ensure!(args.db.exists(), "database {} does not exist", args.db.display());
+    if let Location::Sqlite(file) = Location::of(&args.db) {
+        anyhow::ensure!(file.exists(), "database {} does not exist", file.display());
+    }
     let runtime = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
     if let Some(path) = &args.rerun {
         return rerun(&runtime, &args, path);
     }
     let bytes = runtime.block_on(async {
-        let pool = open_with_incident(&args).await?;
+        let store = open_with_incident(&args).await?;
         let bytes = match args.format {
             Format::Geojson => {
-                let points = lantern_server::reads::tracks(&pool, args.incident, None, None).await?;
-                let georef = lantern_server::reads::georef(&pool, args.incident).await?;
+                let points = store.tracks(args.incident, None, None).await?;
+                let georef = store.georef(args.incident).await?;
                 lantern_server::reads::geojson(args.incident, points, georef.as_ref())
                     .to_string()
                     .into_bytes()
             }
-            Format::Csv => {
-                lantern_server::reads::csv(&lantern_server::reads::tracks(&pool, args.incident, None, None).await?)?
-            }
-            Format::Cot => lantern_server::reads::cot_events(&pool, args.incident, 30.0)
+            Format::Csv => lantern_server::reads::csv(&store.tracks(args.incident, None, None).await?)?,
+            Format::Cot => lantern_server::reads::cot_events(&store, args.incident, 30.0)
                 .await?
                 .into_bytes(),
         };
-        pool.close().await;
+        store.close().await;
         Ok::<_, anyhow::Error>(bytes)
     })?;
     match args.out {
@@ -65,29 +67,25 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 }
 
 /// The database, once it is known to hold the incident.
-async fn open_with_incident(args: &Args) -> anyhow::Result<sqlx::SqlitePool> {
-    let pool = lantern_server::db::open(&args.db).await?;
-    let exists: Option<i64> = sqlx::query_scalar("SELECT id FROM incidents WHERE id = ?")
-        .bind(args.incident)
-        .fetch_optional(&pool)
-        .await?;
+async fn open_with_incident(args: &Args) -> anyhow::Result<Store> {
+    let store = Store::open(&args.db).await?;
     anyhow::ensure!(
-        exists.is_some(),
+        store.incident_exists(args.incident).await?,
         "incident {} is not in {}",
         args.incident,
         args.db.display()
     );
-    Ok(pool)
+    Ok(store)
 }
 
 /// `--rerun OUT.rrd`: the incident as a Rerun recording.
 #[cfg(feature = "rerun")]
 fn rerun(runtime: &tokio::runtime::Runtime, args: &Args, path: &std::path::Path) -> anyhow::Result<()> {
     let counts = runtime.block_on(async {
-        let pool = open_with_incident(args).await?;
+        let store = open_with_incident(args).await?;
         let rec = lantern_server::rerun::save(path, &format!("lantern incident {}", args.incident))?;
-        let counts = lantern_server::rerun::incident::export(&pool, args.incident, &rec).await;
-        pool.close().await;
+        let counts = lantern_server::rerun::incident::export(&store, args.incident, &rec).await;
+        store.close().await;
         counts
     })?;
     eprintln!(

@@ -1,4 +1,4 @@
-//! Rebuilding the trackers at start, and how far it has come (`GET /readyz`).
+//! How far the rebuild of the trackers from the stored messages has come (`GET /readyz`).
 //!
 //! At start every responder's stored messages are queued to its tracker, oldest first; new posts
 //! wait until that is done, so they queue behind them. The server is ready only once every

@@ -2,32 +2,37 @@
 //!
 //! Messages reach a tracker in the order they were committed (ingest holds the responder's lock
 //! from commit to enqueue). A full queue makes the poster wait: back-pressure, never an
-//! unbounded buffer. Every estimate goes to the live hub at once and to the estimate writer,
-//! which stores it in SQLite in batches. On shutdown the queues are closed, the threads fuse what
-//! is queued and exit, then the writer flushes.
+//! unbounded buffer. Every estimate goes to the live hub at once and to the estimate writer
+//! (`writer`), which stores it in batches. On shutdown the queues are closed, the threads fuse
+//! what is queued and exit, then the writer flushes.
+//!
+//! Beside the thread: `start` builds a responder's filter (profile, prior, levels, seed),
+//! `replay` rebuilds trackers from the stored messages (at start, and on a shared database at
+//! take-over and for messages stored by other servers), `readiness` counts the replay for
+//! `/readyz`.
 //!
 //! Each update first takes a permit of one first-come-first-served gate with as many permits as
 //! there are cores (`trackers.workers`): with a hundred threads all runnable, the kernel would
 //! share the cores among them and every update in a burst would finish late; through the gate
 //! each update runs alone on its core and finishes after the ones that came before it.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
-use footslam::{Estimate, FootSlam, NavShoeMessage, PathPoint, PriorMap};
+use footslam::{FootSlam, PathPoint, PriorMap};
 use tokio::sync::{Semaphore, mpsc, oneshot};
 
-use crate::live::IncidentHub;
+use crate::hub::IncidentHub;
+use crate::store::estimates::EstimateRow;
+use crate::store::messages::StoredMessage;
 
-/// A message as stored: what the unit sent and when the server acknowledged it.
-#[derive(Clone, Debug)]
-pub struct StoredMessage {
-    pub message: NavShoeMessage,
-    pub received_at: i64,
-}
+pub mod readiness;
+pub mod replay;
+pub mod start;
+pub mod writer;
 
 /// What a tracker thread is asked to do.
 pub enum Command {
@@ -38,15 +43,7 @@ pub enum Command {
     LearnedMap(oneshot::Sender<PriorMap>),
     /// Start (Some) or stop (None) streaming this filter to a Rerun viewer (feature `rerun`).
     #[cfg(feature = "rerun")]
-    Rerun(Option<crate::rerun::live::Start>),
-}
-
-/// One estimate on its way to the `estimates` table.
-pub struct EstimateRow {
-    pub incident: i64,
-    pub responder: String,
-    pub at: i64,
-    pub estimate: Estimate,
+    Rerun(Option<crate::rerun::stream::Start>),
 }
 
 /// The sending side of one responder's tracker.
@@ -94,35 +91,49 @@ pub struct Spawn {
     pub hub: Arc<IncidentHub>,
     pub writer: mpsc::Sender<EstimateRow>,
     pub queue: usize,
-    /// Where replayed messages are counted (`crate::replay`).
+    /// Where replayed messages are counted (`readiness`).
     pub replayed: Arc<AtomicUsize>,
 }
 
 /// The running tracker threads, by (incident, responder), and the gate they share.
 pub struct Trackers {
     running: Mutex<HashMap<(i64, String), Arc<Tracker>>>,
+    /// The incidents this server tracks: every one (`None`, a database of its own), or those
+    /// whose lease it holds on a shared database.
+    held: Option<Mutex<HashSet<i64>>>,
     threads: Mutex<Vec<JoinHandle<()>>>,
     gate: Arc<Semaphore>,
     /// The sum of every running filter's `FootSlam::memory_bytes()` (gauge `lantern_filter_bytes`).
     filter_bytes: Arc<AtomicUsize>,
+    /// The sum of every running filter's particles (gauge `lantern_filter_particles`): with the
+    /// adaptive count, what the responders' clouds need now.
+    filter_particles: Arc<AtomicUsize>,
 }
 
 impl Trackers {
-    /// `workers` filter updates at a time; 0 means one per core.
-    pub fn new(workers: usize) -> Trackers {
+    /// `workers` filter updates at a time; 0 means one per core. `shared`: incidents are
+    /// tracked only once taken ([`Trackers::take`]).
+    pub fn new(workers: usize, shared: bool) -> Trackers {
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
         let workers = if workers == 0 { cores } else { workers };
         Trackers {
             running: Mutex::default(),
+            held: shared.then(Mutex::default),
             threads: Mutex::default(),
             gate: Arc::new(Semaphore::new(workers)),
             filter_bytes: Arc::default(),
+            filter_particles: Arc::default(),
         }
     }
 
     /// The memory the running filters hold by their own count, bytes (as of their last update).
     pub fn filter_bytes(&self) -> usize {
         self.filter_bytes.load(Ordering::Relaxed)
+    }
+
+    /// The particles of the running filters together (as of their last update).
+    pub fn filter_particles(&self) -> usize {
+        self.filter_particles.load(Ordering::Relaxed)
     }
 
     pub fn get(&self, incident: i64, responder: &str) -> Option<Arc<Tracker>> {
@@ -143,6 +154,40 @@ impl Trackers {
             .collect()
     }
 
+    /// Whether this server tracks `incident`.
+    pub fn holds(&self, incident: i64) -> bool {
+        self.held
+            .as_ref()
+            .is_none_or(|held| held.lock().expect("held lock").contains(&incident))
+    }
+
+    /// The incidents taken on a shared database (none on a database of one server's own).
+    pub fn held(&self) -> Vec<i64> {
+        let Some(held) = &self.held else { return Vec::new() };
+        let mut out: Vec<i64> = held.lock().expect("held lock").iter().copied().collect();
+        out.sort_unstable();
+        out
+    }
+
+    /// Starts tracking `incident` (its lease was taken); false if it was tracked already.
+    pub fn take(&self, incident: i64) -> bool {
+        self.held
+            .as_ref()
+            .is_some_and(|held| held.lock().expect("held lock").insert(incident))
+    }
+
+    /// Stops tracking `incident` (its lease was lost): its trackers' queues close and their
+    /// threads end once they have fused what was queued.
+    pub fn release(&self, incident: i64) {
+        if let Some(held) = &self.held {
+            held.lock().expect("held lock").remove(&incident);
+        }
+        self.running
+            .lock()
+            .expect("trackers lock")
+            .retain(|(i, _), _| *i != incident);
+    }
+
     /// Starts the thread of one responder's filter (from within the runtime).
     pub fn spawn(&self, s: Spawn) -> anyhow::Result<Arc<Tracker>> {
         // The thread waits for the gate's permits through the runtime's handle.
@@ -154,6 +199,10 @@ impl Trackers {
             total: self.filter_bytes.clone(),
             own: 0,
         };
+        let particles = FilterShare {
+            total: self.filter_particles.clone(),
+            own: 0,
+        };
         let (queue, commands) = mpsc::channel(s.queue);
         let tracker = Arc::new(Tracker {
             queue,
@@ -163,7 +212,7 @@ impl Trackers {
         let key = (s.incident, s.responder.clone());
         let thread = std::thread::Builder::new()
             .name(name)
-            .spawn(move || run(s, gate, memory, commands))?;
+            .spawn(move || run(s, gate, memory, particles, commands))?;
         self.running.lock().expect("trackers lock").insert(key, tracker.clone());
         self.threads.lock().expect("trackers lock").push(thread);
         Ok(tracker)
@@ -195,7 +244,8 @@ impl Gate {
     }
 }
 
-/// One filter's share of [`Trackers::filter_bytes`]: what it added last, taken back at exit.
+/// One filter's share of a sum over the running filters ([`Trackers::filter_bytes`],
+/// [`Trackers::filter_particles`]): what it added last, taken back at exit.
 struct FilterShare {
     total: Arc<AtomicUsize>,
     own: usize,
@@ -221,13 +271,20 @@ impl Drop for FilterShare {
 }
 
 /// The tracker thread: fuse messages in queue order, answer path and map requests.
-fn run(mut s: Spawn, gate: Gate, mut memory: FilterShare, mut commands: mpsc::Receiver<Command>) {
+fn run(
+    mut s: Spawn,
+    gate: Gate,
+    mut memory: FilterShare,
+    mut particles: FilterShare,
+    mut commands: mpsc::Receiver<Command>,
+) {
     memory.set(s.slam.memory_bytes());
+    particles.set(s.slam.particle_count());
     let mut last_seq: Option<u64> = None;
     let latency = metrics::histogram!("lantern_tracker_update_seconds");
     let waiting = metrics::histogram!("lantern_tracker_wait_seconds");
     #[cfg(feature = "rerun")]
-    let mut live = crate::rerun::live::Live::new(&s.responder);
+    let mut live = crate::rerun::stream::Live::new(&s.responder);
     while let Some(command) = commands.blocking_recv() {
         match command {
             command @ (Command::Fuse(_) | Command::Replay(_)) => {
@@ -274,6 +331,7 @@ fn run(mut s: Spawn, gate: Gate, mut memory: FilterShare, mut commands: mpsc::Re
                     }
                 }
                 memory.set(s.slam.memory_bytes());
+                particles.set(s.slam.particle_count());
             }
             Command::Path(reply) => {
                 let _permit = gate.enter();
@@ -298,59 +356,6 @@ impl Drop for Counted<'_> {
             counter.fetch_add(1, Ordering::AcqRel);
         }
     }
-}
-
-/// How long the estimate writer gathers rows before one commit. Estimates are derived data
-/// (a restart rebuilds them); one commit per `FLUSH` instead of one per fused message leaves
-/// SQLite's single write lock, and the disk's syncs, to the acknowledged messages.
-const FLUSH: Duration = Duration::from_millis(250);
-
-/// Stores estimates in batches (one transaction per batch) until every sender is gone.
-pub async fn write_estimates(pool: sqlx::SqlitePool, mut rows: mpsc::Receiver<EstimateRow>) {
-    let mut batch = Vec::with_capacity(4096);
-    while rows.recv_many(&mut batch, 4096).await > 0 {
-        let gathering = tokio::time::sleep(FLUSH);
-        tokio::pin!(gathering);
-        // Gather until the interval is over, the batch is full or every sender is gone.
-        while batch.len() < 4096 {
-            let room = 4096 - batch.len();
-            tokio::select! {
-                _ = &mut gathering => break,
-                n = rows.recv_many(&mut batch, room) => if n == 0 { break },
-            }
-        }
-        if let Err(e) = insert_estimates(&pool, &batch).await {
-            tracing::error!("storing {} estimates: {e}", batch.len());
-        }
-        batch.clear();
-    }
-}
-
-async fn insert_estimates(pool: &sqlx::SqlitePool, batch: &[EstimateRow]) -> sqlx::Result<()> {
-    let mut tx = pool.begin().await?;
-    // 12 columns per row; SQLite allows 32766 bound values per statement.
-    for chunk in batch.chunks(1000) {
-        let mut query = sqlx::QueryBuilder::new(
-            "INSERT OR REPLACE INTO estimates (incident, responder, seq, at, t, x, y, z, level, heading, radius95, converged) ",
-        );
-        query.push_values(chunk, |mut b, row| {
-            let e = &row.estimate;
-            b.push_bind(row.incident)
-                .push_bind(&row.responder)
-                .push_bind(crate::seq::to_sql(e.seq))
-                .push_bind(row.at)
-                .push_bind(e.t)
-                .push_bind(e.x)
-                .push_bind(e.y)
-                .push_bind(e.z)
-                .push_bind(e.level)
-                .push_bind(e.heading)
-                .push_bind(e.radius95)
-                .push_bind(e.converged);
-        });
-        query.build().execute(&mut *tx).await?;
-    }
-    tx.commit().await
 }
 
 #[cfg(test)]

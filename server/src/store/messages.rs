@@ -1,0 +1,244 @@
+//! The `messages` table: every acknowledged NavShoe message, keyed by (incident, responder, seq),
+//! with why it was not fused (`skipped`, NULL for the fused ones). Written only by the group
+//! commit; read back in seq order for the trackers and the exports.
+
+use std::collections::{BTreeMap, HashMap};
+
+use footslam::{NavShoeMessage, Stairs};
+
+use super::{Store, with_db};
+use crate::admit::{self, Admission, Rules, Skip};
+use crate::seq;
+
+/// A message as stored: what the unit sent and when the server acknowledged it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StoredMessage {
+    pub message: NavShoeMessage,
+    pub received_at: i64,
+}
+
+/// One post on its way to the store.
+pub struct Post {
+    pub incident: i64,
+    pub responder: String,
+    pub messages: Vec<NavShoeMessage>,
+    /// The responder's last accepted message before this post, as ingest knows it.
+    pub last: Option<NavShoeMessage>,
+    pub rules: Rules,
+    pub received_at: i64,
+}
+
+/// A row of `messages` (the columns every read selects).
+#[derive(sqlx::FromRow)]
+struct Row {
+    seq: i64,
+    t: f64,
+    x: f64,
+    y: f64,
+    z: f64,
+    heading: f64,
+    stairs: String,
+    received_at: i64,
+}
+
+impl Row {
+    fn message(&self) -> NavShoeMessage {
+        NavShoeMessage {
+            seq: seq::from_sql(self.seq),
+            t: self.t,
+            x: self.x,
+            y: self.y,
+            z: self.z,
+            heading: self.heading,
+            stairs: stairs_from_str(&self.stairs),
+        }
+    }
+
+    fn stored(&self) -> StoredMessage {
+        StoredMessage {
+            message: self.message(),
+            received_at: self.received_at,
+        }
+    }
+}
+
+/// A row of `messages` with its responder (reads over a whole incident).
+#[derive(sqlx::FromRow)]
+struct ResponderRow {
+    responder: String,
+    #[sqlx(flatten)]
+    row: Row,
+}
+
+macro_rules! columns {
+    () => {
+        "seq, t, x, y, z, heading, stairs, received_at"
+    };
+}
+
+/// The stored form of the stairs flag.
+pub fn stairs_str(s: Stairs) -> &'static str {
+    match s {
+        Stairs::Up => "up",
+        Stairs::Down => "down",
+        Stairs::None => "none",
+    }
+}
+
+pub fn stairs_from_str(s: &str) -> Stairs {
+    match s {
+        "up" => Stairs::Up,
+        "down" => Stairs::Down,
+        _ => Stairs::None,
+    }
+}
+
+/// The key of a responder's advisory lock on PostgreSQL (FNV-1a of the ids): posts for one
+/// responder through different servers are admitted one after the other.
+fn lock_key(incident: i64, responder: &str) -> i64 {
+    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    for byte in incident.to_le_bytes().iter().chain(responder.as_bytes()) {
+        hash = (hash ^ u64::from(*byte)).wrapping_mul(0x0100_0000_01b3);
+    }
+    hash as i64
+}
+
+impl Store {
+    /// The last accepted (not skipped) message of a responder.
+    pub async fn last_accepted(&self, incident: i64, responder: &str) -> sqlx::Result<Option<NavShoeMessage>> {
+        let sql = concat!(
+            "SELECT ",
+            columns!(),
+            " FROM messages WHERE incident = $1 AND responder = $2 AND skipped IS NULL
+             ORDER BY seq DESC LIMIT 1"
+        );
+        let row: Option<Row> = with_db!(self, pool => {
+            sqlx::query_as(sql).bind(incident).bind(responder).fetch_optional(pool).await?
+        });
+        Ok(row.map(|r| r.message()))
+    }
+
+    /// Admits each post's messages against what is stored and stores them, all in one
+    /// transaction: one sync of the disk for the whole group. Nothing is stored on an error.
+    pub async fn commit_posts(&self, posts: &[&Post]) -> sqlx::Result<Vec<Admission>> {
+        let shared = self.is_shared();
+        // SQLite: IMMEDIATE, because admission reads before it writes and a read lock cannot
+        // wait to become a write lock (SQLite answers "database is locked" at once).
+        let begin = if shared { "BEGIN" } else { "BEGIN IMMEDIATE" };
+        with_db!(self, pool => {
+            let mut tx = pool.begin_with(begin).await?;
+            let mut results = Vec::with_capacity(posts.len());
+            for post in posts {
+                let mut last = post.last.clone();
+                if shared {
+                    // Another server may have stored this responder's messages since.
+                    sqlx::query("SELECT pg_advisory_xact_lock($1)")
+                        .bind(lock_key(post.incident, &post.responder))
+                        .execute(&mut *tx)
+                        .await?;
+                    let sql = concat!("SELECT ", columns!(), " FROM messages WHERE incident = $1 AND responder = $2 AND skipped IS NULL
+                         ORDER BY seq DESC LIMIT 1");
+                    let row: Option<Row> = sqlx::query_as(sql)
+                        .bind(post.incident)
+                        .bind(&post.responder)
+                        .fetch_optional(&mut *tx)
+                        .await?;
+                    last = row.map(|r| r.message());
+                }
+                // The stored messages with this post's seqs: duplicates, or a counter that
+                // started again. (SQLite allows 32766 bound values per statement.)
+                let mut stored = HashMap::new();
+                for chunk in post.messages.chunks(1000) {
+                    let mut query = sqlx::QueryBuilder::new(concat!("SELECT ", columns!(), " FROM messages WHERE incident = "));
+                    query.push_bind(post.incident).push(" AND responder = ").push_bind(&post.responder);
+                    query.push(" AND seq IN (");
+                    let mut seqs = query.separated(", ");
+                    for m in chunk {
+                        seqs.push_bind(seq::to_sql(m.seq));
+                    }
+                    seqs.push_unseparated(")");
+                    let rows: Vec<Row> = query.build_query_as().fetch_all(&mut *tx).await?;
+                    for row in rows {
+                        let m = row.message();
+                        stored.insert(m.seq, m);
+                    }
+                }
+                let admission = admit::admit(last.as_ref(), post.messages.clone(), &stored, post.rules);
+                // A post of seq jumps only stores nothing.
+                if !admission.only_seq_jumps() {
+                    // 11 values per row.
+                    for chunk in admission.store.chunks(1000) {
+                        let mut query = sqlx::QueryBuilder::new(
+                            "INSERT INTO messages (incident, responder, seq, t, x, y, z, heading, stairs, received_at, skipped) ",
+                        );
+                        query.push_values(chunk, |mut b, (m, skipped)| {
+                            b.push_bind(post.incident)
+                                .push_bind(&post.responder)
+                                .push_bind(seq::to_sql(m.seq))
+                                .push_bind(m.t)
+                                .push_bind(m.x)
+                                .push_bind(m.y)
+                                .push_bind(m.z)
+                                .push_bind(m.heading)
+                                .push_bind(stairs_str(m.stairs))
+                                .push_bind(post.received_at)
+                                .push_bind(skipped.map(Skip::code));
+                        });
+                        query.build().execute(&mut *tx).await?;
+                    }
+                }
+                results.push(admission);
+            }
+            tx.commit().await?;
+            Ok(results)
+        })
+    }
+
+    /// The messages a tracker fuses after seq `after` (all with `None`): those handed to a filter
+    /// (`skipped` NULL), in seq order, which is the order they were fused in (each accepted seq
+    /// is after the last). At most `limit`.
+    pub async fn fusable_after(
+        &self,
+        incident: i64,
+        responder: &str,
+        after: Option<u64>,
+        limit: i64,
+    ) -> sqlx::Result<Vec<StoredMessage>> {
+        let from = match after {
+            None => 0,
+            Some(u64::MAX) => return Ok(Vec::new()),
+            Some(seq) => seq + 1,
+        };
+        let sql = concat!(
+            "SELECT ",
+            columns!(),
+            " FROM messages WHERE incident = $1 AND responder = $2 AND skipped IS NULL AND seq >= $3
+             ORDER BY seq LIMIT $4"
+        );
+        let rows: Vec<Row> = with_db!(self, pool => {
+            sqlx::query_as(sql)
+                .bind(incident)
+                .bind(responder)
+                .bind(seq::to_sql(from))
+                .bind(limit)
+                .fetch_all(pool)
+                .await?
+        });
+        Ok(rows.iter().map(Row::stored).collect())
+    }
+
+    /// Every stored message of an incident, fused or not, by responder then seq.
+    pub async fn incident_messages(&self, incident: i64) -> sqlx::Result<BTreeMap<String, Vec<StoredMessage>>> {
+        let sql = concat!(
+            "SELECT responder, ",
+            columns!(),
+            " FROM messages WHERE incident = $1 ORDER BY responder, seq"
+        );
+        let rows: Vec<ResponderRow> = with_db!(self, pool => sqlx::query_as(sql).bind(incident).fetch_all(pool).await?);
+        let mut out: BTreeMap<String, Vec<StoredMessage>> = BTreeMap::new();
+        for r in rows {
+            out.entry(r.responder.clone()).or_default().push(r.row.stored());
+        }
+        Ok(out)
+    }
+}
