@@ -1,0 +1,126 @@
+//! Two `lantern serve` on one real PostgreSQL (started by the test, `postgres/mod.rs`): the
+//! incident is tracked by the server holding its lease, the other stores what is posted to it
+//! and follows the estimates; a kill -9 of the holder loses no acknowledged message and the
+//! other server takes the incident over, its tracker rebuilt from the stored messages, within
+//! 10 s.
+
+mod common;
+#[path = "../../server/tests/postgres/mod.rs"]
+mod postgres;
+
+use std::collections::BTreeSet;
+use std::time::{Duration, Instant};
+
+use common::{COMMANDER, FIELD_R1, Server};
+use serde_json::{Value, json};
+
+/// A straight walk at 1 m/s along x.
+fn batch(seqs: std::ops::Range<u64>) -> Value {
+    Value::Array(
+        seqs.map(|s| json!({"seq": s, "t": s as f64, "x": s as f64, "y": 0.0, "z": 0.0, "heading": 0.0}))
+            .collect(),
+    )
+}
+
+/// Posts seqs `range` to `server` in batches of 5; the seqs it acknowledged as accepted.
+async fn post_walk(server: &Server, range: std::ops::Range<u64>) -> Vec<u64> {
+    let mut acknowledged = Vec::new();
+    let mut from = range.start;
+    while from < range.end {
+        let to = (from + 5).min(range.end);
+        let (status, reply) = server
+            .post("/api/v1/incidents/1/responders/r1/messages", FIELD_R1, batch(from..to))
+            .await;
+        assert_eq!(status, 200, "{reply}");
+        assert_eq!(reply["accepted"].as_u64(), Some(to - from), "{reply}");
+        acknowledged.extend(from..to);
+        from = to;
+    }
+    acknowledged
+}
+
+async fn holder(db: &sqlx::PgPool) -> Option<String> {
+    sqlx::query_scalar("SELECT holder FROM incident_leases WHERE incident = 1")
+        .fetch_optional(db)
+        .await
+        .expect("lease row")
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn two_servers_share_an_incident_and_the_survivor_takes_over_after_a_kill() {
+    let pg = postgres::Postgres::start();
+    let url = pg.create_database("lantern").await;
+    let db = sqlx::PgPool::connect(&url).await.expect("test connection");
+    let start = |id: &str| {
+        let dir = tempfile::tempdir().expect("temp dir").keep();
+        let env = [("LANTERN_DATABASE", url.as_str()), ("LANTERN_CLUSTER__SERVER_ID", id)];
+        Server::start_in_with(dir, "", &env)
+    };
+    let a = start("a");
+    let b = start("b");
+    assert_eq!(a.incident(None).await, 1);
+
+    // Within a lease round one of them holds the incident.
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let first = loop {
+        if let Some(h) = holder(&db).await {
+            break h;
+        }
+        assert!(Instant::now() < deadline, "nobody took the incident's lease");
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    };
+    let (holding, other) = if first == "a" { (a, b) } else { (b, a) };
+    let other_id = if first == "a" { "b" } else { "a" };
+
+    // Posts to either server are stored and fused by the holder; both serve the positions.
+    let mut acknowledged = post_walk(&holding, 0..20).await;
+    acknowledged.extend(post_walk(&other, 20..40).await);
+    acknowledged.extend(post_walk(&holding, 40..50).await);
+    let fused = holding.wait_fused(1, "r1", 49).await;
+    let followed = other.wait_fused(1, "r1", 49).await;
+    assert_eq!(fused["x"], followed["x"], "the follower shows the holder's estimate");
+    let (status, reply) = other.get("/api/v1/incidents/1/responders/r1/path", COMMANDER).await;
+    assert_eq!(status, 503, "the path is the holder's: {reply}");
+    assert!(
+        reply["message"].as_str().unwrap().contains(&format!("`{first}`")),
+        "{reply}"
+    );
+
+    // kill -9 of the holder; the survivor goes on taking messages at once and takes over.
+    let killed_at = Instant::now();
+    holding.kill9();
+    acknowledged.extend(post_walk(&other, 50..60).await);
+    let taken = loop {
+        if holder(&db).await.as_deref() == Some(other_id) {
+            break killed_at.elapsed();
+        }
+        assert!(
+            killed_at.elapsed() < Duration::from_secs(10),
+            "no take-over within 10 s"
+        );
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    };
+    let after = other.wait_fused(1, "r1", 59).await;
+    let caught_up = killed_at.elapsed();
+    eprintln!(
+        "take-over: lease taken {:.2} s after the kill, last message fused {:.2} s after it",
+        taken.as_secs_f64(),
+        caught_up.as_secs_f64()
+    );
+    assert!(caught_up < Duration::from_secs(10), "fused only after {caught_up:?}");
+    // The rebuilt tracker fused the whole walk: it is near its end (metres along x).
+    let x = after["x"].as_f64().unwrap();
+    assert!((x - 59.0).abs() < 5.0, "x = {x} after a straight 59 m walk");
+
+    // Not one acknowledged message lost, none stored twice.
+    let stored: Vec<i64> =
+        sqlx::query_scalar("SELECT seq FROM messages WHERE incident = 1 AND responder = 'r1' ORDER BY seq")
+            .fetch_all(&db)
+            .await
+            .expect("stored seqs");
+    let stored: BTreeSet<u64> = stored.into_iter().map(lantern_server::seq::from_sql).collect();
+    let acknowledged: BTreeSet<u64> = acknowledged.into_iter().collect();
+    assert_eq!(acknowledged.len(), 60);
+    assert_eq!(stored, acknowledged);
+    db.close().await;
+}
