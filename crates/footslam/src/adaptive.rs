@@ -86,7 +86,11 @@ impl KldBound {
     /// The floor and the ceiling applied to [`Self::particles_for_bins`].
     fn clamped(&self, k: f64) -> usize {
         let n = self.particles_for_bins(k).ceil();
-        if n >= self.max as f64 { self.max } else { (n as usize).max(self.min) }
+        if n >= self.max as f64 {
+            self.max
+        } else {
+            (n as usize).max(self.min)
+        }
     }
 
     /// The bin of a particle: its prism and its heading-offset sector, packed into one key
@@ -185,7 +189,7 @@ pub fn standard_normal_quantile(p: f64) -> f64 {
         -3.969683028665376e1,
         2.209460984245205e2,
         -2.759285104469687e2,
-        1.383577518672690e2,
+        1.383_577_518_672_69e2,
         -3.066479806614716e1,
         2.506628277459239,
     ];
@@ -204,7 +208,12 @@ pub fn standard_normal_quantile(p: f64) -> f64 {
         4.374664141464968,
         2.938163982698783,
     ];
-    const D: [f64; 4] = [7.784695709041462e-3, 3.224671290700398e-1, 2.445134137142996, 3.754408661907416];
+    const D: [f64; 4] = [
+        7.784695709041462e-3,
+        3.224671290700398e-1,
+        2.445134137142996,
+        3.754408661907416,
+    ];
     let p = p.clamp(1e-300, 1.0 - 1e-16);
     let tail = |q: f64| {
         (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
@@ -259,8 +268,18 @@ mod tests {
 
     #[test]
     fn the_normal_quantile_matches_the_table() {
-        for (p, z) in [(0.5, 0.0), (0.9, 1.281_551_6), (0.99, 2.326_347_9), (0.999, 3.090_232_3), (0.01, -2.326_347_9)] {
-            assert!((standard_normal_quantile(p) - z).abs() < 1e-6, "{p}: {}", standard_normal_quantile(p));
+        for (p, z) in [
+            (0.5, 0.0),
+            (0.9, 1.281_551_6),
+            (0.99, 2.326_347_9),
+            (0.999, 3.090_232_3),
+            (0.01, -2.326_347_9),
+        ] {
+            assert!(
+                (standard_normal_quantile(p) - z).abs() < 1e-6,
+                "{p}: {}",
+                standard_normal_quantile(p)
+            );
         }
     }
 
@@ -268,9 +287,21 @@ mod tests {
     fn fox_bound_for_known_bin_counts() {
         let b = bound(1, usize::MAX);
         // (k - 1) / (2 eps) * (1 - 2/(9(k-1)) + sqrt(2/(9(k-1))) z)^3, worked by hand.
-        assert!((b.particles_for_bins(10.0) - 217.4).abs() < 0.5, "{}", b.particles_for_bins(10.0));
-        assert!((b.particles_for_bins(100.0) - 1344.0).abs() < 5.0, "{}", b.particles_for_bins(100.0));
-        assert!((b.particles_for_bins(1000.0) - 11_063.0).abs() < 20.0, "{}", b.particles_for_bins(1000.0));
+        assert!(
+            (b.particles_for_bins(10.0) - 217.4).abs() < 0.5,
+            "{}",
+            b.particles_for_bins(10.0)
+        );
+        assert!(
+            (b.particles_for_bins(100.0) - 1344.0).abs() < 5.0,
+            "{}",
+            b.particles_for_bins(100.0)
+        );
+        assert!(
+            (b.particles_for_bins(1000.0) - 11_063.0).abs() < 20.0,
+            "{}",
+            b.particles_for_bins(1000.0)
+        );
         assert_eq!(b.particles_for_bins(1.0), 1.0);
     }
 
@@ -324,7 +355,14 @@ mod tests {
         let mut n = 0;
         // Every particle in one of 20 bins, cycling: 20 bins need 20 drawn, the bound far more.
         while !s.enough() {
-            s.add(PrismId { q: n % 20, r: 0, layer: 0 }, 0.0);
+            s.add(
+                PrismId {
+                    q: n % 20,
+                    r: 0,
+                    layer: 0,
+                },
+                0.0,
+            );
             n += 1;
         }
         assert_eq!(n, b.particles_for_bins(20.0).ceil() as i32);

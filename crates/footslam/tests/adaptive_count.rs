@@ -57,7 +57,10 @@ fn run(seed: u64) -> Run {
 }
 
 fn mean_error(points: impl Iterator<Item = (f64, f64)>, truth: &[[f64; 3]]) -> f64 {
-    let errors: Vec<f64> = points.zip(truth).map(|((x, y), t)| (x - t[0]).hypot(y - t[1])).collect();
+    let errors: Vec<f64> = points
+        .zip(truth)
+        .map(|((x, y), t)| (x - t[0]).hypot(y - t[1]))
+        .collect();
     errors.iter().sum::<f64>() / errors.len() as f64
 }
 
@@ -78,7 +81,10 @@ fn the_count_shrinks_and_grows_and_the_smoothed_path_stays_sound() {
     assert!(first >= 2000, "start: {first}");
     assert!(before_gap * 3 <= first, "no shrinking: {first} -> {before_gap}");
     // A minute without messages widens the cloud by metres: the count grows again...
-    assert!(after_gap >= 2 * before_gap, "no growth across the gap: {before_gap} -> {after_gap}");
+    assert!(
+        after_gap >= 2 * before_gap,
+        "no growth across the gap: {before_gap} -> {after_gap}"
+    );
     // ...and falls once the loops pin the cloud down again.
     assert!(end * 2 <= after_gap, "no shrinking after the gap: {after_gap} -> {end}");
     let stats = r.slam.stats();
@@ -92,20 +98,39 @@ fn the_count_shrinks_and_grows_and_the_smoothed_path_stays_sound() {
     let rt = mean_error(r.estimates.iter().map(|e| (e.x, e.y)), &r.truth);
     let non_rt = mean_error(path.iter().map(|p| (p.x, p.y)), &r.truth);
     eprintln!("mean error: real-time {rt:.2} m, non-real-time {non_rt:.2} m");
-    assert!(non_rt <= rt, "non-real-time {non_rt:.2} m worse than real-time {rt:.2} m");
+    assert!(
+        non_rt <= rt,
+        "non-real-time {non_rt:.2} m worse than real-time {rt:.2} m"
+    );
     assert!(non_rt < 1.5, "non-real-time path {non_rt:.2} m off");
     // The best line's own path is whole too (its ancestry reaches back to the first message).
     assert_eq!(r.slam.best_line_path().len(), r.estimates.len());
-    assert!(r.slam.live_poses() >= path.len() / 8, "poses lost: {}", r.slam.live_poses());
+    assert!(
+        r.slam.live_poses() >= path.len() / 8,
+        "poses lost: {}",
+        r.slam.live_poses()
+    );
 
     // The learned map holds the 30 x 12 m loop and the corridor: hundreds of prisms.
     let learned = r.slam.learned_map();
-    assert!(learned.counters.len() > 150, "{} prisms learned", learned.counters.len());
+    assert!(
+        learned.counters.len() > 150,
+        "{} prisms learned",
+        learned.counters.len()
+    );
     let merged = r.slam.learned_map_merged();
     let total: f64 = merged.counters.values().flat_map(|c| c.iter()).map(|&c| c as f64).sum();
-    let best: f64 = learned.counters.values().flat_map(|c| c.iter()).map(|&c| c as f64).sum();
+    let best: f64 = learned
+        .counters
+        .values()
+        .flat_map(|c| c.iter())
+        .map(|&c| c as f64)
+        .sum();
     // Weights sum to 1 whatever the size: the merged map counts like one particle's.
-    assert!((total / best - 1.0).abs() < 0.3, "merged {total:.0} against best {best:.0}");
+    assert!(
+        (total / best - 1.0).abs() < 0.3,
+        "merged {total:.0} against best {best:.0}"
+    );
 }
 
 #[test]
