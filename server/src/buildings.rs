@@ -18,7 +18,7 @@ use crate::error::{ApiError, ApiResult};
 use crate::jobs::run_job;
 use crate::lookup;
 use crate::state::AppState;
-use crate::store::buildings::BuildingRow;
+use crate::store::buildings::{BuildingRow, PriorKind};
 use crate::store::is_unique_violation;
 
 #[derive(Deserialize)]
@@ -77,7 +77,7 @@ pub async fn create(
         app.clone(),
         job,
         "building the prior from the plan",
-        crate::prior_job::build_prior(app.clone(), id.clone(), plan, job, (0.0, 1.0)),
+        crate::prior_job::build_prior(app.clone(), id.clone(), plan, PriorKind::Plan, job, (0.0, 1.0)),
     ));
     Ok((StatusCode::CREATED, Json(json!({"id": id, "job": job}))))
 }
@@ -152,7 +152,7 @@ pub async fn prior_hexagons(
     Query(q): Query<HexagonQuery>,
 ) -> ApiResult<Json<Value>> {
     caller.require_reader()?;
-    let data = app.store.prior_data(&id, "plan").await?;
+    let data = app.store.building_prior(&id).await?.map(|(_, data)| data);
     let data = data.ok_or_else(|| ApiError::not_found(format!("building `{id}` has no prior (yet)")))?;
     let file = prior::format::read_prior(&data).map_err(|e| ApiError::internal(format!("stored prior: {e}")))?;
     let grid = file

@@ -39,6 +39,7 @@ pub struct Config {
     pub json_logs: bool,
     pub tokens: Vec<TokenConfig>,
     pub limits: Limits,
+    /// The filter: config/filter.toml's `[filter]` (built in), with these keys overriding it.
     pub filter: footslam::FilterConfig,
     pub trackers: Trackers,
     pub live: Live,
@@ -205,7 +206,11 @@ impl Default for Config {
             json_logs: false,
             tokens: Vec::new(),
             limits: Limits::default(),
-            filter: footslam::FilterConfig::default(),
+            // One source of filter defaults for the tools and the server: `[filter]` of the
+            // built-in config/filter.toml; the server's own `[filter]` only overrides it.
+            filter: builtin_filter_file()
+                .expect("the built-in config/filter.toml parses (tested)")
+                .filter,
             trackers: Trackers::default(),
             live: Live::default(),
             cluster: Cluster::default(),
@@ -378,5 +383,28 @@ mod env_tests {
         assert!(super::is_config_key("FILTER__PARTICLES"));
         assert!(!super::is_config_key("bin"));
         assert!(!super::is_config_key("url"));
+    }
+
+    /// The server's filter defaults are config/filter.toml's, as the tools' are; the server's
+    /// `[filter]` only overrides the keys it names.
+    #[test]
+    fn the_servers_filter_is_filter_toml_with_its_own_keys_on_top() {
+        let tools = super::builtin_filter_file().unwrap().filter;
+        assert_eq!(super::Config::default().filter, tools);
+        // filter.toml's start heading sigma (0.26 rad) is not the engine's built-in 15 degrees:
+        // the server must take the file's.
+        assert_ne!(
+            tools.start_sigma_heading,
+            footslam::FilterConfig::default().start_sigma_heading
+        );
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("server.toml");
+        std::fs::write(&file, "[filter]\nparticles = 64\nsigma_step = 0.05\n").unwrap();
+        let loaded = super::Config::load(Some(&file)).unwrap().filter;
+        assert_eq!((loaded.particles, loaded.sigma_step), (64, 0.05));
+        assert_eq!(
+            (loaded.start_sigma_heading, loaded.sigma_turn, loaded.particles_max),
+            (tools.start_sigma_heading, tools.sigma_turn, tools.particles_max)
+        );
     }
 }

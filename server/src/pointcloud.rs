@@ -4,8 +4,9 @@
 //!
 //! A cloud uploaded for a building that has no plan yet (an id not known) goes further: the
 //! reconstruction (`crates/reconstruct`) finds its levels, walls and doors, the plan becomes the
-//! building's, and the prior is built from it (`crate::buildings::build_prior`). Progress: the
-//! octree 0-40 %, the reconstruction 40-80 %, the prior 80-100 %.
+//! building's, and the prior is built from it, of kind `scan` (`crate::prior_job::build_prior`:
+//! its trackers take the scan profile). Progress: the octree 0-40 %, the reconstruction 40-80 %,
+//! the prior 80-100 %.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -230,8 +231,15 @@ pub async fn process_new_building(
         .await
         .map_err(|e| format!("recording the upload: {e}"))?;
     record_octree(&app, &building, &out_dir, &summary).await?;
-    let (_, prior) =
-        crate::prior_job::build_prior(app.clone(), building.clone(), plan.clone(), job, (0.8, 1.0)).await?;
+    let (_, prior) = crate::prior_job::build_prior(
+        app.clone(),
+        building.clone(),
+        plan.clone(),
+        crate::store::buildings::PriorKind::Scan,
+        job,
+        (0.8, 1.0),
+    )
+    .await?;
     Ok((
         format!(
             "{} points: octree of {} nodes; plan reconstructed ({} levels, {walls} walls, {doors} doors); prior built",

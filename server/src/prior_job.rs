@@ -8,13 +8,16 @@ use std::sync::Arc;
 use serde_json::{Value, json};
 
 use crate::state::AppState;
+use crate::store::buildings::PriorKind;
 
 /// The prior pipeline on a blocking thread, reporting progress within `span` of the job, then
-/// the blob in the store.
+/// the blob in the store under `kind` (what the plan came from: the trackers pick their profile
+/// by it).
 pub async fn build_prior(
     app: Arc<AppState>,
     building: String,
     plan: floorplan::FloorPlan,
+    kind: PriorKind,
     job: i64,
     span: (f64, f64),
 ) -> Result<(String, Value), String> {
@@ -32,12 +35,12 @@ pub async fn build_prior(
     .map_err(|e| format!("prior build: {e}"))?;
     let bytes = built.len();
     app.store
-        .put_prior(&building, "plan", &built)
+        .put_prior(&building, kind.name(), &built)
         .await
         .map_err(|e| format!("storing the prior: {e}"))?;
     app.priors.forget(&building);
     Ok((
         format!("prior of `{building}` built"),
-        json!({"building": building, "prior": "plan", "bytes": bytes}),
+        json!({"building": building, "prior": kind.name(), "bytes": bytes}),
     ))
 }

@@ -11,8 +11,8 @@ use crate::ekf::{ErrorFilter, GYRO_BIAS, POS, ProcessNoise, VEL};
 use crate::floor::FloorTracker;
 use crate::sample::{ImuSample, Warning};
 use crate::strapdown::Strapdown;
-use navshoe_message::{NavShoeMessage, Stairs};
 use nalgebra::Vector3;
+use navshoe_message::{NavShoeMessage, Stairs};
 use std::collections::VecDeque;
 
 /// A stance counts as a footfall once it lasts this long (s): shorter dips are flicker.

@@ -68,6 +68,14 @@ impl Store {
         with_db!(self, pool => sqlx::query_scalar(sql).bind(building).fetch_all(pool).await)
     }
 
+    /// The building's own prior, if it is built: its kind (`plan` for a plan as uploaded, `scan`
+    /// for one reconstructed from the building's scan) and its blob.
+    pub async fn building_prior(&self, building: &str) -> sqlx::Result<Option<(String, Vec<u8>)>> {
+        let sql =
+            "SELECT kind, data FROM priors WHERE building = $1 AND kind IN ('plan', 'scan') ORDER BY kind LIMIT 1";
+        with_db!(self, pool => sqlx::query_as(sql).bind(building).fetch_optional(pool).await)
+    }
+
     /// A prior blob of a building, if it is built.
     pub async fn prior_data(&self, building: &str, kind: &str) -> sqlx::Result<Option<Vec<u8>>> {
         let sql = "SELECT data FROM priors WHERE building = $1 AND kind = $2";
@@ -136,11 +144,37 @@ impl Store {
     }
 }
 
-/// Decoded `plan` priors of buildings, read once from the store. A building without a prior is
-/// not remembered: its prior may be built meanwhile (here or by another server).
+/// Where a building's prior came from, which picks the filter's profile (config/filter.toml).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PriorKind {
+    /// Built from a floor plan as uploaded.
+    Plan,
+    /// Built from the plan reconstructed from the building's scan.
+    Scan,
+}
+
+impl PriorKind {
+    /// The name in the `priors` table and in the filter profiles.
+    pub fn name(self) -> &'static str {
+        match self {
+            PriorKind::Plan => "plan",
+            PriorKind::Scan => "scan",
+        }
+    }
+}
+
+/// A building's decoded prior and its kind.
+#[derive(Clone, Debug)]
+pub struct BuildingPrior {
+    pub map: Arc<PriorMap>,
+    pub kind: PriorKind,
+}
+
+/// Decoded priors of buildings, read once from the store. A building without a prior is not
+/// remembered: its prior may be built meanwhile (here or by another server).
 #[derive(Default)]
 pub struct PriorCache {
-    by_building: Mutex<HashMap<String, Arc<PriorMap>>>,
+    by_building: Mutex<HashMap<String, BuildingPrior>>,
 }
 
 impl PriorCache {
@@ -148,16 +182,24 @@ impl PriorCache {
         self.by_building.lock().expect("prior cache lock").remove(building);
     }
 
-    pub async fn get(&self, store: &Store, building: &str) -> sqlx::Result<Option<Arc<PriorMap>>> {
+    pub async fn get(&self, store: &Store, building: &str) -> sqlx::Result<Option<BuildingPrior>> {
         if let Some(cached) = self.by_building.lock().expect("prior cache lock").get(building) {
             return Ok(Some(cached.clone()));
         }
-        let Some(bytes) = store.prior_data(building, "plan").await? else {
+        let Some((kind, bytes)) = store.building_prior(building).await? else {
             return Ok(None);
+        };
+        let kind = if kind == PriorKind::Scan.name() {
+            PriorKind::Scan
+        } else {
+            PriorKind::Plan
         };
         let file = prior::format::read_prior(&bytes)
             .map_err(|e| decode(format!("stored prior of building `{building}`: {e}")))?;
-        let prior = Arc::new(file.map);
+        let prior = BuildingPrior {
+            map: Arc::new(file.map),
+            kind,
+        };
         self.by_building
             .lock()
             .expect("prior cache lock")

@@ -32,10 +32,7 @@ pub async fn tracker(app: &Arc<AppState>, meta: &ResponderMeta) -> ApiResult<Arc
         return Ok(t);
     }
     let building = app.store.incident(meta.incident).await?.and_then(|i| i.building);
-    let (prior, kind) = incident_prior(app, meta, building.as_deref()).await?;
-    let mut config = tracker_config(&app.config.filter, &app.profiles, &meta.grade, kind)
-        .map_err(|e| ApiError::internal(format!("filter profile: {e}")))?;
-    config.seed = responder_seed(config.seed, meta.incident, &meta.id);
+    let (config, prior) = responder_filter(app, meta, building.as_deref()).await?;
     let slam = FootSlam::new(config, meta.start.clone(), prior);
     // Levels from the building's own floors; without a building, the engine's uniform
     // `filter.floor_height` from the start.
@@ -63,9 +60,24 @@ pub async fn tracker(app: &Arc<AppState>, meta: &ResponderMeta) -> ApiResult<Arc
         .map_err(|e| ApiError::internal(format!("starting tracker: {e}")))
 }
 
+/// What a responder's filter starts with: its configuration (the profile of its grade and its
+/// prior's kind, its own seed) and its prior.
+async fn responder_filter(
+    app: &Arc<AppState>,
+    meta: &ResponderMeta,
+    building: Option<&str>,
+) -> ApiResult<(FilterConfig, Option<Arc<PriorMap>>)> {
+    let (prior, kind) = incident_prior(app, meta, building).await?;
+    let mut config = tracker_config(&app.config.filter, &app.profiles, &meta.grade, kind)
+        .map_err(|e| ApiError::internal(format!("filter profile: {e}")))?;
+    config.seed = responder_seed(config.seed, meta.incident, &meta.id);
+    Ok((config, prior))
+}
+
 /// The filter configuration of one responder: the server's `[filter]` section with the three
 /// parameters the paper tunes per sensor and prior (sigma_heading, sigma_scale, PMWF) taken from
-/// the profile of the responder's grade and its prior's kind (`none`, `plan` or `learned`).
+/// the profile of the responder's grade and its prior's kind (`none`, `plan`, `scan` or
+/// `learned`).
 pub fn tracker_config(
     base: &FilterConfig,
     profiles: &FilterFile,
@@ -78,9 +90,9 @@ pub fn tracker_config(
 }
 
 /// The building prior, combined with the other responders' learned maps when FeetSLAM map
-/// sharing is on, and its kind for the filter profile: `plan` when the building has one (a
-/// plan drawn or reconstructed from a scan: both are built the same way), else `learned` when
-/// others' maps make it, else `none`.
+/// sharing is on, and its kind for the filter profile, as `lantern track --prior-kind`: the
+/// building's own (`plan` for a plan as uploaded, `scan` for one reconstructed from its scan),
+/// else `learned` when others' maps make it, else `none`.
 async fn incident_prior(
     app: &Arc<AppState>,
     meta: &ResponderMeta,
@@ -90,7 +102,8 @@ async fn incident_prior(
         Some(building) => app.priors.get(&app.store, building).await?,
         None => None,
     };
-    let own_kind = if building_prior.is_some() { "plan" } else { "none" };
+    let own_kind = building_prior.as_ref().map_or("none", |p| p.kind.name());
+    let building_prior = building_prior.map(|p| p.map);
     if !app.config.trackers.map_sharing {
         return Ok((building_prior, own_kind));
     }
@@ -103,7 +116,7 @@ async fn incident_prior(
     if learned.is_empty() {
         return Ok((building_prior, own_kind));
     }
-    let kind = if building_prior.is_some() { "plan" } else { "learned" };
+    let kind = if building_prior.is_some() { own_kind } else { "learned" };
     let weight = f64::from(app.config.trackers.map_sharing_weight);
     let mut parts: Vec<(&PriorMap, f64)> = learned.iter().map(|m| (m, weight)).collect();
     if let Some(p) = building_prior.as_deref() {
@@ -139,5 +152,57 @@ mod tests {
         }
         let unknown = tracker_config(&base, &profiles, "mtw", "sonar").unwrap_err();
         assert!(unknown.contains("`sonar`"), "{unknown}");
+    }
+
+    /// A building reconstructed from a scan has a `scan` prior: its responders' filters take the
+    /// scan profile (config/filter.toml: mtw with a scan prior, sigma_scale 0.03 and PMWF 0.3), a
+    /// planned building's the plan profile (0.05 and 0.1), as `lantern track --prior-kind` does.
+    #[tokio::test]
+    async fn a_scanned_buildings_responders_take_the_scan_profile_and_a_planned_ones_the_plan_profile() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = crate::store::Store::open(&dir.path().join("lantern.db")).await.unwrap();
+        let plan = floorplan::FloorPlan {
+            name: "b".into(),
+            georef: None,
+            levels: vec![floorplan::Level {
+                level: 0,
+                name: "G".into(),
+                elevation: 0.0,
+                height: 3.0,
+            }],
+            features: Vec::new(),
+        };
+        let prior = prior::format::write_prior(&prior::format::PriorFile::for_plan(&plan, PriorMap::default()));
+        for (building, kind) in [("scanned", "scan"), ("planned", "plan")] {
+            store.insert_building(building, &plan, "{}").await.unwrap();
+            store.put_prior(building, kind, &prior).await.unwrap();
+        }
+        let (sender, _receiver) = tokio::sync::mpsc::channel(1);
+        let app = Arc::new(
+            AppState::new(
+                crate::Config::default(),
+                store,
+                crate::observe::recorder(),
+                crate::tracker::writer::EstimateWriter::new(sender),
+            )
+            .unwrap(),
+        );
+        let meta = ResponderMeta {
+            incident: 1,
+            id: "r1".into(),
+            callsign: "Unit 1".into(),
+            team: "Cyan".into(),
+            grade: "mtw".into(),
+            start: footslam::StartPose::exact(0.0, 0.0, 0.0, 0.0, 0),
+        };
+        let tuned = |config: &FilterConfig| (config.sigma_heading, config.sigma_scale, config.pmwf);
+        let (scanned, prior) = responder_filter(&app, &meta, Some("scanned")).await.unwrap();
+        assert!(prior.is_some());
+        assert_eq!(tuned(&scanned), (0.6, 0.03, 0.3), "scan profile");
+        let (planned, _) = responder_filter(&app, &meta, Some("planned")).await.unwrap();
+        assert_eq!(tuned(&planned), (0.6, 0.05, 0.1), "plan profile");
+        let (none, prior) = responder_filter(&app, &meta, None).await.unwrap();
+        assert!(prior.is_none());
+        assert_eq!((none.sigma_heading, none.sigma_scale), (0.4, 0.0), "no prior");
     }
 }
