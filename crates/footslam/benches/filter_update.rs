@@ -17,13 +17,13 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use footslam::synthetic::{Drift, corridor_and_loops};
-use footslam::{FilterConfig, FootSlam, MapSharing, NavShoeMessage};
+use footslam::{FilterConfig, FootSlam, MapCopy, NavShoeMessage};
 
 mod common;
 use common::{start, thread_cpu_time};
 
-/// A filter after `minutes` of the walk (with shared maps), switched to `sharing`.
-fn warm_up(messages: &[NavShoeMessage], particles: usize, minutes: usize, sharing: MapSharing) -> (FootSlam, usize) {
+/// A filter after `minutes` of the walk (maps copied on write), switched to `copy`.
+fn warm_up(messages: &[NavShoeMessage], particles: usize, minutes: usize, copy: MapCopy) -> (FootSlam, usize) {
     let config = FilterConfig {
         particles,
         seed: 1,
@@ -39,7 +39,7 @@ fn warm_up(messages: &[NavShoeMessage], particles: usize, minutes: usize, sharin
         slam.memory_bytes() as f64 / 1e6,
         slam.stats().resamplings
     );
-    slam.set_map_sharing(sharing);
+    slam.set_map_copy(copy);
     (slam, warm)
 }
 
@@ -64,13 +64,13 @@ fn bench_updates(c: &mut Criterion) {
     for minutes in [10usize, 60] {
         let walk = corridor_and_loops(minutes * 60 + WINDOW, Drift::consumer(), 1);
         for particles in [1_000usize, 10_000] {
-            for sharing in [MapSharing::Shared, MapSharing::DeepCopy] {
+            for copy in [MapCopy::OnWrite, MapCopy::Deep] {
                 // Warmed up on first use, so that a name filter skips the warm-up too.
                 let mut state: Option<Window> = None;
-                let name = format!("{particles}p_{minutes}min_{sharing:?}");
+                let name = format!("{particles}p_{minutes}min_{copy:?}");
                 group.bench_function(name, |b| {
                     let w = state.get_or_insert_with(|| {
-                        let (warm, at) = warm_up(&walk.messages, particles, minutes, sharing);
+                        let (warm, at) = warm_up(&walk.messages, particles, minutes, copy);
                         Window {
                             slam: warm.clone(),
                             warm,

@@ -2,17 +2,6 @@
 
 use serde::{Deserialize, Serialize};
 
-/// How particle maps are copied at resampling.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum MapSharing {
-    /// Maps are shared between particles after resampling (structure sharing, copy on write).
-    #[default]
-    Shared,
-    /// Baseline for benchmarks only: every resampled particle deep-copies its parent's map.
-    DeepCopy,
-}
-
 /// Filter parameters. Defaults follow the paper (0.5 m hexagons, six prism layers per floor) but
 /// for the particle count, which follows the cloud (the paper's fixed 10,000 is `particles =
 /// 10000`); sensor- and prior-dependent values come from `config/` (Table 4).
@@ -54,7 +43,6 @@ pub struct FilterConfig {
     /// Resample when the effective sample size falls below this fraction of `particles`.
     pub resample_threshold: f64,
     pub seed: u64,
-    pub map_sharing: MapSharing,
     /// Heading noise per radian turned (fraction of each turn, one sigma): the gyro scale-factor
     /// error that a turn adds on top of the random walk.
     pub sigma_turn: f64,
@@ -102,7 +90,6 @@ impl Default for FilterConfig {
             alpha0: 0.5,
             resample_threshold: 0.5,
             seed: 1,
-            map_sharing: MapSharing::Shared,
             sigma_turn: 0.01,
             sigma_gyro_scale: 0.01,
             sigma_step: 0.03,
@@ -171,7 +158,10 @@ impl StartPose {
 pub enum ParticleCount {
     Fixed(usize),
     /// Between a floor and a ceiling, as the cloud needs (KLD-sampling).
-    Adaptive { min: usize, max: usize },
+    Adaptive {
+        min: usize,
+        max: usize,
+    },
 }
 
 impl std::fmt::Display for ParticleCount {
@@ -209,7 +199,10 @@ impl FilterConfig {
                 ));
             }
             if !(self.kld_epsilon.is_finite() && self.kld_epsilon > 0.0) {
-                out.push(format!("`kld_epsilon` = {} must be a positive number", self.kld_epsilon));
+                out.push(format!(
+                    "`kld_epsilon` = {} must be a positive number",
+                    self.kld_epsilon
+                ));
             }
             if !(self.kld_delta > 0.0 && self.kld_delta < 1.0) {
                 out.push(format!("`kld_delta` = {} must be between 0 and 1", self.kld_delta));

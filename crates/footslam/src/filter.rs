@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::adaptive::{KldBound, Sequential};
 use crate::ancestry::HistoryStore;
-use crate::config::{FilterConfig, MapSharing, StartPose};
+use crate::config::{FilterConfig, StartPose};
 use crate::counts::{FaceCounts, MapStore};
 use crate::estimate::{OffsetSum, Ring, radius_of_members, weighted_centre, weighted_radius};
 use crate::hexgrid::{Crossing, HexGrid, PrismId};
@@ -110,6 +110,16 @@ pub enum InputError {
     TimeBackwards { t: f64, last: f64 },
 }
 
+/// How a resampled particle gets its parent's transition counts: shared until one of them writes
+/// (the filter), or copied whole (the baseline the benchmarks measure the sharing against).
+#[cfg_attr(not(any(test, feature = "bench")), allow(dead_code))]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum MapCopy {
+    #[default]
+    OnWrite,
+    Deep,
+}
+
 /// Kept poses (of `history_every` moving messages each) between a pose and the cloud whose
 /// ancestors' mean is its non-real-time pose: 4 x 8 messages, half a minute of walking.
 pub const SMOOTHING_LAG: usize = 4;
@@ -192,6 +202,8 @@ pub struct FilterStats {
 #[derive(Clone)]
 pub struct FootSlam {
     config: FilterConfig,
+    /// How resampled particles get their parent's map (the deep copy is a benchmark's baseline).
+    map_copy: MapCopy,
     grid: HexGrid,
     start: StartPose,
     /// Which level a height is on: the building's own levels, or one floor height from the start.
@@ -296,6 +308,7 @@ impl FootSlam {
             since_size_check: 0,
             kld_scratch: Vec::new(),
             stats: FilterStats::default(),
+            map_copy: MapCopy::OnWrite,
             config,
         }
     }
@@ -559,7 +572,11 @@ impl FootSlam {
     fn note_size(&mut self) {
         let n = self.particles.len();
         let stats = &mut self.stats;
-        stats.particles_least = if stats.particles_least == 0 { n } else { stats.particles_least.min(n) };
+        stats.particles_least = if stats.particles_least == 0 {
+            n
+        } else {
+            stats.particles_least.min(n)
+        };
         stats.particles_most = stats.particles_most.max(n);
     }
 
@@ -585,7 +602,7 @@ impl FootSlam {
             return Some(size);
         }
         let change = size as f64 / n as f64;
-        if change > 1.0 + RESIZE_MARGIN || change < 1.0 / (1.0 + RESIZE_MARGIN) {
+        if !(1.0 / (1.0 + RESIZE_MARGIN)..=1.0 + RESIZE_MARGIN).contains(&change) {
             self.stats.resizes += 1;
             Some(size)
         } else {
@@ -617,7 +634,7 @@ impl FootSlam {
             parents.push(i);
         }
         // Children share their parent's map (or copy it whole, for the baseline) and history.
-        let deep = self.config.map_sharing == MapSharing::DeepCopy;
+        let deep = self.map_copy == MapCopy::Deep;
         let weight = 1.0 / size as f64;
         let mut next = std::mem::take(&mut self.resampled);
         next.clear();
@@ -831,10 +848,11 @@ impl FootSlam {
         }
     }
 
-    /// Switches how maps are copied at the next resamplings (benchmarks warm up shared, then
-    /// measure the deep-copy baseline from the same state).
-    pub fn set_map_sharing(&mut self, sharing: MapSharing) {
-        self.config.map_sharing = sharing;
+    /// Switches how maps are copied at the next resamplings (benchmarks warm up copying on
+    /// write, then measure the deep-copy baseline from the same state).
+    #[cfg(any(test, feature = "bench"))]
+    pub fn set_map_copy(&mut self, copy: MapCopy) {
+        self.map_copy = copy;
     }
 
     pub fn grid(&self) -> HexGrid {

@@ -26,30 +26,35 @@
 //! The crate is pure: no I/O, no async, no clocks. The same seed and the same messages give the
 //! same estimates, bit for bit.
 
-pub mod adaptive;
-pub mod ancestry;
-pub mod bounds;
-pub mod config;
-pub mod counts;
-pub mod estimate;
-pub mod filter;
-pub mod hexgrid;
-pub mod levels;
-pub mod message;
-pub mod modes;
-pub mod particle;
-pub mod path;
-pub mod prior_map;
-pub mod profile;
+mod adaptive;
+mod ancestry;
+mod bounds;
+mod config;
+mod counts;
+mod estimate;
+mod filter;
+mod hexgrid;
+mod levels;
+mod message;
+mod modes;
+mod particle;
+mod path;
+mod prior_map;
+mod profile;
+#[cfg(any(test, feature = "bench"))]
 pub mod synthetic;
-pub mod transition;
+mod transition;
 pub mod validate;
-pub mod vertical;
+mod vertical;
 
-pub use config::{FilterConfig, MapSharing, ParticleCount, StartPose};
+pub use bounds::MAX_BLUR_METRES;
+pub use config::{FilterConfig, ParticleCount, StartPose};
+pub use counts::NodeCounts;
+#[cfg(feature = "bench")]
+pub use filter::MapCopy;
 pub use filter::{Estimate, FilterMemory, FilterStats, FootSlam, InputError, ParticleView, PathPoint};
 pub use hexgrid::{Crossing, Face, HexGrid, PrismId};
-pub use levels::{Level, Levels, LevelsError};
+pub use levels::{Level, Levels, LevelsError, walking_layer};
 pub use message::{NavShoeMessage, Stairs};
 pub use prior_map::{PriorMap, PrismMap};
 pub use profile::{FilterFile, Profile};

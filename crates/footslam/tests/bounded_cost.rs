@@ -2,7 +2,7 @@
 //! or height change (`footslam::bounds`): a gap of `t + 1e10 s` used to blur every particle by
 //! 3 km and trace it through thousands of prisms, 2.2 GB for one update at 10,000 particles.
 
-use footslam::bounds::MAX_BLUR_METRES;
+use footslam::MAX_BLUR_METRES;
 use footslam::synthetic::{Drift, corridor_and_loops};
 use footslam::{FilterConfig, FootSlam, InputError, NavShoeMessage, StartPose};
 

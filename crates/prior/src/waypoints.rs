@@ -83,7 +83,7 @@ pub fn collect(
         match *kind {
             Region::Level { level, elevation, .. } => {
                 // The layer the filter holds a walker on this level in (one definition for both).
-                let layer = footslam::levels::walking_layer(grid, elevation);
+                let layer = footslam::walking_layer(grid, elevation);
                 let walls = level_segments(plan, level);
                 let forbidden = not_allowed(plan, level);
                 for &(q, r, c) in &hexes {

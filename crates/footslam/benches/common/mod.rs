@@ -1,5 +1,6 @@
-//! What the benchmarks share: the walks they run, a clock for one core's work, and the
-//! side-by-side measurement of shared maps against the deep-copy baseline.
+//! What the benchmarks share: the walks they run, a clock for one core's work, the side-by-side
+//! measurement of shared maps against the deep-copy baseline, and two filters timed in turns on
+//! the same messages (an adaptive particle count against a fixed one).
 
 // Each benchmark compiles this module on its own and uses part of it.
 #![allow(dead_code)]
@@ -9,7 +10,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use footslam::synthetic::{Drift, corridor_and_loops};
-use footslam::{FilterConfig, FilterFile, FootSlam, MapSharing, NavShoeMessage, PriorMap, StartPose};
+use footslam::{Estimate, FilterConfig, FilterFile, FootSlam, MapCopy, NavShoeMessage, PriorMap, StartPose};
 
 /// The synthetic walk starts at the origin heading +x, exactly known.
 pub fn start() -> StartPose {
@@ -112,8 +113,8 @@ impl SideBySide {
 /// bit (how maps are copied must not change what they hold): this panics if they do not.
 pub fn side_by_side(warm: &FootSlam, window: &[NavShoeMessage], block: usize) -> SideBySide {
     let mut filters = [warm.clone(), warm.clone()];
-    filters[0].set_map_sharing(MapSharing::Shared);
-    filters[1].set_map_sharing(MapSharing::DeepCopy);
+    filters[0].set_map_copy(MapCopy::OnWrite);
+    filters[1].set_map_copy(MapCopy::Deep);
     let mut spent = [Duration::ZERO; 2];
     let mut block_ratios = Vec::new();
     for (k, chunk) in window.chunks(block).enumerate() {
@@ -142,4 +143,32 @@ pub fn side_by_side(warm: &FootSlam, window: &[NavShoeMessage], block: usize) ->
         deep: ms(spent[1]),
         block_ratios,
     }
+}
+
+/// Two filters fed the same messages in turns of `block` (the two take turns going first, so that
+/// a host whose speed drifts slows both alike); returns each one's thread CPU time. `seen` gets
+/// every estimate with its filter's index, outside the timed part.
+pub fn in_turns(
+    filters: &mut [FootSlam; 2],
+    messages: &[NavShoeMessage],
+    block: usize,
+    seen: &mut impl FnMut(usize, &Estimate),
+) -> [Duration; 2] {
+    let mut spent = [Duration::ZERO; 2];
+    let mut estimates = Vec::with_capacity(block);
+    for (k, chunk) in messages.chunks(block).enumerate() {
+        for turn in 0..2 {
+            let f = (k + turn) % 2;
+            estimates.clear();
+            let begin = thread_cpu_time();
+            for m in chunk {
+                estimates.push(black_box(filters[f].update(m).expect("walk messages are valid")));
+            }
+            spent[f] += thread_cpu_time() - begin;
+            for e in &estimates {
+                seen(f, e);
+            }
+        }
+    }
+    spent
 }

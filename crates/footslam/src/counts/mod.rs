@@ -75,6 +75,7 @@ impl TransitionCounts {
     }
 
     /// The tile with trie key `key`, or `NONE`.
+    #[cfg(test)]
     fn find_tile(&mut self, store: &MapStore, key: u64) -> u32 {
         match self.lowest_branch(store, key) {
             NONE => NONE,
@@ -83,6 +84,7 @@ impl TransitionCounts {
     }
 
     /// The branch at level 0 on the path to `key`, or `NONE` (remembered as the recent one).
+    #[cfg(test)]
     fn lowest_branch(&mut self, store: &MapStore, key: u64) -> u32 {
         if self.recent_branch.0 == key >> BITS {
             return self.recent_branch.1;
@@ -101,7 +103,9 @@ impl TransitionCounts {
         node
     }
 
-    /// The counters of prism `id` (zeros if never crossed).
+    /// The counters of prism `id` (zeros if never crossed). The filter reads counters as it adds
+    /// to them ([`Self::add_returning_previous`]); this lookup is for the tests.
+    #[cfg(test)]
     pub fn get(&mut self, store: &MapStore, id: PrismId) -> FaceCounts {
         let (key, slot) = locate(id);
         if self.recent.0 != key {

@@ -260,7 +260,7 @@ impl MapStore {
         }
     }
 
-    /// A copy of `map` that shares nothing (the benchmark baseline `MapSharing::DeepCopy`).
+    /// A copy of `map` that shares nothing (the benchmark baseline `MapCopy::Deep`).
     pub fn deep_copy(&mut self, map: &TransitionCounts) -> TransitionCounts {
         let mut copy = TransitionCounts::empty(self.fresh_owner());
         if map.root != NONE {

@@ -1,5 +1,5 @@
-//! Filter tests on the synthetic corridor-and-loops walk: determinism, sharing equals deep copy,
-//! map weighting beats dead reckoning, bad input never panics.
+//! Filter tests on the synthetic corridor-and-loops walk: determinism, maps copied on write equal
+//! deep copies, map weighting beats dead reckoning, bad input never panics.
 
 use super::*;
 use crate::synthetic::{Drift, corridor_and_loops};
@@ -49,11 +49,8 @@ fn same_seed_same_estimates_and_shared_maps_equal_deep_copies() {
     let walk = corridor_and_loops(240, Drift::consumer(), 7);
     let mut a = FootSlam::new(config(300, 5), start(), None);
     let mut b = FootSlam::new(config(300, 5), start(), None);
-    let deep = FilterConfig {
-        map_sharing: MapSharing::DeepCopy,
-        ..config(300, 5)
-    };
-    let mut c = FootSlam::new(deep, start(), None);
+    let mut c = FootSlam::new(config(300, 5), start(), None);
+    c.set_map_copy(MapCopy::Deep);
     let (ea, eb, ec) = (
         run(&mut a, &walk.messages),
         run(&mut b, &walk.messages),
