@@ -1,4 +1,5 @@
-//! IMDF venue archives -> FloorPlan (owner: prior engineer).
+//! IMDF venue archives -> FloorPlan: a building already mapped for indoor navigation needs no
+//! plan drawn by hand.
 //!
 //! Apple's Indoor Mapping Data Format: a folder or .zip of GeoJSON FeatureCollections in WGS84.
 //! Read here: `venue.geojson` (name, `display_point`: the origin of the local frame),

@@ -2,8 +2,9 @@
 //! building), the prior pipeline (which reads plans) and the reconstruction (which writes plans
 //! from point clouds). Its file format is Lantern GeoJSON (`docs/formats.md`, "Floor plan").
 //!
-//! CONTRACT: the types below are shared; their owner may add fields and functions, not change
-//! existing ones. Coordinates are metres in a local building frame (x east, y north, z up).
+//! The simulator, the prior pipeline, the reconstruction and the server all read and write these
+//! types, so new fields and functions are additions that leave existing ones as they are.
+//! Coordinates are metres in a local building frame (x east, y north, z up).
 
 use serde::{Deserialize, Serialize};
 

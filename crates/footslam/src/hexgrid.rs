@@ -1,7 +1,8 @@
 //! The grid of hexagonal prisms: hexagons of circumradius `radius` in the horizontal plane, times
 //! layers of height `layer_height` in z.
 //!
-//! CONTRACT (other crates rely on it; the engine owner may add, not change):
+//! The prior pipeline, the prior file and the viewer's hexagon layer rely on this geometry
+//! (docs/formats.md), so it is only ever extended:
 //! - hexagons are pointy-top; axial coordinates (q, r); side face k (0..6) has its outward normal at
 //!   angle k * 60 degrees counter-clockwise from +x, so the neighbour across side k lies at distance
 //!   sqrt(3) * radius in that direction;

@@ -1,4 +1,5 @@
-//! The targets of issue 7, asserted on the real recordings in `../shared/data/imu`.
+//! What NavShoe must reach on the real recordings in `../shared/data/imu` (drift, ZUPT and
+//! step detection), asserted.
 
 use navshoe::evaluate::{Alignment, horizontal_errors, horizontal_length, rms};
 use navshoe::{Config, Format, Navigation, Recording, Warning, navigate, read};

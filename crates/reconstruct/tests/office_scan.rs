@@ -1,4 +1,4 @@
-//! The simulator's scan of the six-level office building (crates/sim, issue 4 part 7): glass
+//! The simulator's scan of the six-level office building (`sim::scan`): glass
 //! walls left out, 70 % of the offices scanned, cupboards and desks, 1.5 cm noise. Measured
 //! against the building's own plan.
 

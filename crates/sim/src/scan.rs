@@ -1,5 +1,5 @@
 //! Synthetic indoor scans of the office building: what a hand-held scanner walked through the
-//! corridors and some of the rooms would deliver (issue 4, part 7).
+//! corridors and some of the rooms would deliver, to test the reconstruction and the scan prior on.
 //!
 //! The building becomes a list of surfaces (wall pieces, floors, ceilings, stair treads and
 //! risers, furniture boxes); each surface gets its share of the target point count by area and

@@ -1,6 +1,6 @@
 //! What the server tests share: a real `lantern serve` on a loopback port and a fresh folder,
 //! its tokens (one per role, the field token bound to responder `r1`), and JSON requests to it.
-//! Used by `tests/server.rs` and `tests/rerun.rs` (each uses part of it).
+//! Used by the tests in `tools/tests/` (each uses part of it).
 #![allow(dead_code)]
 
 use std::io::{BufRead, BufReader};

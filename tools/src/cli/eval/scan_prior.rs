@@ -1,4 +1,4 @@
-//! The scan-prior column of `lantern eval` (issue 4, part 9): the simulated building's synthetic
+//! The scan-prior column of `lantern eval`: the simulated building's synthetic
 //! scan (`sim::scan`) -> `reconstruct` -> a Lantern GeoJSON plan, written to the output folder
 //! and read back as an operator's file would be -> `prior::build_from_plan`. Nothing of the
 //! building's own plan reaches the prior except the number of its lowest level (what an
