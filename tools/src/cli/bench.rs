@@ -290,7 +290,11 @@ impl Report {
             .iter()
             .map(|(t, n)| format!("{t:.0} s: {n:.0}"))
             .collect();
-        if readings.is_empty() { "-".into() } else { readings.join(", ") }
+        if readings.is_empty() {
+            "-".into()
+        } else {
+            readings.join(", ")
+        }
     }
 
     fn json(&self) -> Value {
@@ -777,7 +781,14 @@ async fn server_metrics(http: &reqwest::Client, base: &str) -> (Option<f64>, Opt
 
 /// The particles of every running filter together (`lantern_filter_particles`).
 async fn server_particles(http: &reqwest::Client, base: &str) -> Option<f64> {
-    let text = http.get(format!("{base}/metrics")).send().await.ok()?.text().await.ok()?;
+    let text = http
+        .get(format!("{base}/metrics"))
+        .send()
+        .await
+        .ok()?
+        .text()
+        .await
+        .ok()?;
     text.lines()
         .find_map(|l| l.strip_prefix("lantern_filter_particles ")?.trim().parse::<f64>().ok())
 }
