@@ -38,8 +38,13 @@ pub struct FilterConfig {
     pub sigma_scale: f64,
     /// Prior map weakening factor.
     pub pmwf: f64,
-    /// Dirichlet pseudo-count added to every face.
+    /// Dirichlet pseudo-count added to every face of a prism the prior says nothing about.
     pub alpha0: f64,
+    /// The same, on a prism the prior has counters for: how much of a plan prism's pseudo-counts
+    /// say nothing. At `alpha0` it is 4 of a plan prism's 14 (PMWF 0.1), so a face the plan gives
+    /// nothing to still costs a crossing only a factor of 3.5; the known plan's profiles set 0.01
+    /// (docs/footslam.md, "Open areas").
+    pub prior_alpha0: f64,
     /// Resample when the effective sample size falls below this fraction of `particles`.
     pub resample_threshold: f64,
     pub seed: u64,
@@ -88,6 +93,7 @@ impl Default for FilterConfig {
             sigma_scale: 0.0,
             pmwf: 0.1,
             alpha0: 0.5,
+            prior_alpha0: 0.5,
             resample_threshold: 0.5,
             seed: 1,
             sigma_turn: 0.01,
@@ -215,6 +221,7 @@ impl FilterConfig {
             ("hexagon_radius", self.hexagon_radius),
             ("floor_height", self.floor_height),
             ("alpha0", self.alpha0),
+            ("prior_alpha0", self.prior_alpha0),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 out.push(format!("`{name}` = {v} must be a positive number"));

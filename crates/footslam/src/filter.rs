@@ -20,6 +20,7 @@ use crate::ancestry::HistoryStore;
 use crate::config::{FilterConfig, StartPose};
 use crate::counts::{FaceCounts, MapStore};
 use crate::estimate::{OffsetSum, Ring, radius_of_members, weighted_centre, weighted_radius};
+use crate::floors::FloorFold;
 use crate::hexgrid::{Crossing, HexGrid, PrismId};
 use crate::levels::Levels;
 use crate::message::NavShoeMessage;
@@ -208,6 +209,8 @@ pub struct FootSlam {
     start: StartPose,
     /// Which level a height is on: the building's own levels, or one floor height from the start.
     levels: Levels,
+    /// Where learned counts are kept when floors share them; None: each prism its own.
+    fold: Option<Arc<FloorFold>>,
     /// The prior's stairs areas, where levels change (None without a prior or stairs in it).
     stairs: Option<Arc<StairsAreas>>,
     alpha: PriorAlpha,
@@ -268,6 +271,7 @@ impl FootSlam {
         config.layers_per_floor = config.layers_per_floor.max(1);
         config.history_every = config.history_every.max(1);
         config.alpha0 = positive_or(config.alpha0, defaults.alpha0);
+        config.prior_alpha0 = positive_or(config.prior_alpha0, config.alpha0);
         // A start sigma that is no number means an exact start; a negative one its size
         // (`StartPose::problems` names both, for tools to refuse them).
         let mut start = start;
@@ -285,11 +289,13 @@ impl FootSlam {
             turn: config.sigma_turn.abs(),
             step_per_sqrt_m: config.sigma_step.abs(),
         };
+        let levels = Levels::uniform(config.floor_height, start.level, start.z);
         FootSlam {
-            alpha: PriorAlpha::new(prior.clone(), config.alpha0, config.pmwf.max(0.0)),
+            fold: Self::floor_fold(&config, &grid, &levels, start.level, prior.as_deref()),
+            alpha: PriorAlpha::new(prior.clone(), config.alpha0, config.prior_alpha0, config.pmwf.max(0.0)),
             rng: Xoshiro256PlusPlus::seed_from_u64(config.seed),
             grid,
-            levels: Levels::uniform(config.floor_height, start.level, start.z),
+            levels,
             stairs: prior.as_deref().and_then(StairsAreas::of).map(Arc::new),
             start,
             noise,
@@ -416,9 +422,9 @@ impl FootSlam {
         let mut relocated = false;
         let mut total = 0.0;
         let mut offsets = OffsetSum::default();
-        let fold = self.fold();
         let noise = StepNoise::new(&step, &self.noise);
         let keep = self.keeps_a_pose(&step);
+        let fold = self.fold.as_deref();
         let building = Building {
             levels: &self.levels,
             stairs: self.stairs.as_deref(),
@@ -480,10 +486,22 @@ impl FootSlam {
         }
     }
 
-    /// Layers per floor when floors are alike (counts folded onto one floor), else None.
-    fn fold(&self) -> Option<i32> {
-        let per_floor = (self.config.floor_height / self.grid.layer_height).round() as i32;
-        (self.config.floors_alike && per_floor >= 1).then_some(per_floor)
+    /// Where learned counts are kept when floors share them (`floors_alike`): per hexagon from the
+    /// prior's walls, every floor onto the start's without a prior.
+    fn floor_fold(
+        config: &FilterConfig,
+        grid: &HexGrid,
+        levels: &Levels,
+        start_level: i32,
+        prior: Option<&PriorMap>,
+    ) -> Option<Arc<FloorFold>> {
+        if !config.floors_alike {
+            return None;
+        }
+        Some(Arc::new(match prior {
+            Some(prior) => FloorFold::from_prior(grid, levels, prior),
+            None => FloorFold::all(grid, levels, start_level),
+        }))
     }
 
     fn level_of(&self, z: f64) -> i32 {
@@ -494,6 +512,8 @@ impl FootSlam {
     /// one `floor_height` apart from the start's).
     pub fn with_levels(mut self, levels: Levels) -> FootSlam {
         self.levels = levels;
+        let start_level = self.levels.level_of(self.start.z);
+        self.fold = Self::floor_fold(&self.config, &self.grid, &self.levels, start_level, self.alpha.prior());
         self
     }
 
@@ -809,16 +829,9 @@ impl FootSlam {
 
     /// Calls `f` with every real prism a counted prism stands for.
     fn unfold(&self, id: PrismId, mut f: impl FnMut(PrismId)) {
-        let Some(per_floor) = self.fold() else { return f(id) };
-        let layers = self.particles.iter().map(|p| self.grid.layer_of(p.pos[2]));
-        // Floors from the start's to the furthest any particle has been.
-        let start_layer = self.grid.layer_of(self.start.z);
-        let (lo, hi) = layers.fold((start_layer, start_layer), |(lo, hi), l| (lo.min(l), hi.max(l)));
-        for floor in lo.div_euclid(per_floor) - 1..=hi.div_euclid(per_floor) + 1 {
-            f(PrismId {
-                layer: floor * per_floor + id.layer,
-                ..id
-            });
+        match &self.fold {
+            Some(fold) => fold.unfold(id, f),
+            None => f(id),
         }
     }
 

@@ -18,6 +18,7 @@
 //! - [`ancestry`]: each particle's kept poses as an ancestry tree (shared past stored once).
 //! - [`modes`]: the separate places a cloud's weight gathers in (the estimate reports the heaviest).
 //! - [`estimate`]: weighted mean, circular heading and the 95 % radius of the cloud.
+//! - [`floors`]: which floors share learned counts (per hexagon, from the prior's walls).
 //! - [`vertical`]: the vertical model: each particle's level, heights snapped to floors.
 //! - [`bounds`]: what a gap, a jump or a climb may cost one update.
 //! - [`validate`]: checks on incoming messages (bad input never panics).
@@ -33,6 +34,7 @@ mod config;
 mod counts;
 mod estimate;
 mod filter;
+mod floors;
 mod hexgrid;
 mod levels;
 mod message;

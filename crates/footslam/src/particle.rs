@@ -15,6 +15,7 @@ use crate::ancestry::{History, HistoryStore, Pose};
 use crate::bounds::{MAX_BLUR_METRES, MAX_HEADING_SIGMA, MAX_TRAVERSED_METRES};
 use crate::counts::{MapStore, TransitionCounts};
 use crate::filter::GAP_SECONDS;
+use crate::floors::FloorFold;
 use crate::hexgrid::{Crossing, Face, HexGrid, PrismId};
 use crate::message::NavShoeMessage;
 use crate::path::wrap_angle;
@@ -185,18 +186,15 @@ impl Particle {
         grid: &HexGrid,
         from: [f64; 3],
         alpha: &PriorAlpha,
-        fold: Option<i32>,
+        fold: Option<&FloorFold>,
         scratch: &mut Vec<Crossing>,
         maps: &mut MapStore,
     ) -> f64 {
         scratch.clear();
         self.prism = grid.traverse_from(self.prism, from, self.pos, scratch);
-        // With alike floors, counts are kept per layer within a floor.
+        // With alike floors, counts are kept on the floor a prism folds onto.
         let key = |id: PrismId| match fold {
-            Some(layers) => PrismId {
-                layer: id.layer.rem_euclid(layers),
-                ..id
-            },
+            Some(fold) => fold.key(id),
             None => id,
         };
         // A product, not a sum of logs: one logarithm per particle and message instead of one per

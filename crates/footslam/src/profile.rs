@@ -18,6 +18,9 @@ pub struct Profile {
     /// Absent for `none`.
     #[serde(default)]
     pub pmwf: Option<f64>,
+    /// The uninformed pseudo-count on a prism the prior knows (absent: the filter's).
+    #[serde(default)]
+    pub prior_alpha0: Option<f64>,
 }
 
 /// The whole filter configuration file.
@@ -36,6 +39,9 @@ impl Profile {
         config.sigma_scale = self.sigma_scale;
         if let Some(pmwf) = self.pmwf {
             config.pmwf = pmwf;
+        }
+        if let Some(alpha0) = self.prior_alpha0 {
+            config.prior_alpha0 = alpha0;
         }
     }
 }

@@ -34,23 +34,34 @@ impl PrismAlpha {
     }
 }
 
-/// Pseudo-counts alpha(H, e) = alpha0 + PMWF * C(H, e) for every prism, read from the shared
+/// Pseudo-counts alpha(H, e) = alpha0' + PMWF * C(H, e) for every prism, read from the shared
 /// prior map (not a copy per filter: a hundred responders in one building would hold a hundred).
+/// alpha0' is `prior_alpha0` on a prism the prior has counters for and `alpha0` elsewhere: the
+/// uninformed share is what a face the prior gives nothing to (a floor away from stairs, a side
+/// the plan's gas never reaches) still gets, so on a known plan it is small.
 #[derive(Clone)]
 pub struct PriorAlpha {
     pmwf: f64,
+    /// The uninformed pseudo-count on a prism the prior knows.
+    known_alpha0: f64,
     prior: Option<Arc<PriorMap>>,
     /// A prism without a prior: alpha0 on every face.
     uniform: PrismAlpha,
 }
 
 impl PriorAlpha {
-    pub fn new(prior: Option<Arc<PriorMap>>, alpha0: f64, pmwf: f64) -> Self {
+    pub fn new(prior: Option<Arc<PriorMap>>, alpha0: f64, known_alpha0: f64, pmwf: f64) -> Self {
         PriorAlpha {
             pmwf,
+            known_alpha0,
             prior,
             uniform: PrismAlpha::new([alpha0; Face::COUNT]),
         }
+    }
+
+    /// The prior map the pseudo-counts come from.
+    pub fn prior(&self) -> Option<&PriorMap> {
+        self.prior.as_deref()
     }
 
     /// alpha(H, e) for the 8 faces of `id`.
@@ -58,7 +69,7 @@ impl PriorAlpha {
         match self.prior.as_ref().and_then(|p| p.counters.get(&id)) {
             None => self.uniform,
             Some(c) => {
-                let alpha0 = self.uniform.faces[0];
+                let alpha0 = self.known_alpha0;
                 PrismAlpha::new(std::array::from_fn(|e| {
                     (alpha0 + self.pmwf * c[e] as f64).max(alpha0 * MIN_ALPHA_SHARE)
                 }))
@@ -131,7 +142,7 @@ mod tests {
         let mut prior = PriorMap::default();
         let id = PrismId { q: 1, r: 2, layer: 0 };
         prior.counters.insert(id, [10.0, 0.0, 0.0, 10.0, 0.0, 0.0, -1e6, 0.0]);
-        let a = PriorAlpha::new(Some(Arc::new(prior)), 0.5, 0.1);
+        let a = PriorAlpha::new(Some(Arc::new(prior)), 0.5, 0.5, 0.1);
         let alpha = a.alpha(id);
         assert!((alpha.faces[0] - 1.5).abs() < 1e-12);
         assert!((alpha.faces[1] - 0.5).abs() < 1e-12);
@@ -139,5 +150,32 @@ mod tests {
         assert!((alpha.sum - alpha.faces.iter().sum::<f64>()).abs() < 1e-12);
         assert_eq!(a.alpha(PrismId { q: 0, r: 0, layer: 0 }), PrismAlpha::new([0.5; 8]));
         assert!(transition_factor(&[0; 8], None, &alpha, Face(0)) > 1.0);
+    }
+
+    #[test]
+    fn a_known_prism_gives_what_the_prior_excludes_little_and_an_unknown_one_stays_neutral() {
+        let mut prior = PriorMap::default();
+        let hall = PrismId { q: 0, r: 0, layer: 0 };
+        // A floor hexagon in a hall half a metre from a wall: the angular PDF leaves the wall's two
+        // sides 3.5 % each, the top and bottom nothing.
+        prior
+            .counters
+            .insert(hall, [23.0, 23.0, 23.0, 23.0, 3.5, 3.5, 0.0, 0.0]);
+        let weak = PriorAlpha::new(Some(Arc::new(prior.clone())), 0.5, 0.5, 0.1);
+        let known = PriorAlpha::new(Some(Arc::new(prior)), 0.5, 0.01, 0.1);
+        let cross = |a: &PriorAlpha, face| transition_factor(&[0; 8], None, &a.alpha(hall), Face(face));
+        // Through the floor: 0.29 with the uninformed share at alpha0, under 0.01 at 0.01.
+        assert!(
+            cross(&weak, 6) > 0.25 && cross(&known, 6) < 0.01,
+            "{} {}",
+            cross(&weak, 6),
+            cross(&known, 6)
+        );
+        // Towards the wall: 0.49 -> 0.29; into the open: 1.61 -> 1.85.
+        assert!(cross(&weak, 4) > 0.45 && cross(&known, 4) < 0.3);
+        assert!(cross(&known, 0) > cross(&weak, 0) + 0.2);
+        // A prism without a prior is unchanged.
+        let elsewhere = PrismId { q: 5, r: 5, layer: 0 };
+        assert_eq!(known.alpha(elsewhere), PrismAlpha::new([0.5; 8]));
     }
 }

@@ -72,18 +72,35 @@ pub fn start_heading_error(building_seed: u64, sensor: usize, filter_seed: u64) 
     rng.random_range(-MAX_START_ERROR_DEG..MAX_START_ERROR_DEG).to_radians()
 }
 
-/// How many of the fixes (time, reported level) name the level the walker is on (the nearest
-/// floor to the true height, the same rule as the filter's `Levels::level_of`), out of how many.
+/// How many of the fixes (time, reported level) name the floor the walker is on, out of how many.
+/// On a floor (within the distance the filter snaps heights to it, [`Levels::floor_near`]) that
+/// floor is the one right answer. On a flight or a half landing the walker is between two floors,
+/// and either of them is right: the nearest-floor rule there only asks which side of half-way a
+/// height is, which a few centimetres decide.
 pub fn right_floor(walk: &TrueWalk, levels: &Levels, fixes: &[(f64, i32)]) -> (usize, usize) {
     let dt = 1.0 / crate::walks::RATE_HZ;
     let right = fixes
         .iter()
         .filter(|(t, level)| {
             let k = ((t / dt).round() as usize).min(walk.samples.len().saturating_sub(1));
-            walk.samples.get(k).is_some_and(|s| levels.level_of(s.z) == *level)
+            walk.samples.get(k).is_some_and(|s| is_right_floor(levels, s.z, *level))
         })
         .count();
     (right, fixes.len())
+}
+
+/// Whether `level` is a right floor for a walker whose feet are at height `z` (see [`right_floor`]).
+pub fn is_right_floor(levels: &Levels, z: f64, level: i32) -> bool {
+    if let Some(floor) = levels.floor_near(z) {
+        return level == floor;
+    }
+    let nearest = levels.level_of(z);
+    let other = if z >= levels.elevation(nearest) {
+        nearest.saturating_add(1)
+    } else {
+        nearest.saturating_sub(1)
+    };
+    level == nearest || level == other
 }
 
 /// One filter run of the suite.
@@ -202,7 +219,10 @@ impl SuiteTable {
         };
         let mut s = format!(
             "### Suite, {}: {} generated buildings ({set}), walks of about {:.0} min, {} particles, start heading off by up to {MAX_START_ERROR_DEG:.0} deg\n\n",
-            self.condition, self.buildings, self.minutes, crate::evaluate::particles_label(self.particles)
+            self.condition,
+            self.buildings,
+            self.minutes,
+            crate::evaluate::particles_label(self.particles)
         );
         s += "| sensor | runs | RT mean | RT max | RT worst max | non-RT mean | non-RT max | non-RT worst max | right floor % | diverged runs | non-RT <= RT |\n";
         s += "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
@@ -290,5 +310,30 @@ mod tests {
                 .iter()
                 .all(|s| !seeds(SuiteSet::Test).contains(s))
         );
+    }
+
+    #[test]
+    fn between_floors_either_floor_is_right_on_a_floor_only_that_one() {
+        let levels = Levels::new(vec![
+            footslam::Level {
+                level: 0,
+                elevation: 0.0,
+                height: 4.5,
+            },
+            footslam::Level {
+                level: 1,
+                elevation: 4.5,
+                height: 3.2,
+            },
+        ])
+        .expect("valid levels");
+        // On the floors (a few centimetres of height error included).
+        assert!(is_right_floor(&levels, 0.05, 0) && !is_right_floor(&levels, 0.05, 1));
+        assert!(is_right_floor(&levels, 4.4, 1) && !is_right_floor(&levels, 4.4, 0));
+        // A half landing at 2.3 m, just above half-way: level 0 or 1, never 2.
+        for level in [0, 1] {
+            assert!(is_right_floor(&levels, 2.3, level), "level {level}");
+        }
+        assert!(!is_right_floor(&levels, 2.3, 2) && !is_right_floor(&levels, 2.3, -1));
     }
 }

@@ -44,6 +44,8 @@ struct Job {
 
 struct Outcome {
     run: Run,
+    /// Without a prior: the same run measured in the start's frame (below).
+    in_start_frame: Option<Run>,
     path: Vec<PathPoint>,
 }
 
@@ -67,6 +69,39 @@ struct Report<'a> {
 /// The name of a condition in tables.
 fn condition_name(condition: &str) -> &'static str {
     if condition == "plan" { "known plan" } else { "no prior" }
+}
+
+/// Without a prior nothing ties the walk to the building's axes: a start heading error (and the
+/// start's heading spread, which the map learned on the walk cannot narrow) turns the whole walk
+/// about its start. This condition measures the same runs after the one rotation about the start
+/// that best fits each path to the truth (least squares over its fixes), the absolute trajectory
+/// error of SLAM benchmarks with the start position held: what the shape of the walk is worth.
+const IN_START_FRAME: &str = "no prior, in the start's frame";
+
+/// `fixes` turned about `start` by the angle that best fits them to the truth at the same times.
+fn turned_to_fit(fixes: &[Fix], walk: &TrueWalk, (x0, y0): (f64, f64)) -> Vec<Fix> {
+    let dt = 1.0 / sim::walks::RATE_HZ;
+    let (mut dot, mut cross) = (0.0, 0.0);
+    for f in fixes {
+        let k = ((f.t / dt).round() as usize).min(walk.samples.len().saturating_sub(1));
+        let Some(s) = walk.samples.get(k) else { continue };
+        let (ax, ay) = (f.x - x0, f.y - y0);
+        let (bx, by) = (s.x - x0, s.y - y0);
+        dot += ax * bx + ay * by;
+        cross += ax * by - ay * bx;
+    }
+    let (sin, cos) = cross.atan2(dot).sin_cos();
+    fixes
+        .iter()
+        .map(|f| {
+            let (dx, dy) = (f.x - x0, f.y - y0);
+            Fix {
+                x: x0 + cos * dx - sin * dy,
+                y: y0 + sin * dx + cos * dy,
+                ..*f
+            }
+        })
+        .collect()
 }
 
 pub fn run(args: &Args, n: usize, set: SuiteSet) -> anyhow::Result<()> {
@@ -154,10 +189,15 @@ pub fn run(args: &Args, n: usize, set: SuiteSet) -> anyhow::Result<()> {
     bar.finish_and_clear();
 
     let particles = filter_config(&file, "mtw", "none", args.particles, 1)?.particles;
-    let runs: Vec<Run> = outcomes.iter().map(|o| o.run.clone()).collect();
+    let runs: Vec<Run> = outcomes
+        .iter()
+        .flat_map(|o| std::iter::once(o.run.clone()).chain(o.in_start_frame.clone()))
+        .collect();
     let tables: Vec<SuiteTable> = conditions
         .iter()
-        .map(|c| SuiteTable::new(condition_name(c), set, n, particles, args.suite_minutes, &runs))
+        .map(|c| condition_name(c))
+        .chain(conditions.contains(&"none").then_some(IN_START_FRAME))
+        .map(|c| SuiteTable::new(c, set, n, particles, args.suite_minutes, &runs))
         .collect();
     for t in &tables {
         println!("{}", t.to_markdown());
@@ -291,5 +331,18 @@ fn run_one(args: &Args, file: &FilterFile, case: &Case, job: &Job) -> anyhow::Re
         right_floor: right,
         fixes,
     };
-    Ok(Outcome { run, path })
+    let in_start_frame = (job.condition == "none").then(|| {
+        let turn = |fixes: &[Fix]| turned_to_fit(fixes, &case.walk, (s.x, s.y));
+        Run {
+            condition: IN_START_FRAME.into(),
+            realtime: accuracy(&errors_at_gtps(&case.walk.gtp_visits, &turn(&realtime))),
+            non_realtime: accuracy(&errors_at_gtps(&case.walk.gtp_visits, &turn(&smoothed))),
+            ..run.clone()
+        }
+    });
+    Ok(Outcome {
+        run,
+        in_start_frame,
+        path,
+    })
 }
