@@ -1175,7 +1175,8 @@ async fn a_point_cloud_without_a_plan_is_reconstructed_into_a_building_with_a_pr
     let (status, building) = server.get("/api/v1/buildings/scanned-hall", COMMANDER).await;
     assert_eq!(status, 200, "{building}");
     assert_eq!(building["name"], "Scanned Hall");
-    assert_eq!(building["priors"], json!(["plan"]), "{building}");
+    // Built from its scan: a `scan` prior, whose trackers take the scan profile.
+    assert_eq!(building["priors"], json!(["scan"]), "{building}");
     assert_eq!(building["has_pointcloud"], true);
     let (status, text) = server.text("/api/v1/buildings/scanned-hall/plan", COMMANDER).await;
     assert_eq!(status, 200);
