@@ -80,9 +80,9 @@ fn the_suite_runs_six_sensors_in_both_conditions_and_keeps_fixes_on_the_right_fl
     let report: Value = serde_json::from_str(&std::fs::read_to_string(out.join("suite.json")).unwrap()).unwrap();
     let tables = report["tables"].as_array().unwrap();
     let conditions: Vec<&str> = tables.iter().map(|t| t["condition"].as_str().unwrap()).collect();
-    assert_eq!(conditions, ["known plan", "no prior"]);
+    assert_eq!(conditions, ["known plan", "no prior", "no prior, in the start's frame"]);
     let runs = report["runs"].as_array().unwrap();
-    assert_eq!(runs.len(), 12, "six sensors, two conditions, one seed");
+    assert_eq!(runs.len(), 18, "six sensors, two conditions (no prior measured twice), one seed");
     let building = &report["buildings"][0];
     let minutes = building["minutes"].as_f64().unwrap();
     // Every level is visited first, so a short planned walk may last longer than planned.
@@ -95,7 +95,7 @@ fn the_suite_runs_six_sensors_in_both_conditions_and_keeps_fixes_on_the_right_fl
         assert!(e.abs() <= 20.0, "start error {e} deg");
         errors.push(e);
     }
-    // Each sensor and seed draws its own start error; both conditions get the same one.
+    // Each sensor and seed draws its own start error; every condition gets the same one.
     errors.dedup();
     assert_eq!(errors.len(), 6, "{errors:?}");
     for t in tables {
