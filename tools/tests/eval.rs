@@ -82,7 +82,11 @@ fn the_suite_runs_six_sensors_in_both_conditions_and_keeps_fixes_on_the_right_fl
     let conditions: Vec<&str> = tables.iter().map(|t| t["condition"].as_str().unwrap()).collect();
     assert_eq!(conditions, ["known plan", "no prior", "no prior, in the start's frame"]);
     let runs = report["runs"].as_array().unwrap();
-    assert_eq!(runs.len(), 18, "six sensors, two conditions (no prior measured twice), one seed");
+    assert_eq!(
+        runs.len(),
+        18,
+        "six sensors, two conditions (no prior measured twice), one seed"
+    );
     let building = &report["buildings"][0];
     let minutes = building["minutes"].as_f64().unwrap();
     // Every level is visited first, so a short planned walk may last longer than planned.
