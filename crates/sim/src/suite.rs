@@ -78,13 +78,9 @@ pub fn start_heading_error(building_seed: u64, sensor: usize, filter_seed: u64) 
 /// and either of them is right: the nearest-floor rule there only asks which side of half-way a
 /// height is, which a few centimetres decide.
 pub fn right_floor(walk: &TrueWalk, levels: &Levels, fixes: &[(f64, i32)]) -> (usize, usize) {
-    let dt = 1.0 / crate::walks::RATE_HZ;
     let right = fixes
         .iter()
-        .filter(|(t, level)| {
-            let k = ((t / dt).round() as usize).min(walk.samples.len().saturating_sub(1));
-            walk.samples.get(k).is_some_and(|s| is_right_floor(levels, s.z, *level))
-        })
+        .filter(|(t, level)| walk.sample_at(*t).is_some_and(|s| is_right_floor(levels, s.z, *level)))
         .count();
     (right, fixes.len())
 }

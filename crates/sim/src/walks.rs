@@ -81,6 +81,13 @@ pub struct TrueWalk {
 }
 
 impl TrueWalk {
+    /// The true pose at time `t` (seconds from the start): the nearest sample, the last one after
+    /// the walk's end; None for a walk without samples.
+    pub fn sample_at(&self, t: f64) -> Option<&TruePose> {
+        let k = ((t * RATE_HZ).round().max(0.0) as usize).min(self.samples.len().saturating_sub(1));
+        self.samples.get(k)
+    }
+
     /// Horizontal distance walked, metres.
     pub fn distance(&self) -> f64 {
         self.samples

@@ -80,11 +80,9 @@ const IN_START_FRAME: &str = "no prior, in the start's frame";
 
 /// `fixes` turned about `start` by the angle that best fits them to the truth at the same times.
 fn turned_to_fit(fixes: &[Fix], walk: &TrueWalk, (x0, y0): (f64, f64)) -> Vec<Fix> {
-    let dt = 1.0 / sim::walks::RATE_HZ;
     let (mut dot, mut cross) = (0.0, 0.0);
     for f in fixes {
-        let k = ((f.t / dt).round() as usize).min(walk.samples.len().saturating_sub(1));
-        let Some(s) = walk.samples.get(k) else { continue };
+        let Some(s) = walk.sample_at(f.t) else { continue };
         let (ax, ay) = (f.x - x0, f.y - y0);
         let (bx, by) = (s.x - x0, s.y - y0);
         dot += ax * bx + ay * by;
