@@ -1,17 +1,15 @@
 //! Buildings: floor plans (Lantern GeoJSON), their priors (built as a background job, stored as
-//! blobs in the prior crate's format) and point-cloud uploads (streamed to disk, any size).
+//! blobs in the prior crate's format), the single point-cloud upload (the several clouds of a
+//! building are `crate::pointclouds`) and the octree's files.
 
 use std::sync::Arc;
 
 use axum::Json;
-use axum::body::Body;
 use axum::extract::{Path, Query, State};
 use axum::http::{StatusCode, header};
 use axum::response::{IntoResponse, Response};
-use futures_util::TryStreamExt;
 use serde::Deserialize;
 use serde_json::{Value, json};
-use tokio::io::AsyncWriteExt;
 
 use crate::auth::Caller;
 use crate::error::{ApiError, ApiResult};
@@ -42,7 +40,7 @@ fn slug(name: &str) -> String {
     if s.is_empty() { "building".into() } else { s }
 }
 
-fn valid_id(id: &str) -> ApiResult<()> {
+pub(crate) fn valid_id(id: &str) -> ApiResult<()> {
     let ok = !id.is_empty() && id.len() <= 64 && id.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
     if ok {
         Ok(())
@@ -182,123 +180,6 @@ pub async fn prior_hexagons(
     Ok(Json(
         json!({"radius": grid.radius, "layer_height": grid.layer_height, "hexagons": hexagons}),
     ))
-}
-
-#[derive(Deserialize)]
-pub struct UploadQuery {
-    format: String,
-    /// For a building without a plan (an id not known yet): its name; default: the id.
-    name: Option<String>,
-    /// Units of the cloud (m, cm, mm, ft, in; default m) and its up axis (x, y, z, -x, -y, -z;
-    /// default z), for the reading and the reconstruction.
-    units: Option<String>,
-    up: Option<String>,
-    /// Number of the lowest level the reconstruction finds (default 0).
-    first_level: Option<i32>,
-}
-
-#[utoipa::path(put, path = "/api/v1/buildings/{building}/pointcloud", tag = "buildings",
-    params(("building" = String, Path), ("format" = String, Query, description = "las|laz|ply|e57|xyz")),
-    request_body(content = Vec<u8>, description = "the point cloud, streamed", content_type = "application/octet-stream"),
-    responses((status = 202, description = "`{\"job\",\"bytes\"}`")))]
-pub async fn upload_pointcloud(
-    State(app): State<Arc<AppState>>,
-    caller: Caller,
-    Path(id): Path<String>,
-    Query(q): Query<UploadQuery>,
-    body: Body,
-) -> ApiResult<(StatusCode, Json<Value>)> {
-    caller.require_operator()?;
-    valid_id(&id)?;
-    // A building without a plan is made from its cloud: reconstruction, then prior.
-    let known = match lookup::building(&app.store, &id).await {
-        Ok(_) => true,
-        Err(e) if e.status == StatusCode::NOT_FOUND => false,
-        Err(e) => return Err(e),
-    };
-    let format = q.format.to_ascii_lowercase();
-    if !["las", "laz", "ply", "e57", "xyz"].contains(&format.as_str()) {
-        return Err(ApiError::bad_request(format!(
-            "query `format` = `{}`: expected las, laz, ply, e57 or xyz",
-            q.format
-        )));
-    }
-    let scale = pointcloud::ReadOptions::scale_of_unit(q.units.as_deref().unwrap_or("m"))
-        .map_err(|e| ApiError::bad_request(format!("query `units`: {e}")))?;
-    let up =
-        q.up.as_deref()
-            .unwrap_or("z")
-            .parse::<pointcloud::UpAxis>()
-            .map_err(|e| ApiError::bad_request(format!("query `up`: {e}")))?;
-    let reading = crate::pointcloud::Reading {
-        format: format.clone(),
-        scale,
-        up,
-        first_level: q.first_level.unwrap_or(0),
-    };
-    let dir = app.config.data_dir.join(&id);
-    tokio::fs::create_dir_all(&dir)
-        .await
-        .map_err(|e| ApiError::internal(format!("creating {}: {e}", dir.display())))?;
-    let path = dir.join(format!("upload.{format}"));
-    let bytes = stream_to_file(body, &path, app.config.limits.pointcloud_bytes).await?;
-    let potree_dir = dir.join("potree");
-    if !known {
-        let job = app
-            .jobs
-            .create("pointcloud", "waiting to reconstruct the building from its point cloud")
-            .await?;
-        let name = q.name.clone().unwrap_or_else(|| id.clone());
-        let work =
-            crate::pointcloud::process_new_building(app.clone(), id.clone(), name, path, reading, potree_dir, job);
-        let start = "point cloud -> octree, reconstructed plan, prior";
-        tokio::spawn(run_job(app.clone(), job, start, work));
-        return Ok((
-            StatusCode::ACCEPTED,
-            Json(json!({"job": job, "bytes": bytes, "reconstruct": true})),
-        ));
-    }
-    app.store.put_asset(&id, "upload", &path, bytes).await?;
-    let job = app
-        .jobs
-        .create("pointcloud", "waiting to process the point cloud")
-        .await?;
-    let work = crate::pointcloud::process(app.clone(), id.clone(), path, reading, potree_dir, job);
-    tokio::spawn(run_job(app.clone(), job, "processing the point cloud", work));
-    Ok((
-        StatusCode::ACCEPTED,
-        Json(json!({"job": job, "bytes": bytes, "reconstruct": false})),
-    ))
-}
-
-/// Writes the body to a temporary file chunk by chunk (never all in memory), then renames it.
-/// Streams the body to `path` (through a `.partial` file); more than `limit` bytes: 413, and
-/// nothing is kept.
-async fn stream_to_file(body: Body, path: &std::path::Path, limit: u64) -> ApiResult<u64> {
-    let partial = path.with_extension("partial");
-    let io = |e: std::io::Error| ApiError::internal(format!("writing {}: {e}", partial.display()));
-    let mut file = tokio::fs::File::create(&partial).await.map_err(io)?;
-    let mut stream = body.into_data_stream();
-    let mut bytes = 0u64;
-    while let Some(chunk) = stream
-        .try_next()
-        .await
-        .map_err(|e| ApiError::bad_request(format!("upload interrupted: {e}")))?
-    {
-        bytes += chunk.len() as u64;
-        if bytes > limit {
-            drop(file);
-            let _ = tokio::fs::remove_file(&partial).await;
-            return Err(ApiError::too_large(format!(
-                "the point cloud is larger than the limit of {limit} bytes (limits.pointcloud_bytes)"
-            )));
-        }
-        file.write_all(&chunk).await.map_err(io)?;
-    }
-    file.sync_all().await.map_err(io)?;
-    drop(file);
-    tokio::fs::rename(&partial, path).await.map_err(io)?;
-    Ok(bytes)
 }
 
 #[utoipa::path(get, path = "/api/v1/buildings/{building}/pointcloud/{file}", tag = "buildings",

@@ -54,7 +54,7 @@ pub async fn require_json(request: Request, next: Next) -> Response {
                 .get(header::CONTENT_LENGTH)
                 .is_some_and(|l| l.as_bytes() != b"0"));
     let path = request.uri().path();
-    let raw_upload = path.ends_with("/pointcloud");
+    let raw_upload = path.ends_with("/pointcloud") || path.ends_with("/pointclouds") || path.contains("/pointclouds/");
     if !has_body || raw_upload || !path.starts_with("/api/") {
         return next.run(request).await;
     }

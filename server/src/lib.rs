@@ -25,7 +25,8 @@
 //! | per-incident live state and broadcast; the websocket | [`hub`], [`live`] |
 //! | positions, trails, paths, GeoJSON/CSV/CoT exports | [`reads`] |
 //! | Cursor on Target; the TAK push; alarms to acknowledge | [`cot`], [`tak`], [`alarms`] |
-//! | operator resources: incidents, buildings (plans), point clouds, the prior job, jobs | [`incidents`], [`buildings`], [`plan_limits`], [`pointcloud`], [`prior_job`], [`jobs`] |
+//! | operator resources: incidents, buildings (plans), point clouds, the prior job, jobs | [`incidents`], [`buildings`], [`plan_limits`], [`prior_job`], [`jobs`] |
+//! | a building's clouds: the API, the merge job, each cloud's frame (through WGS84) | [`pointclouds`], [`pointcloud`], [`cloud_frame`] |
 //! | the admin's stored tokens | [`tokens`] |
 //! | health, readiness, metrics, OpenAPI | [`observe`] |
 //! | HTTPS in the server (certificates reloaded) | [`tls`] |
@@ -43,6 +44,7 @@ pub mod alarms;
 pub mod auth;
 pub mod buildings;
 pub mod caller;
+pub mod cloud_frame;
 pub mod cluster;
 pub mod commit;
 pub mod config;
@@ -60,6 +62,7 @@ pub mod lookup;
 pub mod observe;
 pub mod plan_limits;
 pub mod pointcloud;
+pub mod pointclouds;
 pub mod position;
 pub mod prior_job;
 pub mod reads;
@@ -105,11 +108,21 @@ pub fn router(app: Arc<AppState>) -> Router {
         )
         .route(
             "/api/v1/buildings/{building}/pointcloud",
-            put(buildings::upload_pointcloud),
+            put(pointclouds::upload_pointcloud),
         )
         .route(
             "/api/v1/buildings/{building}/pointcloud/{file}",
             get(buildings::pointcloud_file),
+        )
+        .route(
+            "/api/v1/buildings/{building}/pointclouds",
+            get(pointclouds::list).post(pointclouds::add),
+        )
+        .route(
+            "/api/v1/buildings/{building}/pointclouds/{id}",
+            get(pointclouds::get)
+                .put(pointclouds::replace)
+                .delete(pointclouds::remove),
         )
         .route("/api/v1/jobs/{job}", get(jobs::get_job))
         .route("/api/v1/tokens", post(tokens::create).get(tokens::list))

@@ -14,6 +14,7 @@ use lantern_server::store::incidents::ResponderMeta;
 use lantern_server::store::is_unique_violation;
 use lantern_server::store::jobs::Jobs;
 use lantern_server::store::messages::Post;
+use lantern_server::store::pointclouds::NewPointCloud;
 use lantern_server::store::tokens::NewToken;
 
 /// A store and what keeps its database alive.
@@ -73,6 +74,7 @@ on_both!(
     estimates_replace_by_seq_and_read_as_tracks,
     incidents_responders_and_buildings,
     tokens_jobs_and_events,
+    pointclouds_are_added_replaced_and_removed,
 );
 
 fn start() -> StartPose {
@@ -307,6 +309,99 @@ async fn incidents_responders_and_buildings(store: &Store) {
     assert_eq!(listed[0].start.heading, 0.5);
     assert_eq!(store.responder(a, "r2").await.unwrap().unwrap().grade, "mti600");
     assert!(store.responder(b, "r2").await.unwrap().is_none());
+}
+
+fn cloud(path: &str, georef: Option<&str>) -> NewPointCloud {
+    NewPointCloud {
+        building: "office".into(),
+        source: "aerial".into(),
+        format: "laz".into(),
+        scale: 0.01,
+        up: "-y".into(),
+        georef: georef.map(String::from),
+        transform: "[[1,0,0,2.5],[0,1,0,0],[0,0,1,0]]".into(),
+        path: path.into(),
+        bytes: 5 << 30,
+    }
+}
+
+async fn pointclouds_are_added_replaced_and_removed(store: &Store) {
+    let plan = floorplan::FloorPlan::from_geojson_str(&office_plan()).unwrap();
+    store.insert_building("office", &plan, &office_plan()).await.unwrap();
+    assert_eq!(store.plan_from("office").await.unwrap().as_deref(), Some("upload"));
+    assert!(store.default_pointcloud("office").await.unwrap().is_none());
+    let a = store.insert_pointcloud(&cloud("/d/a.laz", None), true).await.unwrap();
+    let georef = r#"{"lat":48.0,"lon":11.0,"height":600.0,"rotation_deg":30.0}"#;
+    let b = store
+        .insert_pointcloud(&cloud("/d/b.laz", Some(georef)), false)
+        .await
+        .unwrap();
+    assert!(b > a);
+    let listed = store.pointclouds("office").await.unwrap();
+    assert_eq!(listed.iter().map(|c| c.id).collect::<Vec<_>>(), [a, b]);
+    let first = &listed[0];
+    assert_eq!(
+        (first.state.as_str(), first.points, first.is_default),
+        ("checking", None, true)
+    );
+    assert_eq!((first.scale, first.up.as_str(), first.bytes), (0.01, "-y", 5 << 30));
+    assert_eq!(listed[1].georef.as_deref(), Some(georef));
+
+    store.pointcloud_ready(b, 1_234_567).await.unwrap();
+    let got = store.pointcloud("office", b).await.unwrap().unwrap();
+    assert_eq!((got.state.as_str(), got.points), ("ready", Some(1_234_567)));
+    assert!(store.pointcloud("other", b).await.unwrap().is_none());
+    // The default is the one marked so, not the newest.
+    assert_eq!(store.default_pointcloud("office").await.unwrap().unwrap().id, a);
+
+    let mut new = cloud("/d/a2.ply", None);
+    new.format = "ply".into();
+    new.source = "indoor".into();
+    assert!(store.replace_pointcloud(a, &new, 99).await.unwrap());
+    let got = store.pointcloud("office", a).await.unwrap().unwrap();
+    assert_eq!(
+        (
+            got.path.as_str(),
+            got.format.as_str(),
+            got.source.as_str(),
+            got.points,
+            got.is_default
+        ),
+        ("/d/a2.ply", "ply", "indoor", Some(99), true)
+    );
+    new.building = "other".into();
+    assert!(
+        !store.replace_pointcloud(a, &new, 1).await.unwrap(),
+        "not a cloud of `other`"
+    );
+
+    assert!(store.delete_pointcloud("office", a).await.unwrap());
+    assert!(!store.delete_pointcloud("office", a).await.unwrap());
+    assert_eq!(store.pointclouds("office").await.unwrap().len(), 1);
+    assert_eq!(store.default_pointcloud("office").await.unwrap().unwrap().id, b);
+
+    let mut rebuilt = plan.clone();
+    rebuilt.name = "Office, scanned".into();
+    rebuilt.levels.truncate(1);
+    store.put_reconstructed_plan("office", &rebuilt).await.unwrap();
+    assert_eq!(store.plan_from("office").await.unwrap().as_deref(), Some("pointclouds"));
+    let row = store.building("office").await.unwrap().unwrap();
+    assert_eq!(row.name, "Office, scanned");
+    assert_eq!(
+        store.building_levels("office").await.unwrap().unwrap().elevation(0),
+        0.0
+    );
+    assert_eq!(
+        floorplan::FloorPlan::from_geojson_str(&row.plan).unwrap().levels.len(),
+        1
+    );
+
+    store
+        .put_asset("office", "potree", Path::new("/d/potree"), 10)
+        .await
+        .unwrap();
+    store.delete_asset("office", "potree").await.unwrap();
+    assert!(!store.has_asset("office", "potree").await.unwrap());
 }
 
 fn office_plan() -> String {

@@ -12,6 +12,7 @@
 //! - [`estimates`]: the fused estimates the trackers write in batches; tracks and last positions.
 //! - [`incidents`]: incidents and their responders.
 //! - [`buildings`]: buildings, their priors (with the decoded-prior cache) and file assets.
+//! - [`pointclouds`]: the clouds of a building, merged into its octree and reconstruction.
 //! - [`tokens`], [`jobs`], [`events`]: stored API tokens, background jobs, incident events.
 //! - [`leases`]: which server tracks which incident (PostgreSQL only: SQLite has one server).
 
@@ -22,6 +23,7 @@ pub mod incidents;
 pub mod jobs;
 pub mod leases;
 pub mod messages;
+pub mod pointclouds;
 pub mod tokens;
 
 use std::path::Path;
