@@ -1,9 +1,13 @@
 //! Incident events a commander must acknowledge: the no-motion alarm (a unit that still reports
-//! but has not moved for the configured time: the classic man-down). The viewer that sees it
-//! raises it; the server stores it once per responder until it is acknowledged, lists it, and
-//! sends it (and its acknowledgement) as a Cursor on Target emergency to the TAK server.
+//! but has not moved for the configured time: the classic man-down). The server raises it
+//! itself from the fused positions (a man-down alarm cannot wait for someone to have the viewer
+//! open), stores it once per responder until it is acknowledged, lists it, sends it to the open
+//! viewers, and sends it (and its acknowledgement) as a Cursor on Target emergency to the TAK
+//! server.
 
+use std::collections::HashMap;
 use std::sync::Arc;
+use std::time::Duration;
 
 use axum::Json;
 use axum::extract::{Path, State};
@@ -17,14 +21,26 @@ use crate::auth::Caller;
 use crate::config::{Tak, TakProtocol};
 use crate::cot;
 use crate::error::{ApiError, ApiResult};
+use crate::hub::IncidentHub;
 use crate::lookup;
+use crate::position::ResponderState;
 use crate::state::AppState;
 use crate::store::events::{self, EventRow};
+use crate::store::now_ms;
 
 /// The kinds of event; the only one so far.
 const NO_MOTION: &str = "no_motion";
 /// A no-motion time beyond a day is a mistake, not an alarm.
 const MAX_STILL_S: f64 = 86_400.0;
+/// Moving less than this, metres on one floor, is not moving: a fused position wanders a little.
+pub const MOVE_M: f64 = 1.0;
+/// A unit still reports while its last message is at most this old, milliseconds (the board's
+/// "late"): one that went silent is late or lost, not still.
+pub const REPORTING_MS: i64 = 5_000;
+/// How often the fused positions are looked at.
+const WATCH_EVERY: Duration = Duration::from_secs(1);
+/// `raised_by` of the alarms the server raises itself.
+pub const RAISED_BY_SERVER: &str = "server";
 
 /// `POST /incidents/{incident}/events`.
 #[derive(Deserialize)]
@@ -211,6 +227,7 @@ pub async fn raise(
     if status == StatusCode::CREATED {
         tracing::warn!(incident, responder = %event.responder, still_s = event.still_s, "no-motion alarm raised");
         send(&app, &event).await;
+        announce(&app.hubs.get(incident), &event);
     }
     Ok((status, Json(event.json())))
 }
@@ -229,6 +246,7 @@ pub async fn acknowledge(
     if changed {
         tracing::info!(incident, responder = %event.responder, by = %caller.name, "no-motion alarm acknowledged");
         send(&app, &event).await;
+        announce(&app.hubs.get(incident), &event);
     }
     Ok(Json(event.json()))
 }
@@ -296,6 +314,146 @@ async fn send(app: &AppState, event: &Event) {
             Err(e) => tracing::warn!(address = %tak.address, "TAK alarm push failed: {e}"),
         }
     });
+}
+
+/// The event to every viewer of the incident, on its live stream.
+fn announce(hub: &IncidentHub, event: &Event) {
+    hub.announce_event(event.id, json!({"type": "event", "event": event.json()}).to_string());
+}
+
+/// Where one unit has stood, and since when (its own clock, seconds): the first fused point of
+/// the run of points within [`MOVE_M`] of it on its floor.
+#[derive(Debug)]
+struct Stillness {
+    level: i32,
+    x: f64,
+    y: f64,
+    since_t: f64,
+    last_t: f64,
+    /// The unit's open no-motion alarm.
+    open: Option<i64>,
+}
+
+impl Stillness {
+    fn at(p: &[f64; 5]) -> Stillness {
+        Stillness {
+            level: p[3] as i32,
+            x: p[0],
+            y: p[1],
+            since_t: p[4],
+            last_t: p[4],
+            open: None,
+        }
+    }
+
+    /// Takes the points of a trail (`[x, y, z, level, t]`, oldest first) not taken yet.
+    fn take(&mut self, trail: impl IntoIterator<Item = [f64; 5]>) {
+        for p in trail {
+            if p[4] < self.since_t {
+                // The unit's clock went back (restarted): it starts again from here.
+                let open = self.open;
+                *self = Stillness {
+                    open,
+                    ..Stillness::at(&p)
+                };
+                continue;
+            }
+            if p[4] <= self.last_t {
+                continue;
+            }
+            if p[3] as i32 != self.level || (p[0] - self.x).hypot(p[1] - self.y) > MOVE_M {
+                (self.level, self.x, self.y, self.since_t) = (p[3] as i32, p[0], p[1], p[4]);
+            }
+            self.last_t = p[4];
+        }
+    }
+
+    /// Seconds the unit has not moved.
+    fn still_s(&self) -> f64 {
+        self.last_t - self.since_t
+    }
+
+    /// Acknowledged: standing still counts again from the last point.
+    fn restart(&mut self) {
+        self.since_t = self.last_t;
+    }
+}
+
+/// Looks at every incident's fused positions once a second and raises the no-motion alarm of a
+/// unit that reports and has not moved for `alarms.no_motion_s`, whether a viewer is open or not.
+/// Runs until `stop` changes; does nothing with `no_motion_s = 0`.
+pub async fn watch(app: Arc<AppState>, mut stop: tokio::sync::watch::Receiver<bool>) {
+    let threshold = app.config.alarms.no_motion_s;
+    if threshold <= 0.0 {
+        return;
+    }
+    let mut units: HashMap<(i64, String), Stillness> = HashMap::new();
+    let mut every = tokio::time::interval(WATCH_EVERY);
+    every.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    loop {
+        tokio::select! {
+            _ = every.tick() => {}
+            _ = stop.changed() => return,
+        }
+        for hub in app.hubs.all() {
+            for state in hub.states() {
+                let Some(first) = state.trail.front() else { continue };
+                let unit = units
+                    .entry((hub.incident, state.id.clone()))
+                    .or_insert_with(|| Stillness::at(first));
+                unit.take(state.trail.iter().copied());
+                if let Err(e) = check(&app, &hub, unit, &state, threshold).await {
+                    tracing::warn!(incident = hub.incident, responder = %state.id, "no-motion check: {e}");
+                }
+            }
+        }
+    }
+}
+
+/// Raises the unit's alarm when it is due; notices its acknowledgement.
+async fn check(
+    app: &AppState,
+    hub: &IncidentHub,
+    unit: &mut Stillness,
+    state: &ResponderState,
+    threshold: f64,
+) -> Result<(), ApiError> {
+    if let Some(open) = unit.open {
+        let acknowledged = app
+            .store
+            .event(hub.incident, open)
+            .await?
+            .is_none_or(|e| e.acknowledged_at.is_some());
+        if acknowledged {
+            unit.open = None;
+            unit.restart();
+        }
+        return Ok(());
+    }
+    let reporting = state.last_message_at.is_some_and(|at| now_ms() - at <= REPORTING_MS);
+    if !reporting || unit.still_s() < threshold {
+        return Ok(());
+    }
+    let (id, created) = app
+        .store
+        .raise_event(&events::NewEvent {
+            incident: hub.incident,
+            responder: &state.id,
+            kind: NO_MOTION,
+            still_s: (unit.still_s() * 10.0).round() / 10.0,
+            position: [state.fix.x, state.fix.y, state.fix.z],
+            level: state.fix.level,
+            raised_by: RAISED_BY_SERVER,
+        })
+        .await?;
+    unit.open = Some(id);
+    if created {
+        let event = load(app, hub.incident, id).await?;
+        tracing::warn!(incident = hub.incident, responder = %event.responder, still_s = event.still_s, "no-motion alarm raised");
+        send(app, &event).await;
+        announce(hub, &event);
+    }
+    Ok(())
 }
 
 async fn deliver(tak: &Tak, event: &str) -> std::io::Result<()> {
@@ -367,6 +525,53 @@ mod tests {
         assert!(text.contains(r#"type="b-a-o-can""#), "{text}");
         assert!(text.contains(r#"<emergency cancel="true">"#), "{text}");
         assert!(text.contains(r#"time="2023-11-14T22:14:20.000Z""#), "{text}");
+    }
+
+    /// A fix a second at (x, 0) on level 0, the unit's clock from `t0`.
+    fn walk(t0: f64, xs: &[f64]) -> Vec<[f64; 5]> {
+        xs.iter()
+            .enumerate()
+            .map(|(i, &x)| [x, 0.0, 0.0, 0.0, t0 + i as f64])
+            .collect()
+    }
+
+    #[test]
+    fn standing_still_counts_from_the_first_point_within_a_metre() {
+        let trail = walk(10.0, &[0.0, 2.0, 4.0, 4.3, 4.6, 3.8, 4.9]);
+        let mut unit = Stillness::at(&trail[0]);
+        unit.take(trail.iter().copied());
+        // Still since t = 12 (x = 4); the wander stays within 1 m of it.
+        assert_eq!(unit.still_s(), 4.0);
+        // The same trail again (the next look, nothing new) changes nothing.
+        unit.take(trail.iter().copied());
+        assert_eq!(unit.still_s(), 4.0);
+        // A step 1.2 m away starts a new run.
+        unit.take([[5.2, 0.0, 0.0, 0.0, 17.0]]);
+        assert_eq!(unit.still_s(), 0.0);
+    }
+
+    #[test]
+    fn another_floor_is_moving_and_an_acknowledgement_restarts_the_count() {
+        let mut unit = Stillness::at(&[0.0, 0.0, 0.0, 0.0, 0.0]);
+        unit.take(walk(0.0, &[0.0; 40]));
+        assert_eq!(unit.still_s(), 39.0);
+        unit.restart();
+        assert_eq!(unit.still_s(), 0.0);
+        unit.take(walk(40.0, &[0.0; 5]));
+        assert_eq!(unit.still_s(), 5.0);
+        // Straight above, one floor up: not the same place.
+        unit.take([[0.0, 0.0, 3.0, 1.0, 45.0]]);
+        assert_eq!(unit.still_s(), 0.0);
+    }
+
+    #[test]
+    fn a_clock_that_goes_back_starts_again() {
+        let mut unit = Stillness::at(&[0.0, 0.0, 0.0, 0.0, 100.0]);
+        unit.take(walk(100.0, &[0.0; 20]));
+        unit.open = Some(3);
+        unit.take(walk(2.0, &[0.0; 3]));
+        assert_eq!(unit.still_s(), 2.0);
+        assert_eq!(unit.open, Some(3), "the open alarm stays open");
     }
 
     #[test]

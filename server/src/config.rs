@@ -43,6 +43,7 @@ pub struct Config {
     pub filter: footslam::FilterConfig,
     pub trackers: Trackers,
     pub live: Live,
+    pub alarms: Alarms,
     pub cluster: Cluster,
     pub tak: Option<Tak>,
     /// Rerun viewer that operators can stream a responder's filter to (builds with the `rerun`
@@ -138,6 +139,21 @@ pub struct Live {
     pub send_timeout_ms: u64,
 }
 
+/// The alarms the server raises by itself, whether or not a viewer is open (`crate::alarms`).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Alarms {
+    /// A unit that still reports but has stayed within a metre on one floor for this long,
+    /// seconds, raises the no-motion (man-down) alarm; 0: never.
+    pub no_motion_s: f64,
+}
+
+impl Default for Alarms {
+    fn default() -> Self {
+        Alarms { no_motion_s: 30.0 }
+    }
+}
+
 /// Several servers on one PostgreSQL database (ignored on SQLite): each incident is tracked by
 /// the server that holds its lease.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -213,6 +229,7 @@ impl Default for Config {
                 .filter,
             trackers: Trackers::default(),
             live: Live::default(),
+            alarms: Alarms::default(),
             cluster: Cluster::default(),
             tak: None,
             rerun_address: None,
@@ -270,7 +287,7 @@ impl Default for Live {
 
 /// The top-level keys that `LANTERN_*` variables may set. Other `LANTERN_*` names (a shell's
 /// `LANTERN_BIN`, say) belong to other tools and are left alone rather than refused.
-const CONFIG_KEYS: [&str; 14] = [
+const CONFIG_KEYS: [&str; 15] = [
     "listen",
     "database",
     "data_dir",
@@ -281,6 +298,7 @@ const CONFIG_KEYS: [&str; 14] = [
     "filter",
     "trackers",
     "live",
+    "alarms",
     "cluster",
     "tak",
     "cors_origins",
@@ -334,6 +352,10 @@ impl Config {
         }
         anyhow::ensure!(self.trackers.queue > 0, "trackers.queue must be > 0");
         anyhow::ensure!(self.live.channel > 0, "live.channel must be > 0");
+        anyhow::ensure!(
+            (0.0..=86_400.0).contains(&self.alarms.no_motion_s),
+            "alarms.no_motion_s must be in [0, 86400] seconds (0: no no-motion alarm)"
+        );
         anyhow::ensure!(
             self.cluster.renew_ms > 0 && self.cluster.renew_ms < self.cluster.lease_ms,
             "cluster.renew_ms must be > 0 and below cluster.lease_ms (a lease must be renewed before it expires)"

@@ -12,7 +12,8 @@ use tokio::sync::broadcast;
 use crate::position::{Fix, ResponderState};
 use crate::store::incidents::ResponderMeta;
 
-/// One update on the channel: the responder it is about and the frame.
+/// One update on the channel: what it is about (a responder's id, or `event:ID` for an incident
+/// event; responder ids never hold a colon) and the frame.
 #[derive(Clone)]
 pub(crate) struct Update {
     pub(crate) responder: Arc<str>,
@@ -69,6 +70,15 @@ impl IncidentHub {
         // No receivers is fine: nobody is watching.
         let _ = self.updates.send(Update {
             responder: Arc::from(responder),
+            frame: Utf8Bytes::from(frame),
+        });
+    }
+
+    /// Sends an incident event (`{"type":"event","event":{...}}`, raised or acknowledged) to every
+    /// client. Of two waiting frames of one event a slow client gets only the newer.
+    pub(crate) fn announce_event(&self, event: i64, frame: String) {
+        let _ = self.updates.send(Update {
+            responder: Arc::from(format!("event:{event}")),
             frame: Utf8Bytes::from(frame),
         });
     }

@@ -349,6 +349,31 @@ mod tests {
     }
 
     #[tokio::test]
+    async fn an_event_is_never_merged_into_a_responders_update() {
+        let hub = hub(64);
+        let (mut updates, _) = hub.subscribe();
+        publish(&hub, "r1", 0);
+        hub.announce_event(7, r#"{"type":"event","event":{"id":7,"kind":"no_motion"}}"#.into());
+        hub.announce_event(8, r#"{"type":"event","event":{"id":8,"kind":"no_motion"}}"#.into());
+        publish(&hub, "r1", 1);
+        // Event 7 acknowledged before the client took it: only its newer frame goes.
+        hub.announce_event(7, r#"{"type":"event","event":{"id":7,"acknowledged_at":5}}"#.into());
+        let frames = next_frames(&mut updates, &hub).await.unwrap();
+        let kinds: Vec<serde_json::Value> = frames
+            .iter()
+            .map(|f| serde_json::from_str(f.as_str()).unwrap())
+            .collect();
+        assert_eq!(kinds.len(), 3, "{kinds:?}");
+        assert_eq!(
+            (kinds[0]["type"].as_str(), kinds[0]["responder"]["seq"].as_u64()),
+            (Some("update"), Some(1))
+        );
+        assert_eq!(kinds[1]["event"]["id"], 7);
+        assert_eq!(kinds[1]["event"]["acknowledged_at"], 5);
+        assert_eq!(kinds[2]["event"]["id"], 8);
+    }
+
+    #[tokio::test]
     async fn a_client_past_the_channel_gets_a_snapshot_and_no_older_update_after_it() {
         let hub = hub(4);
         let (mut updates, _) = hub.subscribe();

@@ -1,13 +1,8 @@
-// The no-motion alarm (man-down): a unit that still reports but has stood within MOVE_M of one
-// spot for the configured time. The page raises it on the server (stored as an incident event,
-// sent as Cursor on Target) and it stays until the commander acknowledges it.
-
-import { stillSeconds } from './responders.js';
-
-// Moving less than this (metres) counts as not moving: the fused position wanders a little.
-export const MOVE_M = 1.0;
-export const DEFAULT_SECONDS = 30;
-const STORAGE_KEY = 'lantern.noMotionSeconds';
+// The no-motion alarm (man-down) as the server raises it: a unit that still reports but has not
+// moved for the server's `alarms.no_motion_s`. A man-down alarm cannot depend on someone having
+// this page open, so the server raises it by itself, stores it as an incident event and sends it
+// as Cursor on Target; the page shows the open ones (the incident's events when it opens, then
+// as they come on the live stream) until a commander acknowledges them.
 
 export class NoMotionAlarms {
   constructor(api, responders, onChange) {
@@ -15,83 +10,83 @@ export class NoMotionAlarms {
     this.responders = responders;
     this.onChange = onChange;
     this.incident = null;
-    // Open alarms by responder, as the server has them.
-    this.open = new Map();
-    const stored = Number(localStorage.getItem(STORAGE_KEY));
-    this.seconds = stored > 0 ? stored : DEFAULT_SECONDS;
+    // Every no-motion event seen, by id: an acknowledgement is final, whatever arrives later.
+    this.events = new Map();
   }
 
-  setSeconds(seconds) {
-    if (!(seconds > 0)) return;
-    this.seconds = seconds;
-    localStorage.setItem(STORAGE_KEY, String(seconds));
-    this.checkAll();
-  }
-
-  // A new incident: its open alarms (raised by any viewer, before a reload) are shown again.
   async setIncident(incident) {
     this.incident = incident;
-    this.open = new Map();
+    this.events = new Map();
+    await this.refresh();
+  }
+
+  // The incident's events from the server: at the start, and after a snapshot (the stream was
+  // interrupted, or this page fell behind, and an event may have gone by unseen).
+  async refresh() {
+    const incident = this.incident;
     if (!incident) return;
     try {
       const events = await this.api.get(`/incidents/${incident}/events`);
-      for (const event of events) {
-        if (event.kind !== 'no_motion' || event.acknowledged_at != null || incident !== this.incident) continue;
-        this.open.set(event.responder, event);
-      }
-      this.checkAll();
+      if (incident !== this.incident) return;
+      for (const event of events) this.merge(event);
+      this.attachAll();
     } catch (error) {
       window.lantern?.errors.push(`alarms: ${error.message}`);
     }
   }
 
-  checkAll() {
-    for (const r of this.responders.items.values()) this.check(r);
+  // An event from the live stream (raised or acknowledged).
+  received(event) {
+    if (String(event.incident) !== String(this.incident)) return;
+    this.merge(event);
+    this.attach(this.responders.items.get(event.responder));
   }
 
-  // Raises the alarm of a responder that reports (a fix within the late threshold) and has
-  // not moved for `seconds`; an open event from the server is attached as it is.
-  check(r) {
-    if (this.responders.replaying) return;
-    const known = this.open.get(r.id);
-    if (known && !r.alarm) {
-      r.alarm = known;
-      this.changed();
+  merge(event) {
+    if (event.kind !== 'no_motion') return;
+    const known = this.events.get(event.id);
+    if (known?.acknowledged_at != null) return;
+    this.events.set(event.id, event);
+  }
+
+  // The open alarm of a responder: its newest unacknowledged event.
+  openFor(id) {
+    let open = null;
+    for (const event of this.events.values()) {
+      if (event.responder === id && event.acknowledged_at == null && (!open || event.id > open.id)) open = event;
     }
-    if (r.alarm) return;
-    r.still = stillSeconds(r.breadcrumbs, MOVE_M, r.acknowledgedUntil);
-    if (r.still < this.seconds || this.responders.status(r) !== 'ok') return;
-    const p = r.state;
-    r.alarm = { id: null, responder: r.id, still_s: r.still, at: Date.now() };
-    this.changed();
-    if (!this.incident) return;
-    this.api.post(`/incidents/${this.incident}/events`, {
-      kind: 'no_motion', responder: r.id, still_s: Math.round(r.still * 10) / 10, x: p.x, y: p.y, z: p.z, level: p.level,
-    }).then((event) => {
-      if (r.alarm) r.alarm = event;
-      this.open.set(r.id, event);
-      this.changed();
-    }, (error) => {
-      // Still shown and still to acknowledge here; the server did not store it.
-      if (r.alarm) r.alarm.error = error.message;
-      window.lantern?.errors.push(`alarm not stored: ${error.message}`);
-      this.changed();
-    });
+    return open;
   }
 
-  // The commander saw it: acknowledged on the server; standing still counts again from now.
+  attachAll() {
+    for (const r of this.responders.items.values()) this.attach(r);
+  }
+
+  // Shows (or clears) a responder's alarm as the server has it.
+  attach(r) {
+    if (!r) return;
+    const open = this.openFor(r.id);
+    if ((r.alarm?.id ?? null) === (open?.id ?? null)) return;
+    r.alarm = open;
+    this.changed();
+  }
+
+  // The commander saw it: acknowledged on the server (stored with the token's name, sent to TAK
+  // as the alarm's cancellation); the server counts standing still again from now.
   async acknowledge(r) {
     const alarm = r.alarm;
-    if (!alarm) return;
-    if (alarm.id != null && this.incident) await this.api.post(`/incidents/${this.incident}/events/${alarm.id}/acknowledge`, {});
-    this.open.delete(r.id);
-    r.alarm = null;
-    r.acknowledgedUntil = r.breadcrumbs.at(-1)?.[4] ?? -Infinity;
-    this.changed();
+    if (!alarm || !this.incident) return;
+    const event = await this.api.post(`/incidents/${this.incident}/events/${alarm.id}/acknowledge`, {});
+    this.received(event);
   }
 
   changed() {
     this.responders.tick();
     this.onChange?.();
   }
+}
+
+// Seconds an open alarm's unit has not moved: as raised, plus the time since.
+export function stillFor(alarm, now = Date.now()) {
+  return alarm.still_s + Math.max(0, now - alarm.at) / 1000;
 }

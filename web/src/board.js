@@ -4,6 +4,7 @@
 // at the top; nothing fades. Clicking a row selects the responder and shows it.
 
 import { badgeSvg } from './colours.js';
+import { stillFor } from './alarms.js';
 
 const RANK = { alarm: 0, lost: 1, late: 2, none: 3, ok: 4, replay: 4 };
 
@@ -81,7 +82,7 @@ export class Board {
     setText(row.uncertainty, shown ? `±${(shown.radius95 ?? 0).toFixed(1)} m${shown.converged === false ? ' · converging' : ''}` : '');
     const state = r.alarm ? 'alarm' : r.status;
     const chip = {
-      alarm: `NO MOTION ${Math.round(r.alarm?.still_s ?? r.still ?? 0)} s`,
+      alarm: `NO MOTION ${r.alarm ? Math.round(stillFor(r.alarm, now)) : 0} s`,
       lost: `LOST ${r.lastFix == null ? '' : ago(now - r.lastFix)}`,
       late: `NO FIX ${r.lastFix == null ? '' : ago(now - r.lastFix)}`,
       none: 'WAITING',

@@ -8,9 +8,9 @@ export const LIVE_WINDOW_MS = 5000;
 
 export class LiveStream {
   // `checkToken()` resolves true when the token is still accepted (false: refused).
-  constructor(url, { onSnapshot, onUpdate, onStatus, onRefused, checkToken }) {
+  constructor(url, { onSnapshot, onUpdate, onEvent, onStatus, onRefused, checkToken }) {
     this.url = url;
-    this.handlers = { onSnapshot, onUpdate, onStatus, onRefused, checkToken };
+    this.handlers = { onSnapshot, onUpdate, onEvent, onStatus, onRefused, checkToken };
     this.delay = 500;
     this.closed = false;
     this.reconnects = 0;
@@ -40,7 +40,7 @@ export class LiveStream {
         // A snapshot says where everyone was; only an update says the stream is live.
         this.lastUpdateAt = receivedAt;
         this.handlers.onUpdate?.(message.responder, receivedAt);
-      }
+      } else if (message.type === 'event') this.handlers.onEvent?.(message.event, receivedAt);
       this.setStatus(this.status);
     };
     socket.onclose = async () => {

@@ -23,6 +23,10 @@ const CLOSE_UP_M = 14;
 // What the browser tests read (and what an operator can inspect in the console).
 const lantern = { timing: {}, plan: null, errors: [], THREE };
 window.lantern = lantern;
+// Where the first frame's time goes (ms since the page opened): the bundle run, signed in, the
+// WebGL view made, the plan received.
+const mark = (name) => { lantern.timing[`${name}AtMs`] ??= Math.round(performance.now()); };
+mark('script');
 
 async function signIn(token) {
   const api = new Api(token);
@@ -61,6 +65,7 @@ $('logout').addEventListener('click', () => {
 });
 
 async function start({ api, buildings }) {
+  mark('signedIn');
   $('login').hidden = true;
   $('app').hidden = false;
   // `?incident=` without `?building=` (the demo's link) opens the incident's building.
@@ -68,7 +73,10 @@ async function start({ api, buildings }) {
     if (!incident) return null;
     try { return String((await api.get(`/incidents/${encodeURIComponent(incident)}`)).building); } catch { return null; }
   };
+  // Asked for while the page sets itself up (the WebGL context takes a while in software GL).
+  const wantedBuilding = params.get('building') ?? incidentBuilding(params.get('incident'));
   const view = new View($('view'));
+  mark('view');
   const levelBar = new LevelBar($('levels'));
   const responders = new Responders(view);
   const alarms = new NoMotionAlarms(api, responders, () => board.schedule());
@@ -134,11 +142,6 @@ async function start({ api, buildings }) {
   $('edl').addEventListener('change', () => view.setEDL($('edl').checked));
   $('budget').addEventListener('change', () => view.setMaxPoints(Number($('budget').value)));
   $('prior').addEventListener('change', () => prior.setEnabled($('prior').checked));
-  const noMotion = $('no-motion');
-  const wantedSeconds = Number(params.get('nomotion'));
-  if (wantedSeconds > 0) alarms.setSeconds(wantedSeconds);
-  noMotion.value = alarms.seconds;
-  noMotion.addEventListener('change', () => alarms.setSeconds(Number(noMotion.value)));
   // Narrow screens: the options and the board fold away.
   $('more').addEventListener('click', () => {
     const open = $('options').classList.toggle('open');
@@ -163,6 +166,7 @@ async function start({ api, buildings }) {
     for (const group of plan?.groups.values() ?? []) view.scene.remove(group);
     view.removePointClouds();
     const [building, geojson] = await Promise.all([api.get(`/buildings/${id}`), api.get(`/buildings/${id}/plan`)]);
+    mark('plan');
     plan = buildPlan(geojson);
     setShaded(plan.groups, view.mode !== 'plan');
     for (const group of plan.groups.values()) view.scene.add(group);
@@ -176,15 +180,20 @@ async function start({ api, buildings }) {
     lantern.timing.firstBuildingFrameMs = performance.now() - started;
     lantern.timing.firstBuildingFrameSinceLoadMs = performance.now();
     prior.load(id, plan.levels);
-    if (hasCloud) {
-      try {
-        await view.loadPointCloud(api.pointCloudRequests(id));
-        applyVisibility();
-      } catch (error) {
-        lantern.errors.push(`point cloud: ${error.message}`);
+    // The cloud streams in after the plan: the incident and its responders do not wait for it
+    // (wrapped: an async function's returned promise would be waited for with it).
+    const cloud = (async () => {
+      if (hasCloud) {
+        try {
+          await view.loadPointCloud(api.pointCloudRequests(id));
+          applyVisibility();
+        } catch (error) {
+          lantern.errors.push(`point cloud: ${error.message}`);
+        }
       }
-    }
-    lantern.buildingLoaded = id;
+      lantern.buildingLoaded = id;
+    })();
+    return { cloud };
   }
 
   async function loadIncidents(building) {
@@ -206,13 +215,18 @@ async function start({ api, buildings }) {
     if (!incident) return;
     const received = (state, at) => {
       responders.upsert(state, at);
-      alarms.check(responders.items.get(state.id));
+      alarms.attach(responders.items.get(state.id));
     };
+    let snapshots = 0;
     live = new LiveStream(api.liveUrl(incident), {
       onSnapshot: (message, at) => {
         for (const state of message.responders ?? []) received(state, at);
+        // After the first: the stream was interrupted, and an event may have gone by unseen.
+        snapshots += 1;
+        if (snapshots > 1) alarms.refresh();
       },
       onUpdate: received,
+      onEvent: (event) => alarms.received(event),
       onStatus: () => showLink(),
       checkToken: () => api.get(`/incidents/${encodeURIComponent(incident)}`).then(() => true, (error) => error.status !== 401 && error.status !== 403),
       onRefused: () => {
@@ -257,7 +271,11 @@ async function start({ api, buildings }) {
     levelBar.setCounts(responders.countByLevel());
     showLink();
   }, 1000);
-  responders.onChange(() => levelBar.setCounts(responders.countByLevel()));
+  // The level counts follow the data at most four times a second (DOM work, off the drawing
+  // path); a commander's own action shows at once.
+  let counting = null;
+  const count = () => { clearTimeout(counting); counting = null; levelBar.setCounts(responders.countByLevel()); };
+  responders.onChange((now) => { if (now) count(); else counting ??= setTimeout(count, 250); });
   stopApp = () => {
     clearInterval(ticker);
     live?.close();
@@ -267,12 +285,13 @@ async function start({ api, buildings }) {
 
   const buildingSelect = $('building');
   buildingSelect.replaceChildren(...buildings.map((b) => new Option(b.name ?? `Building ${b.id}`, b.id)));
-  const wanted = params.get('building') ?? await incidentBuilding(params.get('incident'));
+  const wanted = await wantedBuilding;
   if (wanted && buildings.some((b) => String(b.id) === wanted)) buildingSelect.value = wanted;
   const open = async () => {
     try {
-      await loadBuilding(buildingSelect.value);
+      const { cloud } = await loadBuilding(buildingSelect.value);
       await loadIncidents(buildingSelect.value);
+      await cloud;
     } catch (error) {
       lantern.errors.push(error.message);
       console.error(error);

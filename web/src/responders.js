@@ -4,9 +4,11 @@
 // the 3D view. Their status (fresh, late, lost, no motion) is worked out here for the board.
 
 import * as THREE from 'three';
+import { mergeGeometries } from 'three/examples/jsm/utils/BufferGeometryUtils.js';
 import { Assignments, outline } from './colours.js';
 import { LabelLayer, groupByDistance } from './labels.js';
 import { roomAt } from './plan.js';
+import { OverlayBatch } from './overlaybatch.js';
 
 // Escalation: amber after LATE_MS without a fix, red after LOST_MS.
 export const LATE_MS = 5000;
@@ -19,7 +21,7 @@ const MAX_BREADCRUMBS = 20_000;
 const FADE_S = 600;
 const FADE_FLOOR = 0.15;
 // Render order: circles over the cloud and the plan, trails over circles, icons over all.
-const ORDER = { disc: 5, trail: 7, halo: 9, icon: 10 };
+const ORDER = { disc: 5, icon: 10 };
 
 const STATUS_COLOUR = { late: 0xffb020, lost: 0xff3b30, alarm: 0xff3b30, selected: 0xffffff, ok: 0x10141a, none: 0x10141a };
 
@@ -32,21 +34,6 @@ function shapeGeometry(points, scale = 1) {
 
 const ARROW = [[0.95, 0.5], [1.75, 0], [0.95, -0.5]];
 
-// Seconds a responder has stood within `metres` of its last position, from its breadcrumbs
-// ([x, y, z, level, t], oldest first; t the unit's clock), not counting before `since`.
-export function stillSeconds(points, metres, since = -Infinity) {
-  const n = points.length;
-  if (n < 2) return 0;
-  const last = points[n - 1];
-  let first = n - 1;
-  for (let i = n - 2; i >= 0; i -= 1) {
-    const p = points[i];
-    if (p[4] < since || Math.hypot(p[0] - last[0], p[1] - last[1]) > metres || p[3] !== last[3]) break;
-    first = i;
-  }
-  return last[4] - points[first][4];
-}
-
 class Responder {
   constructor(state, scene, colour, shape) {
     this.id = state.id;
@@ -58,32 +45,38 @@ class Responder {
     this.ring = new THREE.LineLoop(ring, new THREE.LineBasicMaterial({ color: colour, transparent: true, opacity: 0.95, depthTest: false }));
     this.disc.renderOrder = ORDER.disc;
     this.ring.renderOrder = ORDER.disc;
-    // The icon: scaled every frame to ICON_PX on screen; turned by the heading.
-    this.icon = new THREE.Group();
-    this.halo = new THREE.Mesh(shapeGeometry(outline(shape), 1.45), overlayMaterial({ color: STATUS_COLOUR.ok, opacity: 0.95 }));
-    this.halo.renderOrder = ORDER.halo;
-    const body = new THREE.Mesh(shapeGeometry(outline(shape)), overlayMaterial({ color: colour }));
-    const arrow = new THREE.Mesh(shapeGeometry(ARROW), overlayMaterial({ color: colour }));
-    const arrowBack = new THREE.Mesh(shapeGeometry([[0.75, 0.78], [2.05, 0], [0.75, -0.78]]), overlayMaterial({ color: STATUS_COLOUR.ok, opacity: 0.95 }));
-    body.renderOrder = ORDER.icon;
-    arrow.renderOrder = ORDER.icon;
-    arrowBack.renderOrder = ORDER.halo;
-    this.arrowBack = arrowBack;
-    this.icon.add(this.halo, arrowBack, body, arrow);
+    // The icon: scaled every frame to ICON_PX on screen; turned by the heading. One mesh (one
+    // draw call; software GL pays per call): the edge (the halo around the shape and behind the
+    // arrow) first, then the shape and the arrow over it, in vertex colours.
+    const edge = [shapeGeometry(outline(shape), 1.45), shapeGeometry([[0.75, 0.78], [2.05, 0], [0.75, -0.78]])];
+    const body = [shapeGeometry(outline(shape)), shapeGeometry(ARROW)];
+    this.edgeVertices = edge.reduce((n, g) => n + g.attributes.position.count, 0);
+    const paint = (g, hex, alpha) => {
+      const c = new THREE.Color(hex);
+      const rgba = new Float32Array(g.attributes.position.count * 4);
+      for (let i = 0; i < rgba.length; i += 4) rgba.set([c.r, c.g, c.b, alpha], i);
+      g.setAttribute('color', new THREE.BufferAttribute(rgba, 4));
+      g.deleteAttribute('normal');
+      g.deleteAttribute('uv');
+      return g;
+    };
+    const parts = [...edge.map((g) => paint(g, STATUS_COLOUR.ok, 0.95)), ...body.map((g) => paint(g, colour, 1))];
+    this.icon = new THREE.Mesh(mergeGeometries(parts), overlayMaterial({ vertexColors: true }));
+    for (const g of parts) g.dispose();
+    this.icon.renderOrder = ORDER.icon;
     this.group.add(this.disc, this.ring, this.icon);
-    // Breadcrumbs: one buffer drawn as dots and as a line; alpha in the colour (fading by age).
+    // Breadcrumbs: one buffer, drawn as dots and as a line; alpha in the colour (fading by age).
     this.breadcrumbs = [];
     this.trailGeometry = new THREE.BufferGeometry();
     this.allocateTrail(256);
+    this.trailVersion = 0;
     const trailColour = new THREE.Color(colour);
     this.trailColour = trailColour;
-    this.dots = new THREE.Points(this.trailGeometry, new THREE.PointsMaterial({ size: 4, sizeAttenuation: false, vertexColors: true, transparent: true, depthTest: false, depthWrite: false }));
-    this.line = new THREE.Line(this.trailGeometry, new THREE.LineBasicMaterial({ vertexColors: true, transparent: true, depthTest: false, depthWrite: false }));
-    for (const o of [this.dots, this.line]) {
-      o.frustumCulled = false;
-      o.renderOrder = ORDER.trail;
-    }
-    scene.add(this.group, this.dots, this.line);
+    this.discColour = [trailColour.r, trailColour.g, trailColour.b, 0.2];
+    this.ringColour = [trailColour.r, trailColour.g, trailColour.b, 0.95];
+    // These meshes are not drawn themselves: they place the parts that the overlay batch
+    // (`overlaybatch.js`) draws for all responders at once.
+    this.scene = scene;
     this.status = 'none';
   }
 
@@ -129,33 +122,29 @@ class Responder {
       colour.array.set([c.r, c.g, c.b, alpha], i * 4);
     }
     this.trailGeometry.setDrawRange(0, points.length);
-    position.needsUpdate = true;
-    colour.needsUpdate = true;
+    this.trailVersion += 1;
   }
 
   // The halo and the arrow's edge: dark normally, amber or red when escalated, white selected.
   setEmphasis(key) {
     if (this.emphasis === key) return;
     this.emphasis = key;
-    this.halo.material.color.setHex(STATUS_COLOUR[key]);
-    this.arrowBack.material.color.setHex(STATUS_COLOUR[key]);
+    const c = new THREE.Color(STATUS_COLOUR[key]);
+    const colour = this.icon.geometry.attributes.color;
+    for (let i = 0; i < this.edgeVertices; i += 1) colour.setXYZ(i, c.r, c.g, c.b);
+    colour.needsUpdate = true;
   }
 
   setVisible(visible) {
     this.group.visible = visible;
-    this.dots.visible = visible;
-    this.line.visible = visible;
   }
 
-  dispose(scene) {
-    scene.remove(this.group, this.dots, this.line);
-    // Geometries and materials hold GPU buffers until disposed.
-    for (const object of [this.group, this.dots, this.line]) {
-      object.traverse((o) => {
-        o.geometry?.dispose();
-        o.material?.dispose();
-      });
-    }
+  dispose() {
+    this.group.traverse((o) => {
+      o.geometry?.dispose();
+      o.material?.dispose();
+    });
+    this.trailGeometry.dispose();
   }
 }
 
@@ -185,6 +174,7 @@ export class Responders {
     this.receivedLog = null;
     this.drawnLog = null;
     this.scratch = new THREE.Vector3();
+    this.batch = new OverlayBatch(view.overlayScene);
     view.beforeFrame.push(() => this.scale());
     view.afterFrame.push(() => this.drawn());
   }
@@ -225,14 +215,26 @@ export class Responders {
     // A fix counts from the server's message time, never later than now on our clock.
     r.lastFix = state.last_message_at == null ? null : Math.min(state.last_message_at, receivedAt);
     r.extendBreadcrumbs(state.trail ?? []);
+    // Bookkeeping only: the icon and its trail are placed before the next frame, once however
+    // many updates of it came in between.
     if (!this.replaying) {
-      r.place(state);
-      r.setVisible(!this.visibleLevels || this.visibleLevels.has(state.level));
-      r.drawTrail(r.breadcrumbs);
       this.pendingMoves.add(state.id);
       this.view.invalidate();
     }
     this.changed();
+  }
+
+  // Before a frame: the responders updated since the last one, to their newest state.
+  placeUpdated() {
+    if (this.replaying) return;
+    for (const id of this.pendingMoves) {
+      const r = this.items.get(id);
+      if (!r || r.placedSeq === r.state.seq) continue;
+      r.placedSeq = r.state.seq;
+      r.place(r.state);
+      r.setVisible(!this.visibleLevels || this.visibleLevels.has(r.state.level));
+      r.drawTrail(r.breadcrumbs);
+    }
   }
 
   // Replay: every responder where it was at the replayed time; `positions`: id -> { point,
@@ -335,8 +337,10 @@ export class Responders {
     return counts;
   }
 
-  // Before each frame: icons to their fixed screen size; the followed responder centred.
+  // Before each frame: updated icons placed, icons to their fixed screen size; the followed
+  // responder centred.
   scale() {
+    this.placeUpdated();
     const followed = this.items.get(this.following);
     if (followed) {
       const target = followed.group.position;
@@ -345,11 +349,14 @@ export class Responders {
       controls.target.copy(target);
       this.view.camera.position.copy(target).add(offset);
     }
+    const shown = [];
     for (const r of this.items.values()) {
       if (!r.group.visible) continue;
       const s = (ICON_PX / 2) * this.view.metresPerPixel(r.group.position);
       r.icon.scale.set(s, s, 1);
+      shown.push(r);
     }
+    this.batch.update(shown);
   }
 
   // After each frame: labels where the icons were drawn; moves counted as on screen.

@@ -1,11 +1,14 @@
 // The view: renderer, the plan camera (top-down, orthographic, north up: the default) and the
 // 3D camera (perspective, orbiting), the Potree point cloud (budget, EDL, level clipping), and
 // drawing on demand: a frame is drawn only when the camera moves, data arrives or point-cloud
-// nodes finish loading, so an idle page draws nothing (software GL has no time to spare).
+// nodes finish loading, so an idle page draws nothing (software GL has no time to spare). In the
+// plan view the points are drawn only into the cloud layer (`cloudlayer.js`) once the view is
+// still; every other frame draws that layer.
 
 import * as THREE from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 import { Potree, PotreeRenderer, ClipMode, createClipBox, PointSizeType, PointShape } from 'potree-core';
+import { CloudLayer } from './cloudlayer.js';
 
 // potree-core's ColorEncoding.SRGB (the enum is not exported by the package).
 const SRGB = 1;
@@ -19,6 +22,10 @@ const LOADING_POLL_MS = 120;
 // the device resolution on each axis); the still frame after the motion is sharp again.
 const MIN_RESOLUTION = 0.5;
 const SHARP_AFTER_MS = 150;
+// The plan view's still frame (the cloud layer's capture) may take this long (ms); a slower one
+// cuts the point budget in proportion for the next, never under MIN_STILL_POINTS.
+const STILL_MS = 250;
+const MIN_STILL_POINTS = 150_000;
 
 export class View {
   constructor(container) {
@@ -46,7 +53,10 @@ export class View {
     this.planControls.touches = { ONE: THREE.TOUCH.PAN, TWO: THREE.TOUCH.DOLLY_PAN };
     this.orbitControls = new OrbitControls(this.perspective, this.renderer.domElement);
     for (const controls of [this.planControls, this.orbitControls]) {
-      controls.addEventListener('change', () => this.invalidate());
+      controls.addEventListener('change', () => {
+        this.cameraMoved = true;
+        this.invalidate();
+      });
     }
     this.scene.add(new THREE.HemisphereLight(0xffffff, 0x334455, 2.2));
     // Icons, circles and trails: drawn after the point cloud (whose eye-dome pass composites
@@ -56,6 +66,13 @@ export class View {
     this.maxPoints = 1_000_000;
     this.potree.pointBudget = this.maxPoints;
     this.potreeRenderer = new PotreeRenderer({ edl: { enabled: true, strength: 0.6, radius: 1.2 } });
+    this.layer = new CloudLayer();
+    this.scene.add(this.layer.mesh);
+    // The budget of the plan view's still frames, adapted to their time (at most maxPoints).
+    this.stillPoints = this.maxPoints;
+    this.layerStale = true;
+    this.captures = 0;
+    this.captureMs = [];
     this.pointClouds = [];
     this.beforeFrame = [];
     this.afterFrame = [];
@@ -107,6 +124,7 @@ export class View {
     this.perspective.updateProjectionMatrix();
     this.setPlanExtent(this.planHalfHeight ?? 10);
     this.renderer.setSize(w, h);
+    this.layerStale = true;
     this.invalidate();
   }
 
@@ -182,6 +200,7 @@ export class View {
     cloud.material.outputColorEncoding = SRGB;
     this.scene.add(cloud);
     this.pointClouds.push(cloud);
+    this.layerStale = true;
     this.invalidate();
     return cloud;
   }
@@ -192,11 +211,13 @@ export class View {
       cloud.dispose();
     }
     this.pointClouds = [];
+    this.layer.key = null;
     this.invalidate();
   }
 
   setPointCloudVisible(visible) {
     for (const cloud of this.pointClouds) cloud.visible = visible;
+    this.layerStale = true;
     this.invalidate();
   }
 
@@ -210,6 +231,7 @@ export class View {
   setResolution(share) {
     if (share === this.resolution) return;
     this.resolution = share;
+    this.layerStale = true;
     this.renderer.setPixelRatio(this.pixelRatio * share);
     if (this.width) this.renderer.setSize(this.width, this.height);
   }
@@ -217,7 +239,9 @@ export class View {
   // The largest point budget; the budget drawn adapts below it to the frame time.
   setMaxPoints(points) {
     this.maxPoints = points;
+    this.stillPoints = points;
     this.potree.pointBudget = points;
+    this.layerStale = true;
     this.invalidate();
   }
 
@@ -236,6 +260,8 @@ export class View {
       cloud.material.clipMode = ClipMode.CLIP_OUTSIDE;
       cloud.material.setClipBoxes([box]);
     }
+    this.clipKey = range ? range.join(' ') : 'all';
+    this.layerStale = true;
     this.invalidate();
   }
 
@@ -266,14 +292,38 @@ export class View {
     const started = performance.now();
     if (this.lastDraw !== undefined && this.chained) this.adaptBudget(started - this.lastDraw);
     // Damping: the controls keep moving for a few frames after the hand lets go.
-    const moving = this.controls.update();
+    const moving = this.controls.update() || this.cameraMoved;
+    this.cameraMoved = false;
     for (const step of this.beforeFrame) step(time);
     // No cloud drawn (walls only, or none loaded): skip potree and its eye-dome pass, which would
     // render the scene into its target and composite it for nothing (half the frame rate in software GL).
     const clouds = this.pointClouds.filter((cloud) => cloud.visible);
     let result = null;
-    if (clouds.length) result = this.potreeRenderer.updateAndRender(this.potree, clouds, this.camera, this.renderer, this.scene);
-    else this.renderer.render(this.scene, this.camera);
+    let still = true;
+    const layered = this.mode === 'plan' && clouds.length > 0;
+    if (layered) {
+      // The plan view: the points only into the layer, and only once the camera has not moved
+      // for SHARP_AFTER_MS (however it was moved: controls, a click on the board, a script).
+      const { x, y } = this.plan.position;
+      const camera = `${x} ${y} ${this.plan.zoom} ${this.plan.top} ${this.plan.right}`;
+      if (camera !== this.planCamera) {
+        this.planCamera = camera;
+        this.planCameraAt = started;
+      }
+      still = started - this.planCameraAt >= SHARP_AFTER_MS;
+      const content = `${this.clipKey ?? 'all'}|${clouds.length}`;
+      const key = `${content}|${camera}`;
+      if (still && (this.layerStale || this.layer.key !== key)) result = this.capture(clouds, key);
+      // A layer of another floor or cut is not shown: walls only until the view is still.
+      this.layer.mesh.visible = this.layer.key?.startsWith(`${content}|`) ?? false;
+      for (const cloud of clouds) cloud.visible = false;
+      this.renderer.render(this.scene, this.camera);
+      for (const cloud of clouds) cloud.visible = true;
+    } else {
+      this.layer.mesh.visible = false;
+      if (clouds.length) result = this.potreeRenderer.updateAndRender(this.potree, clouds, this.camera, this.renderer, this.scene);
+      else this.renderer.render(this.scene, this.camera);
+    }
     this.renderer.autoClear = false;
     this.renderer.clearDepth();
     this.renderer.render(this.overlayScene, this.camera);
@@ -286,20 +336,41 @@ export class View {
     // The motion is over: one sharp frame with every point shortly after (a still view can
     // take a slow frame).
     clearTimeout(this.sharpen);
-    if (!this.chained && (this.resolution < 1 || this.potree.pointBudget < this.maxPoints)) {
+    if (!this.chained && (this.resolution < 1 || (layered ? !still || this.layerStale : this.potree.pointBudget < this.maxPoints))) {
       this.sharpen = setTimeout(() => {
         this.setResolution(1);
-        this.potree.pointBudget = this.maxPoints;
+        if (this.mode !== 'plan') this.potree.pointBudget = this.maxPoints;
         this.invalidate();
       }, SHARP_AFTER_MS);
     }
     // Nodes still loading, or loaded since the last frame: look again soon, not every frame.
     const loaded = clouds.length ? this.loadedNodes() : 0;
     if (clouds.length && (this.nodesLoading() > 0 || loaded !== this.loadedCount || result?.exceededMaxLoadsToGPU)) {
+      this.layerStale = true;
       clearTimeout(this.poll);
       this.poll = setTimeout(() => this.invalidate(), LOADING_POLL_MS);
     }
     this.loadedCount = loaded;
+  }
+
+  // The plan view's still frame: potree picks (and loads) the nodes in view within the still
+  // budget and the points are drawn into the layer. Its time (until the next animation frame,
+  // when the GPU's work is done) sets the next one's budget.
+  capture(clouds, key) {
+    const started = performance.now();
+    this.potree.pointBudget = this.stillPoints;
+    const result = this.potree.updatePointClouds(clouds, this.plan, this.renderer);
+    this.layer.capture(this.renderer, this.scene, this.plan, clouds, key);
+    this.layerStale = false;
+    this.captures += 1;
+    requestAnimationFrame(() => {
+      const ms = performance.now() - started;
+      this.captureMs.push(ms);
+      if (this.captureMs.length > 60) this.captureMs.shift();
+      if (ms > STILL_MS) this.stillPoints = Math.max(MIN_STILL_POINTS, Math.round(this.stillPoints * Math.max(0.5, STILL_MS / ms)));
+      else if (ms < STILL_MS / 2) this.stillPoints = Math.min(this.maxPoints, Math.round(this.stillPoints * 1.25));
+    });
+    return result;
   }
 
   // Stops drawing and takes the canvas and the labels off the page.
@@ -308,6 +379,7 @@ export class View {
     this.draw = () => {};
     this.planControls.dispose();
     this.orbitControls.dispose();
+    this.layer.dispose();
     this.renderer.dispose();
     this.renderer.domElement.remove();
     this.overlay.remove();

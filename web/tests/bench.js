@@ -1,9 +1,12 @@
 // The viewer under load, for the figures in docs/viewer.md: BENCH_RESPONDERS (50) responders
 // posting once a second for BENCH_SECONDS (60) over a BENCH_POINTS (2,000,000) point scan, in
 // headless Chromium with software GL at 1280 x 800. Measures the first frame after the page
-// opens, frames drawn while idle, frames per second while the plan view's camera moves, and
-// for every fix: POST -> update received by the page (the server's share) -> icon drawn (the
-// page's share), and the fixes never drawn. `npm run bench`; prints one JSON object.
+// opens, frames drawn while idle, a click on a board row until its frame, frames per second
+// while the plan view's camera moves, and for every fix: POST -> update received by the page
+// (the server's share) -> icon drawn (the page's share), and the fixes never drawn; and, for
+// where the server's share goes, its own counters (filter update and queue wait per fix, the
+// particles). `npm run bench`; prints the issue's targets against the figures side by side,
+// then one JSON object.
 
 import { chromium } from 'playwright-core';
 import { startServer, call, TOKENS } from './server.js';
@@ -20,6 +23,32 @@ const quantile = (xs, q) => {
 };
 const summary = (xs) => ({ n: xs.length, median: quantile(xs, 0.5), p95: quantile(xs, 0.95), max: quantile(xs, 1) });
 const log = (...a) => console.error(new Date().toISOString().slice(11, 19), ...a);
+
+// The server's Prometheus text: sum and count of a histogram (or summary), a gauge's value.
+async function serverCounters(base) {
+  const text = await (await fetch(`${base}/metrics`)).text();
+  const value = (name) => {
+    const line = text.split('\n').find((l) => l.startsWith(`${name} `) || l.startsWith(`${name}{`));
+    return line ? Number(line.trim().split(/\s+/).pop()) : null;
+  };
+  const mean = (name) => {
+    const sum = value(`${name}_sum`); const count = value(`${name}_count`);
+    return sum != null && count ? { count, meanMs: Math.round((sum / count) * 10000) / 10 } : null;
+  };
+  return {
+    filterUpdate: mean('lantern_tracker_update_seconds'),
+    queueWait: mean('lantern_tracker_wait_seconds'),
+    filterParticles: value('lantern_filter_particles'),
+    commitGroupPosts: mean('lantern_commit_group_posts'),
+  };
+}
+
+// Load average and cores: what else the host was doing.
+async function host() {
+  const { readFileSync } = await import('node:fs');
+  const os = await import('node:os');
+  return { cpu: os.cpus()[0]?.model, cores: os.cpus().length, load: readFileSync('/proc/loadavg', 'utf8').split(' ').slice(0, 3).join(' ') };
+}
 
 async function main() {
   const server = await startServer();
@@ -46,6 +75,10 @@ async function main() {
     await page.goto(`${server.base}/?incident=${incident}&token=${TOKENS.commander}`);
     await page.waitForFunction(() => window.lantern.buildingLoaded && window.lantern.responders?.items.size > 0, null, { timeout: 60_000 });
     const firstFrameMs = await page.evaluate(() => window.lantern.timing.firstBuildingFrameSinceLoadMs);
+    const firstFrameSteps = await page.evaluate(() => {
+      const t = window.lantern.timing;
+      return { script: t.scriptAtMs, signedIn: t.signedInAtMs, view: t.viewAtMs, plan: t.planAtMs, frame: Math.round(t.firstBuildingFrameSinceLoadMs) };
+    });
     // Idle means every node in view loaded: no load in flight and no new node for 3 s.
     await page.evaluate(() => new Promise((resolve) => {
       const { view } = window.lantern;
@@ -63,15 +96,30 @@ async function main() {
       window.requestAnimationFrame = (cb) => original((t) => { callbacks += 1; cb(t); });
       setTimeout(() => { window.requestAnimationFrame = original; resolve(callbacks / 5); }, 5000);
     }));
+    // A click on a board row until the frame with the floor switched, centred and zoomed.
+    const clickMs = await page.evaluate(() => new Promise((resolve) => {
+      const { view } = window.lantern;
+      const frames = view.frames;
+      const clicked = performance.now();
+      document.querySelector('#responders li[data-responder]').click();
+      const wait = () => (view.frames > frames ? resolve(performance.now() - clicked) : requestAnimationFrame(wait));
+      requestAnimationFrame(wait);
+    }));
+    await page.evaluate(() => window.lantern.levelBar.select('only', 0));
+    await sleep(1000);
+    const hostBefore = await host();
     await page.evaluate(() => { window.lantern.responders.receivedLog = []; window.lantern.responders.drawnLog = []; });
     const posted = new Map();
+    // When the server answered each POST: it answers once the message is committed (before fusion).
+    const answered = new Map();
     const stepAll = () => Promise.all(walkers.map((w) => {
       w.seq += 1; w.t += 1;
       const leg = Math.floor(w.seq / 12) % 2;
       w.x += leg ? -0.7 : 0.7;
-      posted.set(`${w.id}:${w.seq}`, Date.now());
+      const key = `${w.id}:${w.seq}`;
+      posted.set(key, Date.now());
       return call(server.base, 'field', 'POST', `/incidents/${incident}/responders/${w.id}/messages`,
-        { seq: w.seq, t: w.t, x: w.x, y: 0, z: 0, heading: leg ? Math.PI : 0 });
+        { seq: w.seq, t: w.t, x: w.x, y: 0, z: 0, heading: leg ? Math.PI : 0 }).then(() => answered.set(key, Date.now()));
     }));
     log(`${RESPONDERS} responders posting for ${SECONDS} s`);
     const end = Date.now() + SECONDS * 1000;
@@ -84,6 +132,7 @@ async function main() {
         moving = page.evaluate(() => new Promise((resolve) => {
           const { view } = window.lantern;
           const frames = view.frames;
+          const captures = view.captures;
           const started = performance.now();
           const x = view.planControls.target.x;
           const move = () => {
@@ -92,7 +141,7 @@ async function main() {
             view.plan.position.x = view.planControls.target.x;
             view.invalidate();
             if (t < 5) requestAnimationFrame(move);
-            else resolve({ fps: (view.frames - frames) / t, points: view.potree.pointBudget });
+            else resolve({ fps: (view.frames - frames) / t, points: view.stillPoints, pointCaptures: view.captures - captures });
           };
           requestAnimationFrame(move);
         }));
@@ -102,9 +151,13 @@ async function main() {
     }
     await sleep(3000);
     const camera = await moving;
+    const counters = await serverCounters(server.base);
+    const hostAfter = await host();
+    const still = await page.evaluate(() => ({ captures: window.lantern.view.captures, captureMs: window.lantern.view.captureMs }));
     const { receivedLog, drawnLog } = await page.evaluate(() => ({ receivedLog: window.lantern.responders.receivedLog, drawnLog: window.lantern.responders.drawnLog }));
     const received = new Map(receivedLog.map(([id, seq, at]) => [`${id}:${seq}`, at]));
     const server_ = []; const pageShare = []; const total = [];
+    const answer = [...answered].map(([key, at]) => at - posted.get(key));
     for (const [id, seq, at] of drawnLog) {
       const key = `${id}:${seq}`;
       const p = posted.get(key);
@@ -120,13 +173,29 @@ async function main() {
       if (!drawnKeys.has(key)) skipped += 1;
       if (!receivedKeys.has(key)) notReceived += 1;
     }
-    console.log(JSON.stringify({
+    const result = {
       responders: RESPONDERS, seconds: SECONDS, points: POINTS, fixes: posted.size,
-      firstFrameSincePageOpenMs: Math.round(firstFrameMs), idleFramesPerSecond: idle,
-      cameraMoving: { fps: Math.round(camera.fps * 10) / 10, pointBudget: camera.points },
-      postToDrawnMs: summary(total), serverShareMs: summary(server_), pageShareMs: summary(pageShare),
+      host: { ...hostBefore, load: `${hostBefore.load} before, ${hostAfter.load} after` },
+      firstFrameSincePageOpenMs: Math.round(firstFrameMs), firstFrameStepsMs: firstFrameSteps, idleFramesPerSecond: idle, clickToFrameMs: Math.round(clickMs),
+      cameraMoving: { fps: Math.round(camera.fps * 10) / 10, stillPointBudget: camera.points, pointCapturesWhileMoving: camera.pointCaptures },
+      stillFrames: { captures: still.captures, captureMs: summary(still.captureMs) },
+      postToDrawnMs: summary(total), serverShareMs: summary(server_), postAnsweredMs: summary(answer), pageShareMs: summary(pageShare),
       fixesNeverDrawn: skipped, fixesNeverReceived: notReceived,
-    }));
+      server: counters,
+    };
+    const row = (what, target, measured, met) => console.error(`${what.padEnd(44)} ${target.padEnd(12)} ${String(measured).padEnd(28)} ${met == null ? '' : met ? 'met' : 'NOT met'}`);
+    console.error(`\n${'target'.padEnd(44)} ${'wanted'.padEnd(12)} ${'measured'.padEnd(28)}`);
+    row('POST -> marker drawn, median', '<= 150 ms', `${result.postToDrawnMs.median} ms`, result.postToDrawnMs.median <= 150);
+    row('POST -> marker drawn, p95', '<= 300 ms', `${result.postToDrawnMs.p95} ms`, result.postToDrawnMs.p95 <= 300);
+    row('  of which the server (POST -> received), median / p95', '', `${result.serverShareMs.median} / ${result.serverShareMs.p95} ms`, null);
+    row('  the POST answered (admitted, committed), median / p95', '', `${result.postAnsweredMs.median} / ${result.postAnsweredMs.p95} ms`, null);
+    row('  of which the page (received -> drawn), median / p95', '', `${result.pageShareMs.median} / ${result.pageShareMs.p95} ms`, null);
+    row(`fixes never received or drawn (of ${posted.size})`, '0', `${notReceived} / ${skipped}`, notReceived === 0 && skipped === 0);
+    row('frames/s while idle', '0', idle, idle === 0);
+    row('frames/s, plan camera moving', '>= 20', camera.fps.toFixed(1), camera.fps >= 20);
+    row('first frame with the building after open', '<= 1000 ms', `${result.firstFrameSincePageOpenMs} ms`, result.firstFrameSincePageOpenMs <= 1000);
+    row('click on a row -> its frame', '<= 100 ms', `${result.clickToFrameMs} ms`, result.clickToFrameMs <= 100);
+    console.log(JSON.stringify(result));
   } finally {
     await browser.close();
     server.child.kill();

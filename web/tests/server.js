@@ -33,7 +33,8 @@ export function serverBinary() {
   return path.join(target, 'release', 'lantern');
 }
 
-export async function startServer() {
+// `extra`: more lines of the config file (whole tables: they go after the tokens).
+export async function startServer({ extra = [] } = {}) {
   const dist = path.join(WEB, 'dist');
   if (!existsSync(path.join(dist, 'index.html'))) throw new Error(`${dist} is not built: run \`npm run build\` in web/`);
   const binary = serverBinary();
@@ -47,7 +48,7 @@ export async function startServer() {
     `database = "${path.join(dir, 'lantern.db')}"`,
     `data_dir = "${path.join(dir, 'assets')}"`,
     `web_dir = "${dist}"`,
-    '[limits]', 'requests_per_second = 1000', 'burst = 5000', '', tokens,
+    '[limits]', 'requests_per_second = 1000', 'burst = 5000', '', tokens, ...extra,
   ].join('\n'));
   // LANTERN_* variables override the server's config: pass none of ours (LANTERN_BIN...) through.
   const env = Object.fromEntries(Object.entries(process.env).filter(([k]) => !k.startsWith('LANTERN_')));

@@ -5,6 +5,7 @@
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { mkdirSync } from 'node:fs';
+import { createServer } from 'node:net';
 import path from 'node:path';
 import { chromium } from 'playwright-core';
 import { startServer, call, TOKENS, WEB } from './server.js';
@@ -334,48 +335,95 @@ test('clicking a row selects the responder, shows its floor, centres and zooms',
   await page.click('#levels button[data-mode="only"][data-level="0"]');
 });
 
-test('a unit that reports but does not move raises the no-motion alarm, stored and sent as CoT, until acknowledged', async () => {
-  await page.fill('#no-motion', '3');
-  await page.dispatchEvent('#no-motion', 'change');
-  // Standing still, reporting once a second.
-  for (let i = 0; i < 5; i += 1) {
-    await step(0, 1);
-    await sleep(1000);
+test('the server raises the no-motion alarm with no page open: stored, sent as CoT, shown and acknowledged in the viewer', async () => {
+  // A TAK server of our own, and a Lantern server whose no-motion time is 3 s.
+  let cot = '';
+  const tak = createServer((socket) => socket.on('data', (d) => { cot += d; }));
+  await new Promise((resolve) => tak.listen(0, '127.0.0.1', resolve));
+  const other = await startServer({ extra: ['[alarms]', 'no_motion_s = 3', '[tak]', `address = "127.0.0.1:${tak.address().port}"`, 'protocol = "tcp"', 'interval_s = 60'] });
+  let tab = null;
+  try {
+    const { id: building } = await call(other.base, 'operator', 'POST', '/buildings', plan());
+    const { id: incident } = await call(other.base, 'operator', 'POST', '/incidents', {
+      name: 'Man down', building, start: { x: 2, y: 6, z: 0, heading: 0, level: 0 }, georef,
+    });
+    await call(other.base, 'operator', 'POST', `/incidents/${incident}/responders`,
+      { id: 'm1', callsign: 'Delta-1', team: 'delta', grade: 'mtw', start: { x: 2, y: 6, z: 0, heading: 0, level: 0 } });
+    await call(other.base, 'operator', 'POST', `/incidents/${incident}/responders`,
+      { id: 'm2', callsign: 'Delta-2', team: 'delta', grade: 'mtw', start: { x: 4, y: 6, z: 0, heading: 0, level: 0 } });
+    const unit = { m1: { seq: 0, t: 0, x: 0 }, m2: { seq: 0, t: 0, x: 0 } };
+    const send = (id, metres) => {
+      const w = unit[id];
+      w.seq += 1; w.t += 1; w.x += metres;
+      return call(other.base, 'field', 'POST', `/incidents/${incident}/responders/${id}/messages`, { seq: w.seq, t: w.t, x: w.x, y: 0, z: 0, heading: 0 });
+    };
+    const events = () => call(other.base, 'commander', 'GET', `/incidents/${incident}/events`);
+    // Delta-1 walks 2 m, then stands still reporting once a second; Delta-2 keeps walking.
+    for (let i = 0; i < 3; i += 1) { await send('m1', 0.7); await send('m2', 0.7); await sleep(1000); }
+    let raised = [];
+    for (let i = 0; i < 10 && raised.length === 0; i += 1) {
+      await send('m1', 0); await send('m2', 0.7);
+      await sleep(1000);
+      raised = await events();
+    }
+    assert.equal(raised.length, 1, `one alarm, no page open: ${JSON.stringify(raised)}`);
+    const [event] = raised;
+    assert.equal(event.kind, 'no_motion');
+    assert.equal(event.responder, 'm1', 'the walking unit raises none');
+    assert.equal(event.callsign, 'Delta-1');
+    assert.equal(event.raised_by, 'server');
+    assert.equal(event.acknowledged_at, null);
+    assert.ok(event.still_s >= 3 && event.still_s < 6, `still ${event.still_s} s`);
+    assert.equal(event.level, 0);
+    const deadline = Date.now() + 3000;
+    while (!cot.includes('b-a-o-tbl') && Date.now() < deadline) await sleep(100);
+    assert.match(cot, new RegExp(`uid="lantern-incident${incident}-m1-alarm${event.id}" type="b-a-o-tbl"`));
+    assert.match(cot, /<emergency type="911 Alert">Delta-1<\/emergency>/);
+
+    // A viewer opened now shows it at the top, red, to acknowledge.
+    tab = await browser.newPage({ viewport: { width: 960, height: 600 } });
+    tab.on('pageerror', (e) => console.error('page error:', e.message));
+    const keepReporting = setInterval(() => { send('m1', 0).catch(() => {}); }, 1000);
+    try {
+      await tab.goto(`${other.base}/?incident=${incident}&token=${TOKENS.commander}`);
+      const alarmRow = (t) => t.waitForFunction(() => document.querySelector('#responders li[data-responder="m1"]')?.dataset.status === 'alarm', null, { timeout: 8000 });
+      await alarmRow(tab);
+      const row = await tab.$eval('#responders li[data-responder="m1"]', (li) => ({
+        chip: li.querySelector('.chip').textContent, ack: !li.querySelector('.ack').hidden, first: li.parentNode.firstElementChild === li,
+      }));
+      assert.match(row.chip, /^NO MOTION \d+ s$/);
+      assert.ok(row.ack && row.first, JSON.stringify(row));
+      assert.equal(await tab.$eval('#responders li[data-responder="m2"]', (li) => li.dataset.status), 'ok');
+      await shot('no-motion-alarm', tab);
+      await tab.click('#responders li[data-responder="m1"] .ack');
+      await tab.waitForFunction(() => document.querySelector('#responders li[data-responder="m1"]').dataset.status !== 'alarm', null, { timeout: 3000 });
+      const acknowledged = await events();
+      assert.equal(acknowledged.length, 1);
+      assert.equal(acknowledged[0].acknowledged_by, 'commander');
+      assert.ok(acknowledged[0].acknowledged_at >= acknowledged[0].at);
+      const until = Date.now() + 3000;
+      while (!cot.includes('b-a-o-can') && Date.now() < until) await sleep(100);
+      assert.match(cot, new RegExp(`uid="lantern-incident${incident}-m1-alarm${event.id}" type="b-a-o-can"`));
+      // Standing still counts again from the acknowledgement: 3 s later the next alarm comes to
+      // the open page on its live stream, without a reload.
+      await alarmRow(tab);
+      const again = await events();
+      assert.equal(again.length, 2, JSON.stringify(again));
+      assert.ok(again[1].at - acknowledged[0].acknowledged_at >= 2500, `raised ${again[1].at - acknowledged[0].acknowledged_at} ms after the acknowledgement`);
+      assert.equal(await tab.evaluate(() => window.lantern.responders.items.get('m1').alarm?.id), again[1].id);
+    } finally {
+      clearInterval(keepReporting);
+    }
+    // Bad events are refused with the field named.
+    await assert.rejects(call(other.base, 'commander', 'POST', `/incidents/${incident}/events`,
+      { kind: 'no_motion', responder: 'nobody', still_s: 30, x: 0, y: 0, z: 0, level: 0 }), /422.*responder/);
+    await assert.rejects(call(other.base, 'commander', 'POST', `/incidents/${incident}/events`,
+      { kind: 'no_motion', responder: 'm1', still_s: -1, x: 0, y: 0, z: 0, level: 0 }), /400.*still_s/);
+  } finally {
+    await tab?.close();
+    other.child.kill();
+    tak.close();
   }
-  await page.waitForFunction(() => document.querySelector('#responders li[data-responder="r1"]').dataset.status === 'alarm', null, { timeout: 5000 });
-  await page.waitForFunction(() => window.lantern.responders.items.get('r1').alarm?.id != null, null, { timeout: 3000 });
-  const row = await page.$eval('#responders li[data-responder="r1"]', (li) => ({
-    chip: li.querySelector('.chip').textContent, ack: !li.querySelector('.ack').hidden, first: li.parentNode.firstElementChild === li,
-  }));
-  assert.match(row.chip, /^NO MOTION \d+ s$/);
-  assert.ok(row.ack && row.first, JSON.stringify(row));
-  const events = await call(server.base, 'commander', 'GET', `/incidents/${ids.incident}/events`);
-  assert.equal(events.length, 1);
-  assert.equal(events[0].kind, 'no_motion');
-  assert.equal(events[0].responder, 'r1');
-  assert.equal(events[0].callsign, 'Alpha-1');
-  assert.equal(events[0].acknowledged_at, null);
-  assert.ok(events[0].still_s >= 3, `still ${events[0].still_s} s`);
-  const open = await (await fetch(`${server.base}/api/v1/incidents/${ids.incident}/events.cot`, { headers: { Authorization: `Bearer ${TOKENS.commander}` } })).text();
-  assert.match(open, /type="b-a-o-tbl"/);
-  assert.match(open, /<emergency type="911 Alert">Alpha-1<\/emergency>/);
-  await shot('no-motion-alarm');
-  // A second viewer sees the same open alarm, not a new one.
-  await page.click('#responders li[data-responder="r1"] .ack');
-  await page.waitForFunction(() => document.querySelector('#responders li[data-responder="r1"]').dataset.status !== 'alarm', null, { timeout: 3000 });
-  const acknowledged = await call(server.base, 'commander', 'GET', `/incidents/${ids.incident}/events`);
-  assert.equal(acknowledged.length, 1);
-  assert.equal(acknowledged[0].acknowledged_by, 'commander');
-  assert.ok(acknowledged[0].acknowledged_at >= acknowledged[0].at);
-  const cancelled = await (await fetch(`${server.base}/api/v1/incidents/${ids.incident}/events.cot`, { headers: { Authorization: `Bearer ${TOKENS.commander}` } })).text();
-  assert.match(cancelled, /type="b-a-o-can"/);
-  // Bad events are refused with the field named.
-  await assert.rejects(call(server.base, 'commander', 'POST', `/incidents/${ids.incident}/events`,
-    { kind: 'no_motion', responder: 'nobody', still_s: 30, x: 0, y: 0, z: 0, level: 0 }), /422.*responder/);
-  await assert.rejects(call(server.base, 'commander', 'POST', `/incidents/${ids.incident}/events`,
-    { kind: 'no_motion', responder: 'r1', still_s: -1, x: 0, y: 0, z: 0, level: 0 }), /400.*still_s/);
-  await page.fill('#no-motion', '600');
-  await page.dispatchEvent('#no-motion', 'change');
 });
 
 test('replay is a mode of its own: banner, server time of day, the replayed states, back to live', async () => {
@@ -457,6 +505,7 @@ test('a moving camera is drawn frame after frame (frame rate reported)', async (
   const measure = () => page.evaluate(() => new Promise((resolve) => {
     const { view } = window.lantern;
     const frames = view.frames;
+    const captures = view.captures;
     const started = performance.now();
     const move = () => {
       const t = (performance.now() - started) / 1000;
@@ -464,7 +513,7 @@ test('a moving camera is drawn frame after frame (frame rate reported)', async (
       view.plan.position.x = view.planControls.target.x;
       view.invalidate();
       if (t < 3) requestAnimationFrame(move);
-      else resolve({ fps: Math.round(((view.frames - frames) / t) * 10) / 10, points: view.potree.pointBudget });
+      else resolve({ fps: Math.round(((view.frames - frames) / t) * 10) / 10, points: view.stillPoints, captures: view.captures - captures });
     };
     requestAnimationFrame(move);
   }));
@@ -478,6 +527,40 @@ test('a moving camera is drawn frame after frame (frame rate reported)', async (
   figures.planFramesPerSecond = { both, walls, noEdl };
   // Speed is the benchmark's to judge; here: a moving camera is drawn (on demand, not stalled).
   for (const run of [both, walls, noEdl]) assert.ok(run.fps > 0.5, JSON.stringify(figures.planFramesPerSecond));
+  // While it moves the plan view draws the points of no frame: the cloud layer stands in for them.
+  assert.equal(both.captures, 0, JSON.stringify(both));
+});
+
+test('the plan view draws the cloud layer once still, and that layer while the camera moves', async () => {
+  const before = await page.evaluate(() => window.lantern.view.captures);
+  await page.evaluate(() => { const { view } = window.lantern; view.plan.position.x += 0.3; view.planControls.target.x += 0.3; view.invalidate(); });
+  await page.waitForFunction((n) => window.lantern.view.captures > n, before, { timeout: 5000 });
+  await sleep(500);
+  const still = await pixelColours();
+  // One frame of a moving camera, its pixels read at once: the points are there (the layer's).
+  const moved = await page.evaluate(() => new Promise((resolve) => {
+    const { view } = window.lantern;
+    const frames = view.frames;
+    const captures = view.captures;
+    view.plan.position.x += 0.2; view.planControls.target.x += 0.2;
+    view.invalidate();
+    const wait = () => {
+      if (view.frames === frames) { requestAnimationFrame(wait); return; }
+      const c = view.renderer.domElement;
+      const gl = c.getContext('webgl2');
+      const px = new Uint8Array(4 * c.width * c.height);
+      gl.readPixels(0, 0, c.width, c.height, gl.RGBA, gl.UNSIGNED_BYTE, px);
+      let slab = 0;
+      for (let i = 0; i < px.length; i += 4) if (px[i] + px[i + 1] + px[i + 2] > 120 && px[i] > px[i + 2] + 20) slab += 1;
+      resolve({ slab, captured: view.captures - captures, layer: view.layer.mesh.visible });
+    };
+    requestAnimationFrame(wait);
+  }));
+  figures.cloudLayer = { still, moved };
+  assert.equal(moved.captured, 0, 'no points drawn in the moving frame');
+  assert.ok(moved.layer, 'the layer is drawn');
+  assert.ok(still.slab > 1000, `the floor slice: ${still.slab} red-brown pixels`);
+  assert.ok(moved.slab > still.slab * 0.7, `moving: ${moved.slab} red-brown pixels against ${still.slab} still`);
 });
 
 test('signs in from ?token= in the address (the link `lantern demo` prints) and drops it', async () => {
