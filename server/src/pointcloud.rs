@@ -372,7 +372,7 @@ pub enum Change {
     /// A new file for cloud `id`: the row takes it and the old file is removed.
     Replaced {
         id: i64,
-        upload: Upload,
+        upload: Box<Upload>,
         points: u64,
         old_path: PathBuf,
     },
@@ -553,7 +553,7 @@ pub async fn replace(
     };
     let change = Change::Replaced {
         id,
-        upload: upload.clone(),
+        upload: Box::new(upload.clone()),
         points,
         old_path,
     };
