@@ -1,6 +1,14 @@
-# Lantern server image: multi-stage (build with the Rust toolchain, run on a slim Debian).
-# Build from the repository root:  docker build -f docker/Dockerfile -t lantern .
-# (No docker engine runs on the development machines, so CI does not build this image.)
+# Lantern server image: multi-stage (the viewer with Node, the server with the Rust toolchain,
+# run on a slim Debian as a non-root user). Build from the repository root (the root
+# .dockerignore keeps target/ and node_modules out of the context):
+#   docker build -f docker/Dockerfile -t lantern .
+
+FROM node:22-bookworm-slim AS web
+WORKDIR /web
+COPY web/package.json web/package-lock.json ./
+RUN npm ci --no-audit --no-fund
+COPY web/ ./
+RUN npm run build
 
 FROM rust:1.95-bookworm AS build
 WORKDIR /src
@@ -14,7 +22,7 @@ COPY --from=build /src/target/release/lantern /usr/local/bin/lantern
 # No token and no key in the image: its config configures none (the first start prints an admin
 # token once); mount a config with your tokens (as sha256) and a [tls] section with its files.
 COPY config/server.toml /etc/lantern/server.toml
-COPY web/dist /usr/share/lantern/web
+COPY --from=web /web/dist /usr/share/lantern/web
 USER lantern
 WORKDIR /var/lib/lantern
 ENV LANTERN_LISTEN=0.0.0.0:8080 \
