@@ -17,10 +17,22 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use footslam::synthetic::{Drift, corridor_and_loops};
-use footslam::{FilterConfig, FootSlam, MapCopy, NavShoeMessage};
+use footslam::{FilterConfig, FootSlam, MapCopy, NavShoeMessage, StartPose};
 
-mod common;
-use common::{start, thread_cpu_time};
+/// The synthetic walk starts at the origin heading +x, exactly known.
+fn start() -> StartPose {
+    StartPose::exact(0.0, 0.0, 0.0, 0.0, 0)
+}
+
+/// CPU time of this thread: one core's work, whatever else runs on the machine (the machines are
+/// shared; wall time would measure the load).
+fn thread_cpu_time() -> Duration {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: clock_gettime only writes the timespec we pass.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    assert_eq!(rc, 0, "CLOCK_THREAD_CPUTIME_ID is not available");
+    Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
+}
 
 /// A filter after `minutes` of the walk (maps copied on write), switched to `copy`.
 fn warm_up(messages: &[NavShoeMessage], particles: usize, minutes: usize, copy: MapCopy) -> (FootSlam, usize) {

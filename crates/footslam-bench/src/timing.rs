@@ -1,21 +1,11 @@
-//! What the benchmarks share: the walks they run, a clock for one core's work, the side-by-side
-//! measurement of shared maps against the deep-copy baseline, and two filters timed in turns on
-//! the same messages (an adaptive particle count against a fixed one).
-
-// Each benchmark compiles this module on its own and uses part of it.
-#![allow(dead_code)]
+//! A clock for one core's work, and two ways of timing two filters on the same messages: shared
+//! maps against the deep-copy baseline from one state, and two filters (an adaptive particle count
+//! against a fixed one) in turns.
 
 use std::hint::black_box;
-use std::sync::Arc;
 use std::time::Duration;
 
-use footslam::synthetic::{Drift, corridor_and_loops};
-use footslam::{Estimate, FilterConfig, FilterFile, FootSlam, MapCopy, NavShoeMessage, PriorMap, StartPose};
-
-/// The synthetic walk starts at the origin heading +x, exactly known.
-pub fn start() -> StartPose {
-    StartPose::exact(0.0, 0.0, 0.0, 0.0, 0)
-}
+use footslam::{Estimate, FootSlam, MapCopy, NavShoeMessage};
 
 /// CPU time of this thread: one core's work, whatever else runs on the machine (the machines are
 /// shared; wall time would measure the load).
@@ -25,64 +15,6 @@ pub fn thread_cpu_time() -> Duration {
     let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
     assert_eq!(rc, 0, "CLOCK_THREAD_CPUTIME_ID is not available");
     Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
-}
-
-/// A walk to run a filter over: its configuration, start, prior and messages.
-pub struct Walk {
-    pub config: FilterConfig,
-    pub start: StartPose,
-    pub prior: Option<Arc<PriorMap>>,
-    pub messages: Vec<NavShoeMessage>,
-}
-
-/// The walks the benchmarks know, by name: `corridor` (this crate's synthetic corridor loop with
-/// consumer drift, no prior), `office` and `office-plan` (the simulator's hour walk in its office
-/// building with the mtw unit of `sensor_seed`, without a prior and with the office's plan prior).
-/// The corridor loop lasts `seconds` (a message at 0 s and one per second after it); of the office
-/// walk (80 minutes), the first `seconds` messages are kept.
-pub fn walk(name: &str, particles: usize, seconds: usize, sensor_seed: u64) -> Walk {
-    match name {
-        "corridor" => Walk {
-            config: FilterConfig {
-                particles,
-                seed: 1,
-                ..FilterConfig::default()
-            },
-            start: start(),
-            prior: None,
-            messages: corridor_and_loops(seconds, Drift::consumer(), sensor_seed).messages,
-        },
-        "office" | "office-plan" => {
-            let mut w = office(particles, sensor_seed, name == "office-plan");
-            w.messages.truncate(seconds);
-            w
-        }
-        other => panic!("walk: corridor, office or office-plan, not {other}"),
-    }
-}
-
-/// The simulator's hour walk in the office, with the mtw profile of config/filter.toml (and the
-/// office's plan prior when `with_plan`).
-fn office(particles: usize, sensor_seed: u64, with_plan: bool) -> Walk {
-    let plan = sim::building::office();
-    let walk = sim::walks::hour_walk(&plan).expect("the hour walk routes");
-    let messages = sim::sensor::SensorModel::mtw(sensor_seed).messages(&walk);
-    let file: FilterFile = toml::from_str(include_str!("../../../../config/filter.toml")).expect("config/filter.toml");
-    let prior = with_plan.then(|| {
-        let prior = prior::build_from_plan(&plan, &prior::PriorConfig::default(), &mut |_| {}).expect("office prior");
-        Arc::new(prior)
-    });
-    let mut config = file
-        .config_for("mtw", if with_plan { "plan" } else { "none" })
-        .expect("profile");
-    config.particles = particles;
-    config.seed = 1;
-    Walk {
-        config,
-        start: walk.start.exact(),
-        prior,
-        messages,
-    }
 }
 
 /// Shared maps against the deep-copy baseline over the same messages from the same state.

@@ -1,18 +1,18 @@
 //! How much faster shared maps make one update than the deep-copy baseline, after `minutes` of a
 //! walk: the "at least 10x at 10,000 particles after 60 minutes", on any of the walks the
-//! benchmarks know (`corridor`, `office`, `office-plan`: see `common::walk`).
+//! benchmarks know (`corridor`, `office`, `office-plan`: see `walks::walk`).
 //!
 //! The filter warms up with shared maps; then the same 600 updates are timed from that state with
-//! shared maps and with deep copies in turns of 50 updates (`common::side_by_side`), so that the
+//! shared maps and with deep copies in turns of 50 updates (`timing::side_by_side`), so that the
 //! ratio holds on a machine whose speed drifts under other work. It also checks that both
 //! variants give the same estimates bit for bit.
 //!
-//! Run: `cargo bench -p footslam --bench sharing_ratio -- [walk] [minutes] [particles] [sensor seed]`
+//! Run: `cargo bench -p footslam-bench --bench sharing_ratio -- [walk] [minutes] [particles] [sensor seed]`
 //! (default `office-plan 60 10000 1`).
 
-mod common;
-use common::{side_by_side, walk};
 use footslam::FootSlam;
+use footslam_bench::timing::side_by_side;
+use footslam_bench::walks::walk;
 
 const MEASURED: usize = 600;
 const BLOCK: usize = 50;

@@ -5,19 +5,19 @@
 //! position only) and of the non-real-time path of the fixed-count filter (to check that a faster
 //! engine gives the same numbers bit for bit).
 //!
-//! The two filters take turns of 60 updates on the same messages (`common::in_turns`: each turn
+//! The two filters take turns of 60 updates on the same messages (`timing::in_turns`: each turn
 //! timed on this thread's CPU clock, the turns keep the ratio when the host's speed drifts).
 //!
-//! Walks: `corridor` (the crate's synthetic corridor loop, no prior; the default), `office` and
+//! Walks: `corridor` (the engine's synthetic corridor loop, no prior; the default), `office` and
 //! `office-plan` (the simulator's hour walk in its office building, mtw sensor seed 1, without a
 //! prior and with the office's plan prior, as in `paper_walk`).
 //!
-//! Run: `cargo bench -p footslam --bench walk_timing -- [particles] [minutes] [walk]` (default
+//! Run: `cargo bench -p footslam-bench --bench walk_timing -- [particles] [minutes] [walk]` (default
 //! 10000 60 corridor; the adaptive filter's floor and ceiling are the configuration's defaults).
 
-mod common;
-use common::{in_turns, walk};
 use footslam::{FootSlam, PathPoint};
+use footslam_bench::timing::in_turns;
+use footslam_bench::walks::walk;
 
 const TURN: usize = 60;
 const WINDOW: usize = 600;

@@ -8,9 +8,6 @@
 //! rooms and back, at 1.1-1.4 m/s with turns on the spot, one message a second from a
 //! `sim::sensor` unit.
 
-// Each test and benchmark that includes this module uses part of it.
-#![allow(dead_code)]
-
 use std::f64::consts::PI;
 
 use floorplan::{Feature, FeatureKind, FloorPlan, Level, Point2};

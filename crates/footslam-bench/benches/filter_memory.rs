@@ -4,7 +4,7 @@
 //! walk until the hour is full. Prints the memory by part every 10 minutes, and per responder the
 //! peak and the end; their mean times 100 is what 100 responders' filters hold in the server.
 //!
-//! Run: `cargo bench -p footslam --bench filter_memory -- [responders] [particles]` (default 6, 10000).
+//! Run: `cargo bench -p footslam-bench --bench filter_memory -- [responders] [particles]` (default 6, 10000).
 
 use std::sync::Arc;
 

@@ -1,14 +1,12 @@
-//! The open-hall building (tests/support/open_hall.rs): with its plan prior the cloud must not
+//! The open-hall building (`footslam_bench::open_hall`): with its plan prior the cloud must not
 //! lock onto a hypothesis a room away, and without a prior the non-real-time path must be no
 //! worse than the real-time estimates. Sensor and filter seeds here are not the ones the model was measured on
 //! (docs/footslam.md, "Open areas": sensors 1-5, filter seed 1).
 
-#[path = "support/open_hall.rs"]
-mod open_hall;
-
 use std::sync::Arc;
 
 use footslam::{FilterFile, FootSlam};
+use footslam_bench::open_hall;
 
 /// RT mean and max, non-RT mean and max of one run, metres.
 fn run(sensor: u64, particles: usize, with_plan: bool) -> [f64; 4] {

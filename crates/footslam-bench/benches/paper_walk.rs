@@ -6,20 +6,20 @@
 //! a whole building, so this is what a deep copy costs in the field.
 //!
 //! Both variants warm up with shared maps to the same state; then the same 600 updates (ten
-//! minutes) are timed from it in each variant, in turns of 50 updates (`common::side_by_side`:
+//! minutes) are timed from it in each variant, in turns of 50 updates (`timing::side_by_side`:
 //! thread CPU time, one core's work; the turns keep the ratio when the machine's speed drifts).
 //!
 //! A second table sets the adaptive particle count (KLD-sampling, `footslam::adaptive`, the
 //! configuration's floor and ceiling) against the fixed count on the same walks: each filter
 //! warms up on its own to 10 and 60 minutes, then both fuse the same 600 updates in turns of 50
-//! (`common::in_turns`).
+//! (`timing::in_turns`).
 //!
-//! Run: `cargo bench -p footslam --bench paper_walk -- [particles] [sensor seed]` (default 10000 1;
+//! Run: `cargo bench -p footslam-bench --bench paper_walk -- [particles] [sensor seed]` (default 10000 1;
 //! the seed picks the mtw unit's drift, as `lantern sim --seed` does).
 
-mod common;
-use common::{in_turns, side_by_side, walk};
 use footslam::FootSlam;
+use footslam_bench::timing::{in_turns, side_by_side};
+use footslam_bench::walks::walk;
 
 const MEASURED: usize = 600;
 const BLOCK: usize = 50;

@@ -1,10 +1,10 @@
 //! The paper's tables on the simulator's office (the columns "no prior" and "known plan" of
 //! `lantern eval`): real-time and non-real-time mean and max error at the GTPs of the short and
 //! the long walk, six sensors (mtw seeds 1-5, mti600 seed 6), the profiles of config/filter.toml.
-//! Built from this crate and the simulator alone, so that an engine change is measured before and
+//! Built from the engine and the simulator alone, so that an engine change is measured before and
 //! after without building the server.
 //!
-//! Run: `cargo bench -p footslam --bench office_tables -- [particles] [filter seed]` (default
+//! Run: `cargo bench -p footslam-bench --bench office_tables -- [particles] [filter seed]` (default
 //! 10000 1).
 
 use std::sync::Arc;

@@ -1,18 +1,16 @@
-//! Accuracy on the open-hall building (tests/support/open_hall.rs): real-time and non-real-time
+//! Accuracy on the open-hall building (`footslam_bench::open_hall`): real-time and non-real-time
 //! error of every sensor seed, with the plan prior and without a prior, and how many modes the
 //! cloud had. A measurement, not a timing: the figures of docs/footslam.md, "Open areas".
 //!
-//! Run: `cargo bench -p footslam --bench open_hall -- [particles] [seeds] [laps] [filter seed]`
+//! Run: `cargo bench -p footslam-bench --bench open_hall -- [particles] [seeds] [laps] [filter seed]`
 //! (default 10000 5 2 1). For experiments, `SIGMA_SCALE`, `SIGMA_HEADING`, `PMWF`, `RESAMPLE` and
 //! `ALPHA0` in the environment replace the profile's values for both columns, and `TRACE` prints
 //! sensor 5's plan run every 10 s (truth, estimate, error, radius, modes, effective sample size).
 
-#[path = "../tests/support/open_hall.rs"]
-mod open_hall;
-
 use std::sync::Arc;
 
 use footslam::{FilterFile, FootSlam};
+use footslam_bench::open_hall;
 
 fn main() {
     let mut args = std::env::args().skip(1).filter(|a| !a.starts_with("--"));
