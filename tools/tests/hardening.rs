@@ -486,7 +486,8 @@ async fn uploads_over_their_limits_and_the_http_layers_defences() {
     assert_eq!(response.status().as_u16(), 413);
     let body = response.text().await.unwrap();
     assert!(body.contains("limits.pointcloud_bytes"), "{body}");
-    assert!(!server.dir.join("assets/square/upload.xyz").exists());
+    let kept = std::fs::read_dir(server.dir.join("assets/square/pointclouds")).map_or(0, |d| d.count());
+    assert_eq!(kept, 0, "nothing of the refused cloud is kept");
 
     // Every response carries the security headers; the viewer's policy forbids framing.
     let response = server
