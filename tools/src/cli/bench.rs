@@ -48,6 +48,10 @@ pub enum Command {
     /// FeetSLAM map sharing on and off: the errors at the ground-truth points of responders who
     /// enter after others (`docs/benchmarks.md`, "Map sharing").
     Sharing(super::sharing::Args),
+    /// 100 field units for 30 simulated minutes with injected faults and one kill -9 of the
+    /// server: acknowledged messages lost, trackers stalled, p99 latency, RSS over time
+    /// (`docs/benchmarks.md`, "Soak").
+    Soak(super::soak::SoakArgs),
 }
 
 #[derive(clap::Args, Clone)]
@@ -138,6 +142,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
     match command {
         Command::Load(args) => load(args),
         Command::Sharing(args) => super::sharing::run(args),
+        Command::Soak(args) => super::soak::run(args),
     }
 }
 
@@ -235,7 +240,7 @@ struct Report {
 }
 
 /// The nearest-rank percentile of sorted values.
-fn percentile(sorted: &[f64], p: f64) -> f64 {
+pub(super) fn percentile(sorted: &[f64], p: f64) -> f64 {
     if sorted.is_empty() {
         return f64::NAN;
     }
@@ -316,6 +321,8 @@ impl Report {
 pub(super) struct ServerProcess {
     child: Child,
     dir: PathBuf,
+    binary: PathBuf,
+    config: PathBuf,
     pub base: String,
 }
 
@@ -369,25 +376,12 @@ impl ServerProcess {
             Some(b) => b.to_path_buf(),
             None => std::env::current_exe()?,
         };
-        let log = std::fs::File::create(dir.join("server.log"))?;
-        let mut child = Process::new(&binary)
-            .args(["serve", "--config"])
-            .arg(&config_path)
-            .env(
-                "RUST_LOG",
-                "warn,lantern_server::live=info,lantern_server::observe=info",
-            )
-            .stdout(Stdio::piped())
-            .stderr(log)
-            .spawn()
-            .with_context(|| format!("starting {}", binary.display()))?;
-        let stdout = child.stdout.take().context("server stdout")?;
-        let mut line = String::new();
-        BufReader::new(stdout).read_line(&mut line)?;
-        let base = line.trim().strip_prefix("lantern listening on ").map(str::to_string);
+        let (child, base, line) = spawn(&binary, &config_path, &dir)?;
         let server = ServerProcess {
             child,
             dir,
+            binary,
+            config: config_path,
             base: base.clone().unwrap_or_default(),
         };
         match base {
@@ -399,12 +393,28 @@ impl ServerProcess {
         }
     }
 
-    fn pid(&self) -> u32 {
+    /// SIGKILL (no drain, no flush), then a new server on the same folder, database and
+    /// configuration; it listens on a new port (`base`).
+    pub fn kill9_and_restart(&mut self) -> anyhow::Result<()> {
+        self.child.kill()?;
+        self.child.wait()?;
+        let (child, base, line) = spawn(&self.binary, &self.config, &self.dir)?;
+        self.child = child;
+        self.base = base.with_context(|| format!("the restarted server did not start: {line}"))?;
+        Ok(())
+    }
+
+    /// The server's folder (its database is `lantern.db` in it).
+    pub fn dir(&self) -> &std::path::Path {
+        &self.dir
+    }
+
+    pub fn pid(&self) -> u32 {
         self.child.id()
     }
 
     /// Resident and peak resident memory, MB.
-    fn memory_mb(&self) -> (f64, f64) {
+    pub fn memory_mb(&self) -> (f64, f64) {
         let status = std::fs::read_to_string(format!("/proc/{}/status", self.pid())).unwrap_or_default();
         let kb = |key: &str| {
             status
@@ -417,7 +427,7 @@ impl ServerProcess {
     }
 
     /// User plus system CPU seconds so far (clock ticks of 1/100 s, Linux's USER_HZ).
-    fn cpu_seconds(&self) -> f64 {
+    pub fn cpu_seconds(&self) -> f64 {
         let stat = std::fs::read_to_string(format!("/proc/{}/stat", self.pid())).unwrap_or_default();
         // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
         let after = stat.rsplit_once(')').map_or("", |(_, rest)| rest);
@@ -425,6 +435,35 @@ impl ServerProcess {
         let ticks = |i: usize| fields.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN);
         (ticks(11) + ticks(12)) / 100.0
     }
+}
+
+/// `binary serve --config config`, its log appended to `dir/server.log`; the child, the address
+/// from its first line (`None` if it did not print one) and that line.
+fn spawn(
+    binary: &std::path::Path,
+    config: &std::path::Path,
+    dir: &std::path::Path,
+) -> anyhow::Result<(Child, Option<String>, String)> {
+    let log = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(dir.join("server.log"))?;
+    let mut child = Process::new(binary)
+        .args(["serve", "--config"])
+        .arg(config)
+        .env(
+            "RUST_LOG",
+            "warn,lantern_server::live=info,lantern_server::observe=info",
+        )
+        .stdout(Stdio::piped())
+        .stderr(log)
+        .spawn()
+        .with_context(|| format!("starting {}", binary.display()))?;
+    let stdout = child.stdout.take().context("server stdout")?;
+    let mut line = String::new();
+    BufReader::new(stdout).read_line(&mut line)?;
+    let base = line.trim().strip_prefix("lantern listening on ").map(str::to_string);
+    Ok((child, base, line))
 }
 
 impl Drop for ServerProcess {
@@ -444,7 +483,7 @@ impl Drop for ServerProcess {
     }
 }
 
-fn load_average() -> String {
+pub(super) fn load_average() -> String {
     std::fs::read_to_string("/proc/loadavg")
         .ok()
         .and_then(|l| l.split_whitespace().next().map(str::to_string))
@@ -453,7 +492,7 @@ fn load_average() -> String {
 
 /// A field unit's messages: its walk (short and long alternate), then standing at its end,
 /// `count` messages in all.
-fn unit_messages(
+pub(super) fn unit_messages(
     walks: &[sim::walks::TrueWalk; 2],
     i: usize,
     seed: u64,
@@ -758,7 +797,7 @@ async fn preload_walks(
 
 /// Mean filter update and gate wait, ms, from the server's Prometheus summaries, and the sum of
 /// the filters' own memory, MB.
-async fn server_metrics(http: &reqwest::Client, base: &str) -> (Option<f64>, Option<f64>, Option<f64>) {
+pub(super) async fn server_metrics(http: &reqwest::Client, base: &str) -> (Option<f64>, Option<f64>, Option<f64>) {
     let Ok(response) = http.get(format!("{base}/metrics")).send().await else {
         return (None, None, None);
     };

@@ -15,6 +15,7 @@ mod rerun;
 mod serve;
 mod sharing;
 mod sim;
+mod soak;
 mod stereo;
 mod track;
 #[cfg(feature = "rerun")]
