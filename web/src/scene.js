@@ -25,7 +25,12 @@ const SHARP_AFTER_MS = 150;
 // The plan view's still frame (the cloud layer's capture) may take this long (ms); a slower one
 // cuts the point budget in proportion for the next, never under MIN_STILL_POINTS.
 const STILL_MS = 250;
-const MIN_STILL_POINTS = 150_000;
+const MIN_STILL_POINTS = 50_000;
+// While nodes load, the layer is drawn again at most this often (ms), and never more than a
+// quarter of the time: each still frame costs hundreds of milliseconds in software GL (over a
+// second on a busy host), nodes come in a few at a time, and the live stream must be read.
+const LOADING_CAPTURE_MS = 1000;
+const LOADING_CAPTURE_SHARE = 0.25;
 
 export class View {
   constructor(container) {
@@ -313,7 +318,11 @@ export class View {
       still = started - this.planCameraAt >= SHARP_AFTER_MS;
       const content = `${this.clipKey ?? 'all'}|${clouds.length}`;
       const key = `${content}|${camera}`;
-      if (still && (this.layerStale || this.layer.key !== key)) result = this.capture(clouds, key);
+      const pause = Math.max(LOADING_CAPTURE_MS, (this.captureMs.at(-1) ?? 0) / LOADING_CAPTURE_SHARE);
+      const due = this.layer.key !== key || (this.layerStale && (this.nodesLoading() === 0 || started - this.capturedAt >= pause));
+      if (still && due) result = this.capture(clouds, key);
+      // Nodes arriving: potree goes on choosing and loading them without a frame of points.
+      else if (still && this.layerStale) result = this.potree.updatePointClouds(clouds, this.plan, this.renderer);
       // A layer of another floor or cut is not shown: walls only until the view is still.
       this.layer.mesh.visible = this.layer.key?.startsWith(`${content}|`) ?? false;
       for (const cloud of clouds) cloud.visible = false;
@@ -362,6 +371,7 @@ export class View {
     const result = this.potree.updatePointClouds(clouds, this.plan, this.renderer);
     this.layer.capture(this.renderer, this.scene, this.plan, clouds, key);
     this.layerStale = false;
+    this.capturedAt = started;
     this.captures += 1;
     requestAnimationFrame(() => {
       const ms = performance.now() - started;

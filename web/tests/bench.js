@@ -107,6 +107,20 @@ async function main() {
     }));
     await page.evaluate(() => window.lantern.levelBar.select('only', 0));
     await sleep(1000);
+    // A bare websocket client in a page of its own that draws nothing: when the server delivered
+    // each update, whatever the viewer's main thread was doing.
+    const bare = await browser.newPage();
+    await bare.goto(`${server.base}/favicon.svg`);
+    await bare.evaluate((url) => new Promise((resolve) => {
+      window.bareLog = [];
+      const socket = new WebSocket(url);
+      socket.onopen = resolve;
+      socket.onmessage = (event) => {
+        const at = Date.now();
+        const m = JSON.parse(event.data);
+        if (m.type === 'update') window.bareLog.push([m.responder.id, m.responder.seq, at]);
+      };
+    }), `${server.base.replace(/^http/, 'ws')}/api/v1/incidents/${incident}/live?token=${TOKENS.commander}`);
     const hostBefore = await host();
     await page.evaluate(() => { window.lantern.responders.receivedLog = []; window.lantern.responders.drawnLog = []; });
     const posted = new Map();
@@ -156,6 +170,14 @@ async function main() {
     const still = await page.evaluate(() => ({ captures: window.lantern.view.captures, captureMs: window.lantern.view.captureMs }));
     const { receivedLog, drawnLog } = await page.evaluate(() => ({ receivedLog: window.lantern.responders.receivedLog, drawnLog: window.lantern.responders.drawnLog }));
     const received = new Map(receivedLog.map(([id, seq, at]) => [`${id}:${seq}`, at]));
+    const bareLog = await bare.evaluate(() => window.bareLog);
+    const delivered = new Map(bareLog.map(([id, seq, at]) => [`${id}:${seq}`, at]));
+    const delivery = []; const viewerAfterDelivery = [];
+    for (const [key, at] of delivered) if (posted.has(key)) delivery.push(at - posted.get(key));
+    for (const [id, seq, at] of drawnLog) {
+      const d = delivered.get(`${id}:${seq}`);
+      if (d !== undefined) viewerAfterDelivery.push(at - d);
+    }
     const server_ = []; const pageShare = []; const total = [];
     const answer = [...answered].map(([key, at]) => at - posted.get(key));
     for (const [id, seq, at] of drawnLog) {
@@ -180,6 +202,7 @@ async function main() {
       cameraMoving: { fps: Math.round(camera.fps * 10) / 10, stillPointBudget: camera.points, pointCapturesWhileMoving: camera.pointCaptures },
       stillFrames: { captures: still.captures, captureMs: summary(still.captureMs) },
       postToDrawnMs: summary(total), serverShareMs: summary(server_), postAnsweredMs: summary(answer), pageShareMs: summary(pageShare),
+      bareClientReceivedMs: summary(delivery), viewerAfterBareClientMs: summary(viewerAfterDelivery),
       fixesNeverDrawn: skipped, fixesNeverReceived: notReceived,
       server: counters,
     };
@@ -189,6 +212,8 @@ async function main() {
     row('POST -> marker drawn, p95', '<= 300 ms', `${result.postToDrawnMs.p95} ms`, result.postToDrawnMs.p95 <= 300);
     row('  of which the server (POST -> received), median / p95', '', `${result.serverShareMs.median} / ${result.serverShareMs.p95} ms`, null);
     row('  the POST answered (admitted, committed), median / p95', '', `${result.postAnsweredMs.median} / ${result.postAnsweredMs.p95} ms`, null);
+    row('  a bare websocket page received it, median / p95', '', `${result.bareClientReceivedMs.median} / ${result.bareClientReceivedMs.p95} ms`, null);
+    row('  the viewer drew it after that, median / p95', '', `${result.viewerAfterBareClientMs.median} / ${result.viewerAfterBareClientMs.p95} ms`, null);
     row('  of which the page (received -> drawn), median / p95', '', `${result.pageShareMs.median} / ${result.pageShareMs.p95} ms`, null);
     row(`fixes never received or drawn (of ${posted.size})`, '0', `${notReceived} / ${skipped}`, notReceived === 0 && skipped === 0);
     row('frames/s while idle', '0', idle, idle === 0);

@@ -474,7 +474,9 @@ test('after 30 s without a fix a responder is red and at the top of the board', 
 });
 
 test('with nothing changing the page draws no frame', async () => {
-  // r1's last fix must be more than 5 s old (late) so that no status changes in the window.
+  // r1's last fix must be more than 5 s and less than 30 s old (late) so that no status
+  // changes in the window: a fresh fix now.
+  await step();
   await page.waitForFunction(() => document.querySelector('#responders li[data-responder="r1"]').dataset.status === 'late', null, { timeout: 10_000 });
   // Every node in view loaded: none in flight and none added for 2 s.
   await page.evaluate(() => new Promise((resolve) => {
