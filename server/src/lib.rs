@@ -239,6 +239,8 @@ pub async fn serve(
 
     let (stop_tx, stop_rx) = watch::channel(false);
     let memory_log = tokio::spawn(observe::log_memory(app.clone(), stop_rx.clone()));
+    // The no-motion alarm, raised whether or not a viewer is open.
+    let no_motion = tokio::spawn(alarms::watch(app.clone(), stop_rx.clone()));
     // Several servers on one database: the incident leases, take-over and following.
     let cluster = store
         .is_shared()
@@ -274,6 +276,7 @@ pub async fn serve(
         let _ = t.await;
     }
     let _ = memory_log.await;
+    let _ = no_motion.await;
     if let Some(c) = cluster {
         let _ = c.await;
     }
