@@ -346,18 +346,21 @@ impl Stillness {
         }
     }
 
-    /// Takes the points of a trail (`[x, y, z, level, t]`, oldest first) not taken yet.
-    fn take(&mut self, trail: impl IntoIterator<Item = [f64; 5]>) {
+    /// Takes the points of a trail (`[x, y, z, level, t]`, oldest first) not taken yet: those
+    /// after the last taken. A trail whose newest point is older than that comes from a unit whose
+    /// clock went back (restarted): it starts again from the first point of the new clock.
+    fn take(&mut self, trail: &[[f64; 5]]) {
+        // Only the clock's last run: points before a step back in time are another clock's.
+        let run = trail.windows(2).rposition(|w| w[1][4] < w[0][4]).map_or(0, |i| i + 1);
+        let trail = &trail[run..];
+        let Some(newest) = trail.last() else { return };
+        if newest[4] < self.last_t {
+            *self = Stillness {
+                open: self.open,
+                ..Stillness::at(&trail[0])
+            };
+        }
         for p in trail {
-            if p[4] < self.since_t {
-                // The unit's clock went back (restarted): it starts again from here.
-                let open = self.open;
-                *self = Stillness {
-                    open,
-                    ..Stillness::at(&p)
-                };
-                continue;
-            }
             if p[4] <= self.last_t {
                 continue;
             }
@@ -401,7 +404,8 @@ pub async fn watch(app: Arc<AppState>, mut stop: tokio::sync::watch::Receiver<bo
                 let unit = units
                     .entry((hub.incident, state.id.clone()))
                     .or_insert_with(|| Stillness::at(first));
-                unit.take(state.trail.iter().copied());
+                let trail: Vec<[f64; 5]> = state.trail.iter().copied().collect();
+                unit.take(&trail);
                 if let Err(e) = check(&app, &hub, unit, &state, threshold).await {
                     tracing::warn!(incident = hub.incident, responder = %state.id, "no-motion check: {e}");
                 }
@@ -539,39 +543,50 @@ mod tests {
     fn standing_still_counts_from_the_first_point_within_a_metre() {
         let trail = walk(10.0, &[0.0, 2.0, 4.0, 4.3, 4.6, 3.8, 4.9]);
         let mut unit = Stillness::at(&trail[0]);
-        unit.take(trail.iter().copied());
+        unit.take(&trail);
         // Still since t = 12 (x = 4); the wander stays within 1 m of it.
         assert_eq!(unit.still_s(), 4.0);
         // The same trail again (the next look, nothing new) changes nothing.
-        unit.take(trail.iter().copied());
+        unit.take(&trail);
         assert_eq!(unit.still_s(), 4.0);
         // A step 1.2 m away starts a new run.
-        unit.take([[5.2, 0.0, 0.0, 0.0, 17.0]]);
+        unit.take(&[[5.2, 0.0, 0.0, 0.0, 17.0]]);
         assert_eq!(unit.still_s(), 0.0);
     }
 
     #[test]
     fn another_floor_is_moving_and_an_acknowledgement_restarts_the_count() {
         let mut unit = Stillness::at(&[0.0, 0.0, 0.0, 0.0, 0.0]);
-        unit.take(walk(0.0, &[0.0; 40]));
+        let mut trail = walk(0.0, &[0.0; 40]);
+        unit.take(&trail);
         assert_eq!(unit.still_s(), 39.0);
         unit.restart();
         assert_eq!(unit.still_s(), 0.0);
-        unit.take(walk(40.0, &[0.0; 5]));
+        // The next look sees the old points again, then new ones: only the new ones count.
+        unit.take(&trail);
+        assert_eq!(unit.still_s(), 0.0);
+        trail.extend(walk(40.0, &[0.0; 5]));
+        unit.take(&trail);
         assert_eq!(unit.still_s(), 5.0);
         // Straight above, one floor up: not the same place.
-        unit.take([[0.0, 0.0, 3.0, 1.0, 45.0]]);
+        unit.take(&[[0.0, 0.0, 3.0, 1.0, 45.0]]);
         assert_eq!(unit.still_s(), 0.0);
     }
 
     #[test]
     fn a_clock_that_goes_back_starts_again() {
         let mut unit = Stillness::at(&[0.0, 0.0, 0.0, 0.0, 100.0]);
-        unit.take(walk(100.0, &[0.0; 20]));
+        let mut trail = walk(100.0, &[0.0; 20]);
+        unit.take(&trail);
         unit.open = Some(3);
-        unit.take(walk(2.0, &[0.0; 3]));
+        // The trail holds the old clock's points, then the restarted clock's.
+        trail.extend(walk(2.0, &[0.0; 3]));
+        unit.take(&trail);
         assert_eq!(unit.still_s(), 2.0);
         assert_eq!(unit.open, Some(3), "the open alarm stays open");
+        // Seen again: nothing new.
+        unit.take(&trail);
+        assert_eq!(unit.still_s(), 2.0);
     }
 
     #[test]
