@@ -11,8 +11,11 @@
 //! - for each incident it does not hold, it publishes the stored estimates newer than its hub's
 //!   to the hub, so the live stream and positions follow the holder's trackers.
 //!
-//! At shutdown the server gives up its leases (`crate::serve`), so the others take over at once
-//! instead of after `cluster.lease_ms`.
+//! The same round renews the expiry of the background jobs this server runs and fails, naming
+//! their holder, the jobs of a server that stopped renewing them (`store::jobs`).
+//!
+//! At shutdown the server gives up its leases and fails its unfinished jobs (`crate::serve`), so
+//! the others take over at once instead of after `cluster.lease_ms`.
 
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -66,8 +69,18 @@ pub async fn run(app: Arc<AppState>, mut stop: watch::Receiver<bool>) {
     }
 }
 
-/// One round of leases: take what is free, renew what is held, let go of what was lost.
+/// One round of leases: take what is free, renew what is held, let go of what was lost; the
+/// same for the background jobs (renew this server's, fail those whose holder is gone).
 async fn leases(app: &Arc<AppState>) -> anyhow::Result<()> {
+    app.jobs.renew().await?;
+    for job in app.jobs.fail_abandoned().await? {
+        tracing::warn!(
+            job = job.id,
+            holder = job.holder.as_deref().unwrap_or("unknown"),
+            "a job's server stopped renewing it: marked failed"
+        );
+        metrics::counter!("lantern_jobs_abandoned_total").increment(1);
+    }
     let lease_ms = i64::try_from(app.config.cluster.lease_ms).unwrap_or(i64::MAX);
     for incident in app.store.incident_ids().await? {
         let holds = app.store.hold_lease(incident, &app.server_id, lease_ms).await?;

@@ -206,9 +206,8 @@ pub async fn serve(
     )?);
     if store.is_shared() {
         tracing::info!(server = %app.server_id, "shared PostgreSQL database: incidents go by lease");
-    } else {
-        app.jobs.fail_interrupted().await?;
     }
+    app.jobs.fail_interrupted().await?;
     if let Some(secret) = app.tokens.load(&store).await? {
         // Its only appearance in clear: the database keeps its digest. (Not `println!`: a closed
         // stdout must not stop the server.)
@@ -284,11 +283,17 @@ pub async fn serve(
     tokio::task::spawn_blocking(move || draining.trackers.drain()).await?;
     app.writer.close();
     let server_id = app.server_id.clone();
+    let jobs = app.jobs.clone();
     drop(app);
     writer.await?;
     // The leases go once the estimates are stored: the other servers take over at once.
     if let Err(e) = store.release_leases(&server_id).await {
         tracing::warn!("releasing the incident leases: {e}");
+    }
+    if store.is_shared()
+        && let Err(e) = jobs.fail_stopped().await
+    {
+        tracing::warn!("failing the jobs cut off by the stop: {e}");
     }
     store.close().await;
     tracing::info!("stopped");

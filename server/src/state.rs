@@ -60,7 +60,7 @@ impl AppState {
             trackers: Trackers::new(config.trackers.workers, store.is_shared()),
             priors: PriorCache::default(),
             profiles: crate::config::builtin_filter_file()?,
-            jobs: Jobs::new(store.clone()),
+            jobs: Jobs::new(store.clone(), server_id.clone(), config.cluster.lease_ms),
             metrics,
             tracker_start: tokio::sync::Mutex::new(()),
             lanes: Lanes::default(),

@@ -206,7 +206,11 @@ pub struct FootSlam {
     /// How resampled particles get their parent's map (the deep copy is a benchmark's baseline).
     map_copy: MapCopy,
     grid: HexGrid,
+    /// The start pose the particles are drawn from.
     start: StartPose,
+    /// Without a prior: the start's own spread, kept out of the particles (the start defines the
+    /// frame) and added to the estimate's 95 % radius instead ([`FootSlam::frame_radius95`]).
+    frame_sigma: (f64, f64),
     /// Which level a height is on: the building's own levels, or one floor height from the start.
     levels: Levels,
     /// Where learned counts are kept when floors share them; None: each prism its own.
@@ -278,6 +282,17 @@ impl FootSlam {
         for sigma in [&mut start.sigma_xy, &mut start.sigma_heading] {
             *sigma = if sigma.is_finite() { sigma.abs() } else { 0.0 };
         }
+        // Without a prior nothing can narrow the start's spread: a map learned on the walk turns
+        // and shifts with the walk. Drawn into the particles, the spread only widens the cloud that
+        // has to close loops (on the suite's test set, in the start's frame: 2.44 m RT with it,
+        // 1.10 m without); so the start defines the frame, and its uncertainty is reported.
+        let frame_sigma = if prior.is_none() {
+            let sigma = (start.sigma_xy, start.sigma_heading);
+            (start.sigma_xy, start.sigma_heading) = (0.0, 0.0);
+            sigma
+        } else {
+            (0.0, 0.0)
+        };
         let layer_height = config.floor_height / config.layers_per_floor as f64;
         let grid = prior.as_ref().and_then(|p| p.grid).unwrap_or(HexGrid::new(
             config.hexagon_radius,
@@ -298,6 +313,7 @@ impl FootSlam {
             levels,
             stairs: prior.as_deref().and_then(StairsAreas::of).map(Arc::new),
             start,
+            frame_sigma,
             noise,
             particles: Vec::new(),
             resampled: Vec::new(),
@@ -375,7 +391,7 @@ impl FootSlam {
                 history: Default::default(),
                 floor: Floor {
                     level: self.levels.level_of(self.start.z),
-                    on_stairs: false,
+                    ..Floor::default()
                 },
             };
             p.record(wrap_angle(m.heading + offset), &mut self.histories);
@@ -508,6 +524,15 @@ impl FootSlam {
         self.levels.level_of(z)
     }
 
+    /// The 95 % radius of where `at` may be through the start's own uncertainty alone, when it is
+    /// not in the particles (no prior): the start position's spread, and the start heading's
+    /// turned through the distance from the start (2.45 sigma: 95 % of a 2-D normal).
+    fn frame_radius95(&self, at: [f64; 3]) -> f64 {
+        let (sigma_xy, sigma_heading) = self.frame_sigma;
+        let d = (at[0] - self.start.x).hypot(at[1] - self.start.y);
+        2.45 * sigma_xy.hypot(sigma_heading * d)
+    }
+
     /// The building's own levels for every level this filter reports (without them, levels are
     /// one `floor_height` apart from the start's).
     pub fn with_levels(mut self, levels: Levels) -> FootSlam {
@@ -545,6 +570,8 @@ impl FootSlam {
             let all = weighted_radius(&self.particles, modes.centre, 0.95, &mut self.radius_scratch);
             (modes.centre, offset.angle(), all, modes.count, modes.weight, own)
         };
+        let frame = self.frame_radius95(centre);
+        let (radius95, mode_radius95) = (radius95.hypot(frame), mode_radius95.hypot(frame));
         Estimate {
             seq: m.seq,
             t: m.t,

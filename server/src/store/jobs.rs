@@ -1,6 +1,12 @@
 //! The `jobs` table and the progress of the running jobs: state changes are stored; progress in
-//! between is kept in memory and merged into a job's view. A job that was running when the
-//! server stopped is marked failed at the next start.
+//! between is kept in memory and merged into a job's view.
+//!
+//! Every job names its holder (the server running it) and an expiry on the database's clock,
+//! renewed with the incident leases (`crate::cluster`). A job is never left `running` by a server
+//! that stopped: SQLite's one server fails the ones it left at its next start; on a shared
+//! PostgreSQL a server fails its own at a stop or a restart, and the others fail those whose holder
+//! stopped renewing them (a kill -9, a cut from the database) once their expiry has passed. Only
+//! the holder records a job's end, so a job failed that way stays failed.
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
@@ -8,7 +14,7 @@ use std::sync::{Arc, Mutex};
 use serde::Serialize;
 use serde_json::Value;
 
-use super::{Store, now_ms, with_db};
+use super::{Store, with_db};
 
 #[derive(Clone, Debug, Serialize, PartialEq, utoipa::ToSchema)]
 pub struct JobView {
@@ -36,39 +42,111 @@ struct Row {
 #[derive(Clone)]
 pub struct Jobs {
     store: Store,
+    /// This server's name, the holder of the jobs it runs.
+    holder: String,
+    /// How long a job stays this server's without a renewal, milliseconds (`cluster.lease_ms`).
+    lease_ms: i64,
     progress: Arc<Mutex<HashMap<i64, f64>>>,
 }
 
+/// A job whose holder stopped renewing it.
+#[derive(Debug, PartialEq, sqlx::FromRow)]
+pub struct Abandoned {
+    pub id: i64,
+    pub holder: Option<String>,
+}
+
 impl Jobs {
-    pub fn new(store: Store) -> Jobs {
+    pub fn new(store: Store, holder: String, lease_ms: u64) -> Jobs {
         Jobs {
             store,
+            holder,
+            lease_ms: i64::try_from(lease_ms).unwrap_or(i64::MAX / 2),
             progress: Arc::default(),
         }
     }
 
-    /// Jobs cut off by a stop are not silently "running" forever. Only for a database of one
-    /// server: on a shared one another server may be running them.
-    pub async fn fail_interrupted(&self) -> sqlx::Result<()> {
-        let sql = "UPDATE jobs SET state = 'failed', message = 'interrupted by a server restart', updated_at = $1 \
-                   WHERE state IN ('queued', 'running')";
-        with_db!(self.store, pool => { sqlx::query(sql).bind(now_ms()).execute(pool).await?; });
+    /// At start: the jobs an earlier run of this server left unfinished, failed. On SQLite
+    /// every queued or running job is this server's; on a shared database only those it holds
+    /// (a server restarted under its configured `cluster.server_id`; the others are another
+    /// server's until their expiry).
+    pub async fn fail_interrupted(&self) -> sqlx::Result<u64> {
+        self.fail_held("interrupted by a server restart").await
+    }
+
+    /// At a stop: this server's unfinished jobs failed, so that nobody waits for their expiry.
+    pub async fn fail_stopped(&self) -> sqlx::Result<u64> {
+        let reason = format!("interrupted: its server `{}` stopped", self.holder);
+        self.fail_held(&reason).await
+    }
+
+    async fn fail_held(&self, reason: &str) -> sqlx::Result<u64> {
+        let now = self.store.clock_ms().await?;
+        let shared = self.store.is_shared();
+        let sql = "UPDATE jobs SET state = 'failed', message = $1, updated_at = $2 \
+                   WHERE state IN ('queued', 'running') AND (holder = $3 OR NOT $4)";
+        let failed = with_db!(self.store, pool => {
+            sqlx::query(sql).bind(reason).bind(now).bind(&self.holder).bind(shared).execute(pool).await?.rows_affected()
+        });
+        Ok(failed)
+    }
+
+    /// Extends the expiry of every unfinished job this server holds (with its lease round).
+    pub async fn renew(&self) -> sqlx::Result<()> {
+        let expires = self.store.clock_ms().await?.saturating_add(self.lease_ms);
+        let sql = "UPDATE jobs SET expires_at = $1 WHERE holder = $2 AND state IN ('queued', 'running')";
+        with_db!(self.store, pool => {
+            sqlx::query(sql).bind(expires).bind(&self.holder).execute(pool).await?;
+        });
         Ok(())
     }
 
-    pub async fn create(&self, kind: &str, message: &str) -> sqlx::Result<i64> {
-        let now = now_ms();
-        let sql = "INSERT INTO jobs (kind, state, progress, message, created_at, updated_at) \
-                   VALUES ($1, 'queued', 0, $2, $3, $4) RETURNING id";
+    /// Fails every unfinished job of another server whose expiry has passed, naming its holder;
+    /// returns them. Two servers may look at once: a job is failed by the first (the update
+    /// checks the state again).
+    pub async fn fail_abandoned(&self) -> sqlx::Result<Vec<Abandoned>> {
+        let now = self.store.clock_ms().await?;
+        let select = "SELECT id, holder FROM jobs WHERE state IN ('queued', 'running') AND COALESCE(expires_at, 0) < $1 \
+                      AND (holder IS NULL OR holder <> $2) ORDER BY id";
+        let update = "UPDATE jobs SET state = 'failed', message = $1, updated_at = $2 \
+                      WHERE id = $3 AND state IN ('queued', 'running') AND COALESCE(expires_at, 0) < $2";
         with_db!(self.store, pool => {
-            sqlx::query_scalar(sql).bind(kind).bind(message).bind(now).bind(now).fetch_one(pool).await
+            let candidates: Vec<Abandoned> = sqlx::query_as(select).bind(now).bind(&self.holder).fetch_all(pool).await?;
+            let mut failed = Vec::with_capacity(candidates.len());
+            for job in candidates {
+                let reason = format!(
+                    "interrupted: its server `{}` stopped (no renewal for {} ms); start the job again",
+                    job.holder.as_deref().unwrap_or("unknown"),
+                    self.lease_ms
+                );
+                let done = sqlx::query(update).bind(&reason).bind(now).bind(job.id).execute(pool).await?;
+                if done.rows_affected() == 1 {
+                    failed.push(job);
+                }
+            }
+            Ok(failed)
+        })
+    }
+
+    /// A new job, queued, held by this server.
+    pub async fn create(&self, kind: &str, message: &str) -> sqlx::Result<i64> {
+        let now = self.store.clock_ms().await?;
+        let sql = "INSERT INTO jobs (kind, state, progress, message, created_at, updated_at, holder, expires_at) \
+                   VALUES ($1, 'queued', 0, $2, $3, $3, $4, $5) RETURNING id";
+        let expires = now.saturating_add(self.lease_ms);
+        with_db!(self.store, pool => {
+            sqlx::query_scalar(sql).bind(kind).bind(message).bind(now).bind(&self.holder).bind(expires).fetch_one(pool).await
         })
     }
 
     pub async fn running(&self, id: i64, message: &str) -> sqlx::Result<()> {
         self.set_progress(id, 0.0);
-        let sql = "UPDATE jobs SET state = 'running', message = $1, updated_at = $2 WHERE id = $3";
-        with_db!(self.store, pool => { sqlx::query(sql).bind(message).bind(now_ms()).bind(id).execute(pool).await?; });
+        let sql = "UPDATE jobs SET state = 'running', message = $1, updated_at = $2 \
+                   WHERE id = $3 AND holder = $4 AND state IN ('queued', 'running')";
+        let now = self.store.clock_ms().await?;
+        with_db!(self.store, pool => {
+            sqlx::query(sql).bind(message).bind(now).bind(id).bind(&self.holder).execute(pool).await?;
+        });
         Ok(())
     }
 
@@ -103,20 +181,29 @@ impl Jobs {
         message: &str,
         result: Option<Value>,
     ) -> sqlx::Result<()> {
-        let sql = "UPDATE jobs SET state = $1, progress = $2, message = $3, result = $4, updated_at = $5 WHERE id = $6";
+        // Only while it is still this server's: a job failed by another server (this one had
+        // stopped renewing it) keeps the reason it was given.
+        let sql = "UPDATE jobs SET state = $1, progress = $2, message = $3, result = $4, updated_at = $5 \
+                   WHERE id = $6 AND holder = $7 AND state IN ('queued', 'running')";
         let result = result.map(|r| r.to_string());
-        with_db!(self.store, pool => {
+        let now = self.store.clock_ms().await?;
+        let recorded = with_db!(self.store, pool => {
             sqlx::query(sql)
                 .bind(state)
                 .bind(progress)
                 .bind(message)
                 .bind(&result)
-                .bind(now_ms())
+                .bind(now)
                 .bind(id)
+                .bind(&self.holder)
                 .execute(pool)
-                .await?;
+                .await?
+                .rows_affected()
         });
         self.progress.lock().expect("job progress lock").remove(&id);
+        if recorded == 0 {
+            tracing::warn!(job = id, state, "the job was failed by another server meanwhile: its end is not recorded");
+        }
         Ok(())
     }
 
@@ -134,5 +221,46 @@ impl Jobs {
             message: row.message,
             result: row.result.and_then(|r| serde_json::from_str(&r).ok()),
         }))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[tokio::test]
+    async fn an_expired_job_is_failed_by_another_holder_and_its_end_is_not_recorded_after() {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let store = Store::open(&dir.path().join("jobs.db")).await.expect("store");
+        // A lease of 0 ms: the job is expired as soon as it is created.
+        let dead = Jobs::new(store.clone(), "dead".into(), 0);
+        let live = Jobs::new(store.clone(), "live".into(), 60_000);
+        let cut = dead.create("prior", "waiting").await.expect("create");
+        dead.running(cut, "building").await.expect("running");
+        let kept = live.create("prior", "waiting").await.expect("create");
+        tokio::time::sleep(std::time::Duration::from_millis(5)).await;
+
+        let abandoned = live.fail_abandoned().await.expect("fail abandoned");
+        assert_eq!(
+            abandoned,
+            vec![Abandoned {
+                id: cut,
+                holder: Some("dead".into())
+            }]
+        );
+        let view = live.get(cut).await.expect("get").expect("job");
+        assert_eq!(view.state, "failed");
+        assert!(view.message.contains("`dead`"), "{}", view.message);
+        // The old holder's late end does not overwrite the reason.
+        dead.done(cut, "built", serde_json::json!({})).await.expect("done");
+        assert_eq!(live.get(cut).await.expect("get").expect("job").state, "failed");
+        // A job within its expiry is left alone, and renewing keeps it so.
+        live.renew().await.expect("renew");
+        assert!(dead.fail_abandoned().await.expect("fail abandoned").is_empty());
+        assert_eq!(live.get(kept).await.expect("get").expect("job").state, "queued");
+        // At a restart (one server on SQLite) every unfinished job is failed.
+        assert_eq!(live.fail_interrupted().await.expect("interrupted"), 1);
+        assert_eq!(live.get(kept).await.expect("get").expect("job").state, "failed");
+        store.close().await;
     }
 }

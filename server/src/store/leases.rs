@@ -14,6 +14,13 @@ macro_rules! db_now_ms {
 }
 
 impl Store {
+    /// The database's clock in milliseconds since the epoch (the server's own on SQLite, which
+    /// has one server): the clock the leases and the jobs' expiries are read on.
+    pub async fn clock_ms(&self) -> sqlx::Result<i64> {
+        let Db::Postgres(pool) = &self.db else { return Ok(super::now_ms()) };
+        sqlx::query_scalar(concat!("SELECT ", db_now_ms!())).fetch_one(pool).await
+    }
+
     /// Takes or renews `holder`'s lease of `incident` for `ttl_ms`: true if `holder` holds it now
     /// (it was free, expired, or already its own).
     pub async fn hold_lease(&self, incident: i64, holder: &str, ttl_ms: i64) -> sqlx::Result<bool> {

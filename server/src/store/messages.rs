@@ -103,6 +103,63 @@ fn lock_key(incident: i64, responder: &str) -> i64 {
     hash as i64
 }
 
+/// The stored messages of one responder with any of the given seqs (a post's), read in the
+/// transaction that admits the post; one form per backend, because the planners differ.
+trait StoredSeqs {
+    fn stored_seqs<'a>(
+        &'a mut self,
+        incident: i64,
+        responder: &'a str,
+        seqs: &'a [i64],
+    ) -> impl Future<Output = sqlx::Result<Vec<Row>>> + Send + 'a;
+}
+
+impl StoredSeqs for sqlx::SqliteConnection {
+    /// `seq IN (...)`, a thousand at a time (SQLite allows 32766 bound values per statement):
+    /// one primary-key look-up per value.
+    async fn stored_seqs(&mut self, incident: i64, responder: &str, seqs: &[i64]) -> sqlx::Result<Vec<Row>> {
+        let mut rows = Vec::new();
+        for chunk in seqs.chunks(1000) {
+            let mut query = sqlx::QueryBuilder::new(concat!("SELECT ", columns!(), " FROM messages WHERE incident = "));
+            query.push_bind(incident).push(" AND responder = ").push_bind(responder);
+            query.push(" AND seq IN (");
+            let mut list = query.separated(", ");
+            for seq in chunk {
+                list.push_bind(*seq);
+            }
+            list.push_unseparated(")");
+            rows.extend(query.build_query_as::<Row>().fetch_all(&mut *self).await?);
+        }
+        Ok(rows)
+    }
+}
+
+impl StoredSeqs for sqlx::PgConnection {
+    /// The seqs as one array, bounded by their least and greatest: an index range on the primary
+    /// key. With the list alone PostgreSQL plans a scan of the whole table, each row looked up in
+    /// a hash of the list (cheaper, in its cost model, than a thousand descents of the index):
+    /// 0.9 s a post of 1,000 in the ingest bench, growing with the table; the range makes it a
+    /// fraction of a millisecond.
+    async fn stored_seqs(&mut self, incident: i64, responder: &str, seqs: &[i64]) -> sqlx::Result<Vec<Row>> {
+        let (Some(&least), Some(&greatest)) = (seqs.iter().min(), seqs.iter().max()) else {
+            return Ok(Vec::new());
+        };
+        let sql = concat!(
+            "SELECT ",
+            columns!(),
+            " FROM messages WHERE incident = $1 AND responder = $2 AND seq BETWEEN $3 AND $4 AND seq = ANY($5)"
+        );
+        sqlx::query_as(sql)
+            .bind(incident)
+            .bind(responder)
+            .bind(least)
+            .bind(greatest)
+            .bind(seqs)
+            .fetch_all(&mut *self)
+            .await
+    }
+}
+
 impl Store {
     /// The last accepted (not skipped) message of a responder.
     pub async fn last_accepted(&self, incident: i64, responder: &str) -> sqlx::Result<Option<NavShoeMessage>> {
@@ -146,22 +203,12 @@ impl Store {
                     last = row.map(|r| r.message());
                 }
                 // The stored messages with this post's seqs: duplicates, or a counter that
-                // started again. (SQLite allows 32766 bound values per statement.)
+                // started again.
+                let seqs: Vec<i64> = post.messages.iter().map(|m| seq::to_sql(m.seq)).collect();
                 let mut stored = HashMap::new();
-                for chunk in post.messages.chunks(1000) {
-                    let mut query = sqlx::QueryBuilder::new(concat!("SELECT ", columns!(), " FROM messages WHERE incident = "));
-                    query.push_bind(post.incident).push(" AND responder = ").push_bind(&post.responder);
-                    query.push(" AND seq IN (");
-                    let mut seqs = query.separated(", ");
-                    for m in chunk {
-                        seqs.push_bind(seq::to_sql(m.seq));
-                    }
-                    seqs.push_unseparated(")");
-                    let rows: Vec<Row> = query.build_query_as().fetch_all(&mut *tx).await?;
-                    for row in rows {
-                        let m = row.message();
-                        stored.insert(m.seq, m);
-                    }
+                for row in StoredSeqs::stored_seqs(&mut *tx, post.incident, &post.responder, &seqs).await? {
+                    let m = row.message();
+                    stored.insert(m.seq, m);
                 }
                 let admission = admit::admit(last.as_ref(), post.messages.clone(), &stored, post.rules);
                 // A post of seq jumps only stores nothing.

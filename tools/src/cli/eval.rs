@@ -67,12 +67,23 @@ pub struct Args {
     /// Planned length of each suite walk, minutes.
     #[arg(long, default_value_t = 10.0)]
     suite_minutes: f64,
+    /// Where the suite's walks begin: `door` (the unit started at the entrance door, where a
+    /// responder without GNSS can be placed on the plan) or `outdoor` (8-16 m before it, the
+    /// paper's GNSS start).
+    #[arg(long, value_enum, default_value = "door")]
+    suite_start: SuiteStartArg,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
 pub enum SuiteSetArg {
     Tuning,
     Test,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+pub enum SuiteStartArg {
+    Door,
+    Outdoor,
 }
 
 /// A run converged when its non-real-time path is within these at the GTPs (docs/footslam.md).
