@@ -150,16 +150,74 @@ impl Chunking {
         Ok(())
     }
 
-    /// Reads a chunk's points into memory and deletes its file.
-    pub fn load(&self, id: usize) -> Result<Vec<QPoint>, Error> {
-        let path = self.path(id);
-        let mut bytes = Vec::new();
-        BufReader::new(File::open(&path).map_err(Error::io(&path))?)
-            .read_to_end(&mut bytes)
-            .map_err(Error::io(&path))?;
-        std::fs::remove_file(&path).map_err(Error::io(&path))?;
-        Ok(bytes.chunks_exact(QRECORD).map(decode).collect())
+    /// The file of a chunk.
+    pub fn file(&self, id: usize) -> PathBuf {
+        self.path(id)
     }
+}
+
+/// Points in a chunk file, from its size.
+pub fn points_in(path: &Path) -> Result<u64, Error> {
+    let bytes = std::fs::metadata(path).map_err(Error::io(path))?.len();
+    Ok(bytes / QRECORD as u64)
+}
+
+/// Reads a chunk file's points into memory, record by record (never the file's bytes and the
+/// points at once), and deletes it.
+pub fn load(path: &Path) -> Result<Vec<QPoint>, Error> {
+    let n = points_in(path)?;
+    let mut points = Vec::with_capacity(usize::try_from(n).unwrap_or(0));
+    let mut reader = BufReader::with_capacity(1 << 20, File::open(path).map_err(Error::io(path))?);
+    let mut record = [0u8; QRECORD];
+    for _ in 0..n {
+        reader.read_exact(&mut record).map_err(Error::io(path))?;
+        points.push(decode(&record));
+    }
+    std::fs::remove_file(path).map_err(Error::io(path))?;
+    Ok(points)
+}
+
+/// Splits a chunk file too big to index in memory (a cell of the counting grid denser than
+/// `max_chunk_points`) into the files of its eight octants, streamed through buffers of
+/// `FLUSH_POINTS`; deletes it. Returns each non-empty octant's key and file.
+pub fn split(path: &Path, key: NodeKey, cube: &Cube) -> Result<Vec<(NodeKey, PathBuf)>, Error> {
+    let n = points_in(path)?;
+    let child_path = |i: usize| path.with_extension(format!("{i}.bin"));
+    let mut buffers: [Vec<u8>; 8] = Default::default();
+    let mut used = [false; 8];
+    let flush = |i: usize, buffer: &mut Vec<u8>| -> Result<(), Error> {
+        let p = child_path(i);
+        let mut file = OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&p)
+            .map_err(Error::io(&p))?;
+        file.write_all(buffer).map_err(Error::io(&p))?;
+        buffer.clear();
+        Ok(())
+    };
+    let mut reader = BufReader::with_capacity(1 << 20, File::open(path).map_err(Error::io(path))?);
+    let mut record = [0u8; QRECORD];
+    for _ in 0..n {
+        reader.read_exact(&mut record).map_err(Error::io(path))?;
+        let cell = cube.cell(decode(&record).pos, key.level + 1);
+        let i = ((cell[0] & 1) << 2 | (cell[1] & 1) << 1 | (cell[2] & 1)) as usize;
+        buffers[i].extend_from_slice(&record);
+        used[i] = true;
+        if buffers[i].len() >= FLUSH_POINTS * QRECORD {
+            flush(i, &mut buffers[i])?;
+        }
+    }
+    drop(reader);
+    std::fs::remove_file(path).map_err(Error::io(path))?;
+    let mut parts = Vec::new();
+    for (i, buffer) in buffers.iter_mut().enumerate() {
+        if used[i] {
+            flush(i, buffer)?;
+            parts.push((key.child(i as u8), child_path(i)));
+        }
+    }
+    Ok(parts)
 }
 
 /// Sums the finest counts up to the root: level l has 8^l cells.

@@ -5,7 +5,8 @@
 //! 1. `spool`: read the input iterator once, check every point, measure the bounds, and write the
 //!    points to a raw temporary file;
 //! 2. `chunks`: count points on a 32^3 grid and cut the octree into chunks of at most
-//!    `max_chunk_points`, each appended to its own temporary file;
+//!    `max_chunk_points`, each appended to its own temporary file (a grid cell denser than
+//!    that is split into its octants on disk in pass 3, before it is indexed);
 //! 3. `octree`: index one chunk at a time in memory (split nodes above `max_leaf_points`), fill
 //!    inner nodes bottom-up with a Poisson-disk subset at the level's spacing (`sampling`), and
 //!    stream each node to octree.bin as soon as its parent has sampled it;
@@ -114,6 +115,10 @@ pub struct Summary {
     pub has_rgb: bool,
     pub octree_bytes: u64,
     pub hierarchy_bytes: u64,
+    /// Most points indexed in memory at once (at most `Options::max_chunk_points`, unless more
+    /// than that share one position at the deepest level): the conversion's memory is bounded
+    /// by it, not by the cloud's size.
+    pub largest_chunk_points: u64,
 }
 
 /// Converts a stream of point chunks to a Potree 2.0 octree in `out_dir` (created if missing;
@@ -175,7 +180,7 @@ where
     let octree_path = out_dir.join("octree.bin");
     let mut indexing = |n| progress(report(Stage::Indexing, n, total));
     let writer = octree::OctreeWriter::new(&cube, &chunking, options, spool.has_rgb, &octree_path, &mut indexing)?;
-    let records = writer.run()?;
+    let (records, largest_chunk_points) = writer.run()?;
     // Pass 4: hierarchy.bin and metadata.json.
     let (hierarchy_bytes, first_chunk_size) = hierarchy::encode(&records);
     let hierarchy_path = out_dir.join("hierarchy.bin");
@@ -220,5 +225,6 @@ where
         has_rgb: spool.has_rgb,
         octree_bytes,
         hierarchy_bytes: hierarchy_bytes.len() as u64,
+        largest_chunk_points,
     })
 }

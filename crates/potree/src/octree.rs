@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use rustc_hash::FxHashMap;
 
-use crate::chunks::{Chunking, QPoint};
+use crate::chunks::{self, Chunking, QPoint};
 use crate::geometry::{Cube, NodeKey};
 use crate::sampling::poisson_disk;
 use crate::{Error, Options};
@@ -36,6 +36,9 @@ pub struct OctreeWriter<'a> {
     cube: &'a Cube,
     chunking: &'a Chunking,
     max_leaf_points: usize,
+    max_chunk_points: u64,
+    /// Most points indexed in memory at once so far.
+    pub largest_chunk: u64,
     has_rgb: bool,
     path: PathBuf,
     out: BufWriter<File>,
@@ -59,6 +62,8 @@ impl<'a> OctreeWriter<'a> {
             cube,
             chunking,
             max_leaf_points: options.max_leaf_points.max(1),
+            max_chunk_points: options.max_chunk_points.max(1),
+            largest_chunk: 0,
             has_rgb,
             path: path.to_path_buf(),
             out: BufWriter::with_capacity(1 << 20, file),
@@ -69,12 +74,13 @@ impl<'a> OctreeWriter<'a> {
         })
     }
 
-    /// Indexes the whole cloud and writes the root last; returns the node records.
-    pub fn run(mut self) -> Result<FxHashMap<NodeKey, NodeRecord>, Error> {
+    /// Indexes the whole cloud and writes the root last; returns the node records and the most
+    /// points indexed in memory at once.
+    pub fn run(mut self) -> Result<(FxHashMap<NodeKey, NodeRecord>, u64), Error> {
         let root = self.build_above_chunks(NodeKey::ROOT)?.ok_or(Error::Empty)?;
         self.write(root)?;
         self.out.flush().map_err(Error::io(&self.path))?;
-        Ok(self.records)
+        Ok((self.records, self.largest_chunk))
     }
 
     /// Above the chunks the counting grid says which children exist.
@@ -83,8 +89,7 @@ impl<'a> OctreeWriter<'a> {
             return Ok(None);
         }
         if let Some(id) = self.chunking.chunk_id(&key) {
-            let points = self.chunking.load(id)?;
-            return self.build_in_memory(key, points).map(Some);
+            return self.build_chunk(key, &self.chunking.file(id)).map(Some);
         }
         let mut children = Vec::new();
         for index in 0..8 {
@@ -93,6 +98,23 @@ impl<'a> OctreeWriter<'a> {
             }
         }
         self.sample_and_release(key, children).map(Some)
+    }
+
+    /// A chunk of at most `max_chunk_points` is indexed in memory; a bigger one (a cell of the
+    /// counting grid denser than that) is split into its octants on disk first, and they in
+    /// turn, so that no more than `max_chunk_points` points are held at once.
+    fn build_chunk(&mut self, key: NodeKey, path: &Path) -> Result<Pending, Error> {
+        let n = chunks::points_in(path)?;
+        if n <= self.max_chunk_points || key.level >= MAX_LEVEL {
+            self.largest_chunk = self.largest_chunk.max(n);
+            let points = chunks::load(path)?;
+            return self.build_in_memory(key, points);
+        }
+        let mut children = Vec::new();
+        for (child, part) in chunks::split(path, key, self.cube)? {
+            children.push(self.build_chunk(child, &part)?);
+        }
+        self.sample_and_release(key, children)
     }
 
     /// Inside a chunk: split crowded nodes into octants until each leaf is small enough.

@@ -68,6 +68,14 @@ fn every_point_is_stored_once_inside_its_node() {
 
     assert_eq!(summary.points, 60_000);
     assert_eq!(octree.metadata.points, 60_000);
+    // The cluster's 20,000 points share one cell of the counting grid (37.5 cm here): it is
+    // split on disk, never indexed whole, so the memory is bounded by the chunk size.
+    assert!(
+        summary.largest_chunk_points <= 8_000,
+        "{} points indexed at once",
+        summary.largest_chunk_points
+    );
+    assert!(summary.largest_chunk_points > 1_000, "{}", summary.largest_chunk_points);
     assert!(
         summary.depth > 4,
         "depth {} does not exercise hierarchy proxies",

@@ -206,11 +206,26 @@ fn in_band(span: &LevelSpan, z: f64) -> bool {
     z > span.floor + 0.15 && z < span.ceiling - 0.15
 }
 
-/// The configured cell, coarsened when the grids of all levels would pass 15 million cells
-/// (about 1.2 GB).
-fn grid_cell(b: &pointcloud::Bounds3, levels: usize, cell: f64, path: &str, warnings: &mut Vec<String>) -> f64 {
+/// Most bytes the plan grids may take: the cells of every level, and the working grids of the
+/// level being built. The cloud's extent, not its point count, sets the grids' size, so a scan
+/// with far outliers or an aerial cloud of a campus must coarsen the cell rather than grow
+/// (a point-cloud job stays within 1 GB with the octree's and the readers' buffers).
+pub const GRID_BUDGET_BYTES: f64 = 512.0 * 1024.0 * 1024.0;
+
+/// Bytes the plan grids of `levels` levels take at `cells` cells each: every level's [`grid::Cell`]s
+/// held through the pass, plus one level's wall flags, PCA lines and region labels
+/// (`walls::wall_cells`, `walls::cell_lines`, `walls::grow_regions`).
+pub fn grid_bytes(cells: f64, levels: usize) -> f64 {
+    use std::mem::size_of;
+    let held = (size_of::<grid::Cell>() * levels) as f64;
+    let working = (size_of::<bool>() + size_of::<Option<pca::Line>>() + 2 * size_of::<usize>()) as f64;
+    cells * (held + working)
+}
+
+/// The configured cell, coarsened until the grids fit [`GRID_BUDGET_BYTES`].
+pub fn grid_cell(b: &pointcloud::Bounds3, levels: usize, cell: f64, path: &str, warnings: &mut Vec<String>) -> f64 {
     let mut c = cell;
-    while (b.size()[0] / c + 1.0) * (b.size()[1] / c + 1.0) * levels as f64 > 1.5e7 {
+    while grid_bytes((b.size()[0] / c + 1.0) * (b.size()[1] / c + 1.0), levels) > GRID_BUDGET_BYTES {
         c *= 1.5;
     }
     if c > cell {
@@ -221,4 +236,50 @@ fn grid_cell(b: &pointcloud::Bounds3, levels: usize, cell: f64, path: &str, warn
         ));
     }
     c
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{GRID_BUDGET_BYTES, grid_bytes, grid_cell};
+
+    fn bounds(x: f64, y: f64) -> pointcloud::Bounds3 {
+        let mut b = pointcloud::Bounds3::empty();
+        b.add(&pointcloud::Point::new(0.0, 0.0, 0.0));
+        b.add(&pointcloud::Point::new(x, y, 12.0));
+        b
+    }
+
+    /// Whatever the extent, the grids the reconstruction allocates fit the budget; a building
+    /// keeps the configured 10 cm cell.
+    #[test]
+    fn the_plan_grids_fit_their_budget_for_any_extent() {
+        let mut warnings = Vec::new();
+        // A 120 m x 130 m building of three levels: 1.6 million cells a level at 10 cm.
+        let building = grid_cell(&bounds(120.0, 130.0), 3, 0.1, "b", &mut warnings);
+        assert_eq!(building, 0.1);
+        assert!(warnings.is_empty());
+        for (x, y, levels) in [
+            (1_000.0, 1_000.0, 1),
+            (2_000.0, 2_000.0, 4),
+            (100_000.0, 100_000.0, 12),
+            (5e6, 10.0, 1),
+        ] {
+            let cell = grid_cell(&bounds(x, y), levels, 0.1, "big", &mut warnings);
+            let cells = (x / cell + 1.0) * (y / cell + 1.0);
+            let bytes = grid_bytes(cells, levels);
+            assert!(
+                bytes <= GRID_BUDGET_BYTES,
+                "{x} m x {y} m, {levels} levels: {cell} m cells, {bytes} bytes"
+            );
+            // Not coarser than it must be: one step finer would not fit.
+            let finer = cell / 1.5;
+            assert!(
+                cell == 0.1 || grid_bytes((x / finer + 1.0) * (y / finer + 1.0), levels) > GRID_BUDGET_BYTES,
+                "{x} m x {y} m: {cell} m is coarser than needed"
+            );
+        }
+        assert!(warnings.iter().all(|w| w.contains("coarsened")), "{warnings:?}");
+        // The grid cell stays 72 bytes (moments, height bits, bounds): the budget counts on it.
+        assert_eq!(std::mem::size_of::<crate::grid::Cell>(), 72);
+    }
 }
