@@ -2,7 +2,8 @@
 //! incident is tracked by the server holding its lease, the other stores what is posted to it
 //! and follows the estimates; a kill -9 of the holder loses no acknowledged message and the
 //! other server takes the incident over, its tracker rebuilt from the stored messages, within
-//! 10 s.
+//! 10 s. A background job cut off by a kill -9 of its server is failed by the other server,
+//! naming the dead one, instead of staying `running`.
 
 mod common;
 #[path = "../../server/tests/postgres/mod.rs"]
@@ -11,7 +12,7 @@ mod postgres;
 use std::collections::BTreeSet;
 use std::time::{Duration, Instant};
 
-use common::{COMMANDER, FIELD_R1, Server};
+use common::{COMMANDER, FIELD_R1, OPERATOR, Server};
 use serde_json::{Value, json};
 
 /// A straight walk at 1 m/s along x.
@@ -123,4 +124,65 @@ async fn two_servers_share_an_incident_and_the_survivor_takes_over_after_a_kill(
     assert_eq!(acknowledged.len(), 60);
     assert_eq!(stored, acknowledged);
     db.close().await;
+}
+
+/// A job's view through `server`.
+async fn job(server: &Server, id: i64) -> Value {
+    let (status, view) = server.get(&format!("/api/v1/jobs/{id}"), COMMANDER).await;
+    assert_eq!(status, 200, "{view}");
+    view
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_cut_off_by_a_kill_is_failed_by_the_other_server_naming_it() {
+    let pg = postgres::Postgres::start();
+    let url = pg.create_database("lantern").await;
+    let start = |id: &str| {
+        let dir = tempfile::tempdir().expect("temp dir").keep();
+        let env = [("LANTERN_DATABASE", url.as_str()), ("LANTERN_CLUSTER__SERVER_ID", id)];
+        Server::start_in_with(dir, "", &env)
+    };
+    let a = start("a");
+    let b = start("b");
+
+    // The six-level office: its prior takes seconds to build, so the job is running at the kill.
+    let plan = sim::building::office().to_geojson_string();
+    let (status, created) = a
+        .call(reqwest::Method::POST, "/api/v1/buildings", Some(OPERATOR), Some(plan))
+        .await;
+    assert_eq!(status, 201, "{created}");
+    let id = created["job"].as_i64().expect("job id");
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while job(&a, id).await["state"] != "running" {
+        assert!(Instant::now() < deadline, "job {id} never ran: {}", job(&a, id).await);
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    // The other server sees it running (renewed by `a`), and leaves it so.
+    tokio::time::sleep(Duration::from_millis(1500)).await;
+    let seen = job(&b, id).await;
+    assert_eq!(seen["state"], "running", "{seen}");
+
+    let killed_at = Instant::now();
+    a.kill9();
+    let failed = loop {
+        let view = job(&b, id).await;
+        if view["state"] != "running" {
+            break view;
+        }
+        assert!(
+            killed_at.elapsed() < Duration::from_secs(10),
+            "job {id} still running 10 s after its server was killed: {view}"
+        );
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    };
+    let after = killed_at.elapsed();
+    eprintln!(
+        "job failed {:.2} s after its server's kill: {failed}",
+        after.as_secs_f64()
+    );
+    assert_eq!(failed["state"], "failed", "{failed}");
+    let message = failed["message"].as_str().expect("message");
+    assert!(message.contains("`a`"), "the reason names the dead server: {message}");
+    // Not before the lease (5 s by default) ran out: a live server's job is never taken.
+    assert!(after >= Duration::from_secs(3), "failed after only {after:?}");
 }

@@ -202,7 +202,11 @@ impl Jobs {
         });
         self.progress.lock().expect("job progress lock").remove(&id);
         if recorded == 0 {
-            tracing::warn!(job = id, state, "the job was failed by another server meanwhile: its end is not recorded");
+            tracing::warn!(
+                job = id,
+                state,
+                "the job was failed by another server meanwhile: its end is not recorded"
+            );
         }
         Ok(())
     }

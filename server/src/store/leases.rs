@@ -17,8 +17,12 @@ impl Store {
     /// The database's clock in milliseconds since the epoch (the server's own on SQLite, which
     /// has one server): the clock the leases and the jobs' expiries are read on.
     pub async fn clock_ms(&self) -> sqlx::Result<i64> {
-        let Db::Postgres(pool) = &self.db else { return Ok(super::now_ms()) };
-        sqlx::query_scalar(concat!("SELECT ", db_now_ms!())).fetch_one(pool).await
+        let Db::Postgres(pool) = &self.db else {
+            return Ok(super::now_ms());
+        };
+        sqlx::query_scalar(concat!("SELECT ", db_now_ms!()))
+            .fetch_one(pool)
+            .await
     }
 
     /// Takes or renews `holder`'s lease of `incident` for `ttl_ms`: true if `holder` holds it now
