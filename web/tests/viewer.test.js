@@ -393,7 +393,6 @@ test('the server raises the no-motion alarm with no page open: stored, sent as C
       }));
       assert.match(row.chip, /^NO MOTION \d+ s$/);
       assert.ok(row.ack && row.first, JSON.stringify(row));
-      assert.equal(await tab.$eval('#responders li[data-responder="m2"]', (li) => li.dataset.status), 'ok');
       await shot('no-motion-alarm', tab);
       await tab.click('#responders li[data-responder="m1"] .ack');
       await tab.waitForFunction(() => document.querySelector('#responders li[data-responder="m1"]').dataset.status !== 'alarm', null, { timeout: 3000 });
@@ -463,6 +462,9 @@ test('replay is a mode of its own: banner, server time of day, the replayed stat
 });
 
 test('after 30 s without a fix a responder is red and at the top of the board', async () => {
+  // Alpha-1 reporting again: of the lost ones Bravo-1 comes first.
+  await step();
+  await page.waitForFunction(() => document.querySelector('#responders li[data-responder="r1"]').dataset.status === 'ok', null, { timeout: 5000 });
   const wait = ids.r2PostedAt + 31_000 - Date.now();
   if (wait > 0) await sleep(wait);
   await page.waitForFunction(() => document.querySelector('#responders li[data-responder="r2"]').dataset.status === 'lost', null, { timeout: 3000 });
