@@ -101,6 +101,27 @@ impl HistoryStore {
         out
     }
 
+    /// Cuts every line of `histories` to its last `keep` poses; returns whether any was longer.
+    /// All lines keep their poses at the same inputs, so the cut falls on the same input for all
+    /// and a pose lines share is cut alike for each. The poses cut off go at the next collection.
+    pub fn trim(&mut self, histories: impl Iterator<Item = History>, keep: usize) -> bool {
+        let mut cut = false;
+        for history in histories {
+            let mut node = history.last;
+            for _ in 1..keep {
+                if node == NONE {
+                    break;
+                }
+                node = self.nodes[node as usize].before;
+            }
+            if node != NONE && self.nodes[node as usize].before != NONE {
+                self.nodes[node as usize].before = NONE;
+                cut = true;
+            }
+        }
+        cut
+    }
+
     /// Whether enough poses may have become unreachable for [`Self::collect`] to be worth it.
     pub fn wants_collection(&self) -> bool {
         self.nodes.len() - self.free.len() >= self.collect_at

@@ -68,6 +68,10 @@ pub struct FilterConfig {
     /// particle's own errors (docs/footslam.md, "Memory"). The poses of diverging lines are
     /// most of a filter's memory otherwise.
     pub history_every: u32,
+    /// Heap the filter may hold, megabytes (0: no bound). Past it, the ground the cloud has left
+    /// is merged into one map all particles share ([`crate::merged_ground`]), and the particles'
+    /// oldest kept poses give way to the smoothed path; docs/footslam.md, "Memory".
+    pub memory_budget_mb: f64,
     /// Start position uncertainty (metres, one sigma on each horizontal axis) a tool uses when the
     /// start pose does not give one: a unit aligned by hand at a door. The filter itself takes the
     /// start pose's own `sigma_xy`.
@@ -102,6 +106,7 @@ impl Default for FilterConfig {
             converged_radius: 2.0,
             floors_alike: true,
             history_every: 8,
+            memory_budget_mb: 300.0,
             start_sigma_xy: 0.5,
             start_sigma_heading: 15f64.to_radians(),
         }
@@ -233,6 +238,7 @@ impl FilterConfig {
         for (name, v) in [
             ("start_sigma_xy", self.start_sigma_xy),
             ("start_sigma_heading", self.start_sigma_heading),
+            ("memory_budget_mb", self.memory_budget_mb),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 out.push(format!("`{name}` = {v} must be a number of at least 0"));

@@ -23,6 +23,7 @@ use crate::estimate::{OffsetSum, Ring, radius_of_members, weighted_centre, weigh
 use crate::floors::FloorFold;
 use crate::hexgrid::{Crossing, HexGrid, PrismId};
 use crate::levels::Levels;
+use crate::merged_ground::{MergeStats, MergedGround};
 use crate::message::NavShoeMessage;
 use crate::modes::ModeFinder;
 use crate::particle::{HEADING_SIGMA_SECONDS, MotionNoise, Particle, Step, StepNoise};
@@ -129,6 +130,10 @@ pub const SMOOTHING_LAG: usize = 4;
 /// one by more than this fraction (a resampling costs diversity: not for a few per cent).
 pub const RESIZE_MARGIN: f64 = 0.2;
 
+/// Kept poses a particle's line holds once the filter is over a quarter of its memory budget
+/// (twice what the fixed-lag smoother reads): the path before them is the smoother's.
+const BOUNDED_LINE_POSES: usize = 2 * (SMOOTHING_LAG + 1);
+
 /// The map nodes of the particle this many places ahead are fetched while one is moved.
 const PREFETCH_AHEAD: usize = 4;
 
@@ -142,6 +147,8 @@ pub struct FilterMemory {
     pub particles: usize,
     /// The map store: every particle's transition counts.
     pub maps: usize,
+    /// The ground the cloud left, merged over the particles ([`crate::merged_ground`]).
+    pub merged: usize,
     pub map_nodes: crate::counts::NodeCounts,
     /// The history store: every particle's past poses.
     pub histories: usize,
@@ -153,7 +160,7 @@ pub struct FilterMemory {
 impl FilterMemory {
     /// All of it: [`FootSlam::memory_bytes`].
     pub fn total(&self) -> usize {
-        self.particles + self.maps + self.histories + self.inputs
+        self.particles + self.maps + self.merged + self.histories + self.inputs
     }
 }
 
@@ -170,7 +177,11 @@ impl std::fmt::Display for FilterMemory {
             self.poses,
             self.particles as f64 / 1e6,
             self.inputs as f64 / 1e6
-        )
+        )?;
+        if self.merged > 0 {
+            write!(f, ", merged ground {:.1} MB", self.merged as f64 / 1e6)?;
+        }
+        Ok(())
     }
 }
 
@@ -224,6 +235,8 @@ pub struct FootSlam {
     resampled: Vec<Particle>,
     /// Every particle's transition counts and every particle's history.
     maps: MapStore,
+    /// The counts of ground the cloud left long ago, merged over the particles (the memory budget).
+    merged: MergedGround,
     histories: HistoryStore,
     rng: Xoshiro256PlusPlus,
     /// Every fused message, in order (the last one is what the next is checked against and
@@ -318,6 +331,7 @@ impl FootSlam {
             particles: Vec::new(),
             resampled: Vec::new(),
             maps: MapStore::new(),
+            merged: MergedGround::default(),
             histories: HistoryStore::new(),
             inputs: Vec::new(),
             kept_at: Vec::new(),
@@ -357,6 +371,7 @@ impl FootSlam {
         let estimate = self.estimate(m, offsets);
         self.resample_if_degenerate();
         self.collect_garbage();
+        self.bound_memory();
         Ok(estimate)
     }
 
@@ -458,7 +473,17 @@ impl FootSlam {
                 relocated = true;
                 vertical
             } else {
-                vertical * p.cross(&self.grid, from, &self.alpha, fold, &mut self.crossings, &mut self.maps)
+                let merged = &self.merged;
+                vertical
+                    * p.cross(
+                        &self.grid,
+                        from,
+                        &self.alpha,
+                        fold,
+                        merged,
+                        &mut self.crossings,
+                        &mut self.maps,
+                    )
             };
             if factor != 1.0 {
                 p.weight *= factor;
@@ -729,6 +754,49 @@ impl FootSlam {
         }
     }
 
+    /// Keeps the filter within `memory_budget_mb`: merges the ground the cloud has left into the
+    /// map all particles share ([`crate::merged_ground`]), and cuts the particles' lines of kept
+    /// poses to their last few.
+    fn bound_memory(&mut self) {
+        let budget = self.config.memory_budget_mb;
+        let budget = if budget.is_finite() && budget > 0.0 {
+            (budget * 1e6) as usize
+        } else {
+            0
+        };
+        let held = self.memory_bytes();
+        // What a pass takes goes at the map store's next collection: collecting a store of
+        // millions of nodes at once would cost one update seconds.
+        let passed = self
+            .merged
+            .bound(budget, held, &mut self.particles, &mut self.maps, &self.grid);
+        if passed.is_none() {
+            return;
+        }
+        if self
+            .histories
+            .trim(self.particles.iter().map(|p| p.history), BOUNDED_LINE_POSES)
+        {
+            let mut histories: Vec<_> = self.particles.iter_mut().map(|p| &mut p.history).collect();
+            self.histories.collect(&mut histories);
+        }
+    }
+
+    /// `kept` (one pose for each of the last kept inputs) with the fixed-lag smoother's poses
+    /// before it for the inputs whose poses the lines no longer hold (cut by the memory budget).
+    fn with_smoothed_past(&self, mut kept: Vec<crate::ancestry::Pose>) -> Vec<crate::ancestry::Pose> {
+        let missing = self.kept_at.len().saturating_sub(kept.len()).min(self.lagged.len());
+        if missing > 0 {
+            kept.splice(0..0, self.lagged[..missing].iter().copied());
+        }
+        kept
+    }
+
+    /// What the merging of far ground has done so far.
+    pub fn merge_stats(&self) -> MergeStats {
+        self.merged.stats()
+    }
+
     /// The particle whose whole line has the highest likelihood.
     fn best(&self) -> Option<&Particle> {
         self.particles
@@ -781,7 +849,7 @@ impl FootSlam {
             heading: wrap_angle(m.heading + sin.atan2(cos)),
         };
         let lines: Vec<_> = members.iter().map(|p| (p.history, p.weight)).collect();
-        let mut kept = self.histories.weighted_means(&lines);
+        let mut kept = self.with_smoothed_past(self.histories.weighted_means(&lines));
         // Before the last lag, the fixed-lag smoother's poses.
         for (k, lagged) in kept.iter_mut().zip(&self.lagged) {
             *k = *lagged;
@@ -805,7 +873,8 @@ impl FootSlam {
             scale: best.scale,
             gyro_scale: best.gyro_scale,
         };
-        self.points(&self.histories.poses(&best.history), last, errors)
+        let kept = self.with_smoothed_past(self.histories.poses(&best.history));
+        self.points(&kept, last, errors)
     }
 
     /// The path through `kept` (one pose per kept input) ending at `last`, one point per input.
@@ -837,6 +906,7 @@ impl FootSlam {
                 self.unfold(id, |id| add_counts(&mut map, id, c, 1.0))
             });
         }
+        self.add_merged_ground(&mut map);
         map
     }
 
@@ -851,7 +921,21 @@ impl FootSlam {
                 self.unfold(id, |id| add_counts(&mut map, id, c, p.weight))
             });
         }
+        self.add_merged_ground(&mut map);
         map
+    }
+
+    /// Adds the merged counts of the ground the cloud left to a learned map: every particle's map
+    /// held them before they were merged.
+    fn add_merged_ground(&self, map: &mut PriorMap) {
+        self.merged.for_each(|id, c| {
+            self.unfold(id, |id| {
+                let entry = map.counters.entry(id).or_insert([0.0; 8]);
+                for (e, n) in entry.iter_mut().zip(c) {
+                    *e += *n;
+                }
+            })
+        });
     }
 
     /// Calls `f` with every real prism a counted prism stands for.
@@ -879,6 +963,7 @@ impl FootSlam {
         FilterMemory {
             particles: (self.particles.capacity() + self.resampled.capacity()) * std::mem::size_of::<Particle>(),
             maps: self.maps.memory_bytes(),
+            merged: self.merged.memory_bytes(),
             map_nodes: self.maps.node_counts(),
             histories: self.histories.memory_bytes(),
             poses: self.histories.poses_in_use(),

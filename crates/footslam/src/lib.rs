@@ -15,6 +15,8 @@
 //! - [`path`]: the non-real-time path rebuilt between the poses each particle keeps.
 //! - [`transition`]: the Dirichlet weight of one crossing, with prior pseudo-counts.
 //! - [`counts`]: a particle's transition counts, a persistent copy-on-write trie of tiles.
+//! - [`merged_ground`]: the ground the cloud left long ago, merged into one map all particles share
+//!   (what bounds a filter's memory).
 //! - [`ancestry`]: each particle's kept poses as an ancestry tree (shared past stored once).
 //! - [`modes`]: the separate places a cloud's weight gathers in (the estimate reports the heaviest).
 //! - [`estimate`]: weighted mean, circular heading and the 95 % radius of the cloud.
@@ -37,6 +39,7 @@ mod filter;
 mod floors;
 mod hexgrid;
 mod levels;
+mod merged_ground;
 mod message;
 mod modes;
 mod particle;
@@ -57,6 +60,7 @@ pub use filter::MapCopy;
 pub use filter::{Estimate, FilterMemory, FilterStats, FootSlam, InputError, ParticleView, PathPoint};
 pub use hexgrid::{Crossing, Face, HexGrid, PrismId};
 pub use levels::{Level, Levels, LevelsError, walking_layer};
+pub use merged_ground::MergeStats;
 pub use message::{NavShoeMessage, Stairs};
 pub use prior_map::{PriorMap, PrismMap};
 pub use profile::{FilterFile, Profile};

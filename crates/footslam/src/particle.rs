@@ -17,6 +17,7 @@ use crate::counts::{MapStore, TransitionCounts};
 use crate::filter::GAP_SECONDS;
 use crate::floors::FloorFold;
 use crate::hexgrid::{Crossing, Face, HexGrid, PrismId};
+use crate::merged_ground::MergedGround;
 use crate::message::NavShoeMessage;
 use crate::path::wrap_angle;
 use crate::transition::{PriorAlpha, transition_factor};
@@ -187,6 +188,7 @@ impl Particle {
         from: [f64; 3],
         alpha: &PriorAlpha,
         fold: Option<&FloorFold>,
+        merged: &MergedGround,
         scratch: &mut Vec<Crossing>,
         maps: &mut MapStore,
     ) -> f64 {
@@ -204,7 +206,10 @@ impl Particle {
             // One counter per physical face, seen from both prisms; the weight comes from the
             // counts as they were before this crossing.
             let counts = self.counts.add_returning_previous(maps, key(c.from), c.face);
-            factor *= transition_factor(&counts, self.entered_by, &alpha.alpha(c.from), c.face);
+            // Ground the cloud left long ago counts as the cloud's merged counts on top of the prior.
+            let mut pseudo = alpha.alpha(c.from);
+            merged.add_to(key(c.from), &mut pseudo);
+            factor *= transition_factor(&counts, self.entered_by, &pseudo, c.face);
             self.counts.add(maps, key(c.to), c.face.opposite());
             self.entered_by = Some(c.face.opposite());
         }

@@ -1,5 +1,5 @@
-//! A small synthetic walk for this crate's tests and benchmarks: rectangular loops and an
-//! out-and-back corridor, walked at 1.3 m/s, seen through a drifting NavShoe (heading bias,
+//! Small synthetic walks for this crate's tests and benchmarks: rectangular loops and an
+//! out-and-back corridor, walked at 1.3 m/s, and a straight line of new ground, seen through a drifting NavShoe (heading bias,
 //! heading random walk, gyro scale error on turns, step-scale error). The full building simulator
 //! with its fixed sensor models is `crates/sim`; this one only has to exercise the filter.
 
@@ -80,6 +80,15 @@ pub fn corridor_and_loops(seconds: usize, drift: Drift, seed: u64) -> SyntheticW
         }
         truth.push([pos[0], pos[1], heading]);
     }
+    let messages = drifted(&truth, drift, &mut rng);
+    SyntheticWalk { truth, messages }
+}
+
+/// A straight walk of `seconds` seconds from (0, 0) along +x at `speed` m/s: new ground all the
+/// way (the worst case for the memory of the particles' maps).
+pub fn straight(seconds: usize, speed: f64, drift: Drift, seed: u64) -> SyntheticWalk {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let truth: Vec<[f64; 3]> = (0..=seconds).map(|k| [speed * k as f64, 0.0, 0.0]).collect();
     let messages = drifted(&truth, drift, &mut rng);
     SyntheticWalk { truth, messages }
 }

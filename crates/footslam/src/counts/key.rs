@@ -29,14 +29,93 @@ fn tile_key(tq: i32, tr: i32, layer: i32) -> u64 {
 
 /// The tile coordinates and layer of a key: the inverse of [`tile_key`].
 pub(super) fn untile_key(key: u64) -> (i32, i32, i32) {
+    let (q, r) = plane_codes(key);
+    (unzigzag(q), unzigzag(r), unzigzag(gather_nibbles(key >> 8)))
+}
+
+/// Tile coordinates, inclusive ranges along q and r: a rectangle of the plane (all layers).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TileRect {
+    pub q: (i32, i32),
+    pub r: (i32, i32),
+}
+
+impl TileRect {
+    /// The tiles that hold the prisms of axial coordinates q in `q` and r in `r` (inclusive).
+    pub fn of_prisms(q: (i32, i32), r: (i32, i32)) -> TileRect {
+        let tile = |v: i32| v.div_euclid(TILE_SIDE);
+        TileRect {
+            q: (tile(q.0), tile(q.1)),
+            r: (tile(r.0), tile(r.1)),
+        }
+    }
+
+    fn meets(&self, q: (i32, i32), r: (i32, i32)) -> bool {
+        q.0 <= self.q.1 && self.q.0 <= q.1 && r.0 <= self.r.1 && self.r.0 <= r.1
+    }
+
+    fn holds(&self, q: (i32, i32), r: (i32, i32)) -> bool {
+        self.q.0 <= q.0 && q.1 <= self.q.1 && self.r.0 <= r.0 && r.1 <= self.r.1
+    }
+
+    pub(super) fn holds_tile(&self, key: u64) -> bool {
+        let (q, r, _) = untile_key(key);
+        self.holds((q, q), (r, r))
+    }
+}
+
+/// Where the tiles under a branch lie against a rectangle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Extent {
+    Inside,
+    Outside,
+    Across,
+}
+
+/// Where the tiles under the branch at trie level `level` on the path of `prefix` (the digits
+/// above `level`) lie against `rect`. Below the branch the low bits of the zig-zag encoded q and
+/// r are free: a range of 2^b codes, which is a range of coordinates and its mirror image across
+/// zero (codes 2v for v >= 0, -2v - 1 for v < 0).
+pub(super) fn extent(prefix: u64, level: u32, rect: &TileRect) -> Extent {
+    // Plane digits at or below `level`: digit 0, then digits 1, 3, 5, ... (two bits of q and two of r each).
+    let free = (2 * (1 + (level + 1) / 2)).min(PLANE_BITS);
+    if free >= PLANE_BITS {
+        return Extent::Across;
+    }
+    let (zq, zr) = plane_codes(prefix);
+    let halves = |code: u64| {
+        let (lo, hi) = (
+            (code >> free << free) as i64,
+            ((code >> free << free) + (1 << free)) as i64,
+        );
+        [
+            ((lo / 2) as i32, (hi / 2 - 1) as i32),
+            ((-hi / 2) as i32, (-lo / 2 - 1) as i32),
+        ]
+    };
+    let (qs, rs) = (halves(zq), halves(zr));
+    let pieces = qs.iter().flat_map(|&q| rs.iter().map(move |&r| (q, r)));
+    let (mut any_in, mut all_in) = (false, true);
+    for (q, r) in pieces {
+        any_in |= rect.meets(q, r);
+        all_in &= rect.holds(q, r);
+    }
+    match (any_in, all_in) {
+        (false, _) => Extent::Outside,
+        (true, true) => Extent::Inside,
+        (true, false) => Extent::Across,
+    }
+}
+
+/// The zig-zag codes of q and r in a key.
+fn plane_codes(key: u64) -> (u64, u64) {
     let plane = (key & 0xff) | gather_nibbles(key >> 12) << 8;
-    let layer = gather_nibbles(key >> 8);
     let (mut q, mut r) = (0u64, 0u64);
     for bit in 0..PLANE_BITS {
         q |= ((plane >> (2 * bit)) & 1) << bit;
         r |= ((plane >> (2 * bit + 1)) & 1) << bit;
     }
-    (unzigzag(q), unzigzag(r), unzigzag(layer))
+    (q, r)
 }
 
 fn zigzag(v: i32) -> u64 {

@@ -18,12 +18,15 @@
 //! hundred bytes), later writes on that path are in place. Nodes that no map reaches any more are
 //! found by marking from the live maps ([`MapStore::collect`]) whenever the store has grown by
 //! half since the last collection. Branches with four children or fewer (most of them) take 32
-//! bytes instead of 72.
+//! bytes instead of 72. Ground the cloud has left is taken out of all maps at once
+//! (`outside.rs`), for the map all particles share ([`crate::merged_ground`]).
 
 mod key;
+mod outside;
 mod store;
 
 use crate::hexgrid::{Face, PrismId};
+pub use key::TileRect;
 use key::{digit, locate, untile_key};
 use store::Owner;
 pub(crate) use store::grow_gently;

@@ -98,6 +98,16 @@ impl SparseBranch {
         self.children[slot] = child;
     }
 
+    /// Removes the child of digit `d`, if any.
+    fn remove(&mut self, d: usize) {
+        if self.digits >> d & 1 == 1 {
+            let slot = self.slot(d);
+            self.children.copy_within(slot + 1.., slot);
+            self.children[SPARSE_SLOTS - 1] = NONE;
+            self.digits &= !(1 << d);
+        }
+    }
+
     /// (digit, child) of every child.
     fn each(&self) -> impl Iterator<Item = (usize, u32)> + '_ {
         let digits = (0..FANOUT).filter(|&d| self.digits >> d & 1 == 1);
@@ -364,6 +374,15 @@ impl MapStore {
             b => b,
         };
         self.alloc_branch(copy)
+    }
+
+    /// Removes the child of `branch` at digit `d` in place, whoever owns the branch: for a change
+    /// that every map reaching the branch makes alike (taking far ground out of all maps).
+    pub(super) fn remove_child(&mut self, branch: u32, d: usize) {
+        match kind(branch) {
+            Kind::Full(i) => self.full.items[i].children[d] = NONE,
+            Kind::Sparse(i) => self.sparse.items[i].remove(d),
+        }
     }
 
     /// Like [`Self::writable_branch`], for a tile.
