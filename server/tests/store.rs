@@ -442,7 +442,7 @@ async fn tokens_jobs_and_events(store: &Store) {
     assert!(store.revoke_token(99).await.unwrap().is_none());
     assert_eq!(store.tokens().await.unwrap()[0].revoked_at, Some(first));
 
-    let jobs = Jobs::new(store.clone());
+    let jobs = Jobs::new(store.clone(), "test-server".into(), 5_000);
     let job = jobs.create("prior", "waiting").await.unwrap();
     jobs.running(job, "building").await.unwrap();
     jobs.set_progress(job, 0.4);
