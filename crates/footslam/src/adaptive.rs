@@ -259,10 +259,7 @@ mod tests {
             log_likelihood: 0.0,
             counts: store.new_map(),
             history: Default::default(),
-            floor: Floor {
-                level: 0,
-                on_stairs: false,
-            },
+            floor: Floor::default(),
         }
     }
 

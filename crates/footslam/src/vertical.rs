@@ -7,10 +7,14 @@
 //! - a step is a **climb** when the NavShoe's height changed by more than [`CLIMB_METRES`] since the
 //!   last message, or by more than [`FLAGGED_CLIMB_METRES`] in the direction its stairs flag says;
 //!   on a climb the particle's height follows the NavShoe's change;
-//! - on **flat** ground the particle's height snaps to the floor it is near
-//!   ([`Levels::floor_near`]): the drift of the climb before is gone, and the particle is on that
-//!   floor's walking layer, the layer the prior's counters are on. Part-way up (a half landing)
-//!   nothing snaps and the height is kept as it is;
+//! - on **flat** ground the particle's height snaps to the floor it is near: the drift of the
+//!   climb before is gone, and the particle is on that floor's walking layer, the layer the prior's
+//!   counters are on. Near means within what the NavShoe's height can be wrong by since the particle
+//!   last stood on a floor ([`snap_tolerance`]: a few percent of the height climbed since, plus a
+//!   few centimetres), and never beyond [`Levels::floor_near`]. A pause five steps up a flight is
+//!   not near the floor it left: snapping there would throw the climb away, and the particle would
+//!   reach the next floor a metre short. Part-way up (a half landing) nothing snaps and the height
+//!   is kept as it is;
 //! - a **level change** is such a snap onto another floor than the particle's: it happens only after
 //!   a climb, and only when the height gained is nearer to the other floor's elevation than to the
 //!   particle's own. With a prior that has stairs, a particle that changed level without having
@@ -36,6 +40,18 @@ pub const CLIMB_METRES: f64 = 0.1;
 pub const FLAGGED_CLIMB_METRES: f64 = 0.05;
 /// Weight factor of a particle that changed level without having been on stairs.
 pub const OFF_STAIRS_FACTOR: f64 = 0.01;
+/// How far off a floor the NavShoe's height may be with no climb since it stood on one, metres:
+/// the offset the height update adds per floor (a few centimetres), stairs and landing noise.
+pub const SNAP_BASE_METRES: f64 = 0.25;
+/// How far off it may be per metre climbed since: a unit measures stairs a few percent long or
+/// short (1-3 % for the units we model, up to about 5 % seen on real ones).
+pub const SNAP_PER_METRE_CLIMBED: f64 = 0.06;
+
+/// How far from a floor's elevation a particle's height may be and still be on that floor, after
+/// `climbed` metres of height change since it last stood on a floor.
+pub fn snap_tolerance(climbed: f64) -> f64 {
+    SNAP_BASE_METRES + SNAP_PER_METRE_CLIMBED * climbed
+}
 
 /// What one NavShoe step is, vertically.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -112,12 +128,13 @@ pub struct Building<'a> {
     pub stairs: Option<&'a StairsAreas>,
 }
 
-/// A particle's vertical state: the level it last stood on, and whether it has been in a stairs
-/// area since.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+/// A particle's vertical state: the level it last stood on, whether it has been in a stairs area
+/// since, and how much height it has climbed (up or down) since.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Floor {
     pub level: i32,
     pub on_stairs: bool,
+    pub climbed: f64,
 }
 
 impl Floor {
@@ -128,14 +145,20 @@ impl Floor {
             if let Some(stairs) = building.stairs {
                 self.on_stairs |= stairs.contains(prism);
             }
+            self.climbed += dz.abs();
             return (z + dz, 1.0);
         }
         let floor = building.levels.elevation(self.level);
         if z == floor {
             return (z, 1.0);
         }
-        let Some(level) = building.levels.floor_near(z) else {
-            // Part-way between floors: the height as measured.
+        let near = building
+            .levels
+            .floor_near(z)
+            .filter(|&l| (z - building.levels.elevation(l)).abs() <= snap_tolerance(self.climbed));
+        let Some(level) = near else {
+            // Part-way between floors: the height as measured (a slow step up a flight too).
+            self.climbed += dz.abs();
             return (z + dz, 1.0);
         };
         let factor = if level != self.level && building.stairs.is_some() && !self.on_stairs {
@@ -145,6 +168,7 @@ impl Floor {
         };
         self.level = level;
         self.on_stairs = false;
+        self.climbed = 0.0;
         (building.levels.elevation(level), factor)
     }
 }
@@ -226,6 +250,37 @@ mod tests {
                 assert_eq!((floor.level, z), (level, levels.elevation(level)), "scale {scale}");
             }
         }
+    }
+
+    #[test]
+    fn a_pause_a_few_steps_up_a_flight_keeps_the_climb() {
+        let levels = uneven();
+        let building = Building {
+            levels: &levels,
+            stairs: None,
+        };
+        let prism = PrismId { q: 0, r: 0, layer: 0 };
+        // Up the 3.2 m flight from level 1, stairs 2.5 % short, with one slow step (9 cm, no
+        // flag: flat) after 0.7 m, then the rest of the flight and a pause at its top.
+        let mut floor = Floor {
+            level: 1,
+            ..Floor::default()
+        };
+        let mut z = levels.elevation(1);
+        for dz in [0.2, 0.25, 0.25] {
+            (z, _) = floor.settle(z, dz * 0.975, Vertical::Climb, prism, building);
+        }
+        (z, _) = floor.settle(z, 0.09, Vertical::Flat, prism, building);
+        assert!((z - levels.elevation(1) - 0.77).abs() < 0.02, "the climb is kept: {z}");
+        assert_eq!(floor.level, 1);
+        while z < levels.elevation(2) - 0.1 {
+            (z, _) = floor.settle(z, 0.3 * 0.975, Vertical::Climb, prism, building);
+        }
+        (z, _) = floor.settle(z, 0.01, Vertical::Flat, prism, building);
+        assert_eq!((floor.level, z), (2, levels.elevation(2)));
+        // Near the floor it left, with no climb to speak of, a particle still snaps back.
+        let mut floor = Floor::default();
+        assert_eq!(floor.settle(0.2, 0.02, Vertical::Flat, prism, building), (0.0, 1.0));
     }
 
     #[test]

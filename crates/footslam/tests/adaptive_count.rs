@@ -1,6 +1,6 @@
-//! The adaptive particle count across changes of size: a walk whose cloud starts wide (an
-//! uncertain start), narrows on the loops, widens again across a long radio gap and narrows once
-//! more. The count must follow it down and up, the non-real-time path (rebuilt from the
+//! The adaptive particle count across changes of size: a walk whose cloud narrows on the loops,
+//! widens across a long radio gap and narrows once more. (Without a prior the start's spread is
+//! not drawn into the particles, so the start itself is narrow here.) The count must follow it down and up, the non-real-time path (rebuilt from the
 //! particles' ancestry across generations of different sizes) must be no worse than the
 //! real-time estimate, the learned map must hold the walked loop, and the same seed must give the
 //! same run.
@@ -77,9 +77,12 @@ fn the_count_shrinks_and_grows_and_the_smoothed_path_stays_sound() {
     let after_gap = *r.counts[gap_at..gap_at + 30].iter().max().unwrap();
     let end = *r.counts.last().unwrap();
     eprintln!("particles: start {first}, before the gap {before_gap}, after it {after_gap}, end {end}");
-    // The wide start asks for thousands; the converged cloud for a few hundred.
-    assert!(first >= 2000, "start: {first}");
-    assert!(before_gap * 3 <= first, "no shrinking: {first} -> {before_gap}");
+    // The exact start (no prior: the start's spread is the frame's, not the cloud's) asks for
+    // the least; the cloud pinned down by the loops for a few hundred.
+    assert!(
+        first <= before_gap.max(300) * 2,
+        "start: {first}, before the gap {before_gap}"
+    );
     // A minute without messages widens the cloud by metres: the count grows again...
     assert!(
         after_gap >= 2 * before_gap,

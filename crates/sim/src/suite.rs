@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::evaluate::Accuracy;
 use crate::generate::Settings;
-use crate::generate::walk::WalkSettings;
+use crate::generate::walk::{Start, WalkSettings};
 use crate::sensor::SensorModel;
 use crate::walks::TrueWalk;
 
@@ -144,8 +144,56 @@ pub struct SuiteTable {
     pub buildings: usize,
     pub particles: usize,
     pub minutes: f64,
+    /// Where the walks began (the start pose given to the filter is there).
+    #[serde(default)]
+    pub start: Start,
     pub rows: Vec<SuiteRow>,
     pub all: SuiteRow,
+    /// The runs grouped by the size of their start heading error: how much of the error is the
+    /// start's, which no filter can see before a wall shows it.
+    #[serde(default)]
+    pub by_start_error: Vec<StartBand>,
+}
+
+/// The runs whose start heading error is within one band.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StartBand {
+    /// The band of |start heading error|, degrees: [from, to).
+    pub from_deg: f64,
+    pub to_deg: f64,
+    pub runs: usize,
+    pub rt_mean: f64,
+    /// Mean over the band's runs of each run's real-time max.
+    pub rt_max: f64,
+    pub diverged: usize,
+}
+
+/// The bands of start heading error the tables break runs down by, degrees.
+const START_BANDS_DEG: [f64; 5] = [0.0, 5.0, 10.0, 15.0, MAX_START_ERROR_DEG];
+
+fn start_bands(runs: &[&Run]) -> Vec<StartBand> {
+    START_BANDS_DEG
+        .windows(2)
+        .map(|w| {
+            let within: Vec<&Run> = runs
+                .iter()
+                .copied()
+                .filter(|r| {
+                    (w[0]..w[1]).contains(&r.start_error_deg.abs())
+                        || (w[1] == MAX_START_ERROR_DEG && r.start_error_deg.abs() == w[1])
+                })
+                .collect();
+            let r = row("", &within);
+            StartBand {
+                from_deg: w[0],
+                to_deg: w[1],
+                runs: within.len(),
+                rt_mean: r.rt_mean,
+                rt_max: r.rt_max,
+                diverged: r.diverged,
+            }
+        })
+        .collect()
 }
 
 fn row(sensor: &str, runs: &[&Run]) -> SuiteRow {
@@ -203,9 +251,16 @@ impl SuiteTable {
             buildings,
             particles,
             minutes,
+            start: Start::default(),
             rows,
             all: row("**all runs**", &mine),
+            by_start_error: start_bands(&mine),
         }
+    }
+
+    /// The same table, for walks that began at `start`.
+    pub fn started(self, start: Start) -> SuiteTable {
+        SuiteTable { start, ..self }
     }
 
     pub fn to_markdown(&self) -> String {
@@ -213,8 +268,12 @@ impl SuiteTable {
             SuiteSet::Tuning => "tuning set",
             SuiteSet::Test => "test set",
         };
+        let start = match self.start {
+            Start::Door => "started at the entrance door",
+            Start::Outdoor => "started outdoors 8-16 m before the door",
+        };
         let mut s = format!(
-            "### Suite, {}: {} generated buildings ({set}), walks of about {:.0} min, {} particles, start heading off by up to {MAX_START_ERROR_DEG:.0} deg\n\n",
+            "### Suite, {}: {} generated buildings ({set}), walks of about {:.0} min {start}, {} particles, start heading off by up to {MAX_START_ERROR_DEG:.0} deg\n\n",
             self.condition,
             self.buildings,
             self.minutes,
@@ -237,6 +296,13 @@ impl SuiteTable {
                 r.diverged,
                 r.nrt_not_worse,
                 r.runs
+            );
+        }
+        s += "\nBy start heading error:\n\n| start error | runs | RT mean | RT max | diverged runs |\n|---|---:|---:|---:|---:|\n";
+        for b in self.by_start_error.iter().filter(|b| b.runs > 0) {
+            s += &format!(
+                "| {:.0}-{:.0} deg | {} | {:.2} | {:.2} | {} |\n",
+                b.from_deg, b.to_deg, b.runs, b.rt_mean, b.rt_max, b.diverged
             );
         }
         s
@@ -278,6 +344,10 @@ mod tests {
         assert!((t.all.rt_mean - 3.6 / 3.0).abs() < 1e-9);
         assert_eq!(t.all.diverged, 1);
         assert!(t.to_markdown().contains("| a | 2 | 1.60 |"));
+        // Every run started 5 degrees off: one band holds them all.
+        let bands: Vec<usize> = t.by_start_error.iter().map(|b| b.runs).collect();
+        assert_eq!(bands, vec![0, 3, 0, 0]);
+        assert!(t.to_markdown().contains("| 5-10 deg | 3 | 1.20 |"));
     }
 
     #[test]

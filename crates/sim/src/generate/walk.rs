@@ -1,5 +1,5 @@
-//! Walks on a generated building (seeded): from the outdoor start through the entrance, to every
-//! level by the stairs, then a mix of what responders do: visit GTPs, go into rooms and round them,
+//! Walks on a generated building (seeded): from the start (at the entrance door, or outdoors
+//! before it) through the entrance, to every level by the stairs, then a mix of what responders do: visit GTPs, go into rooms and round them,
 //! cross open halls and open-plan floors from side to side, go back the way they came, stop and
 //! turn on the spot. The walk ends once its planned duration is reached and every level has been
 //! visited (so a tall building's walk may last longer than planned).
@@ -20,6 +20,20 @@ pub struct WalkSettings {
     pub minutes: f64,
     /// Seconds standing at each GTP (uniform range).
     pub gtp_stop: (f64, f64),
+    /// Where the walker stands when the unit is started.
+    pub start: Start,
+}
+
+/// Where a walk begins. A unit indoors is started where its wearer can be placed on the plan,
+/// which without GNSS is the entrance door (`A1`, 1.5 m before it); the outdoor start (`S1`, 8-16 m
+/// out) is the paper's, where GNSS gave the start. From `S1` a start heading error grows for the
+/// whole approach before any wall can show it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Start {
+    #[default]
+    Door,
+    Outdoor,
 }
 
 impl WalkSettings {
@@ -29,6 +43,7 @@ impl WalkSettings {
             seed,
             minutes: 10.0,
             gtp_stop: (8.0, 20.0),
+            start: Start::Door,
         }
     }
 }
@@ -109,17 +124,22 @@ impl Plan<'_> {
 
 /// A walk on the building: deterministic for its settings.
 pub fn walk(building: &Building, settings: &WalkSettings) -> TrueWalk {
+    let door = building.gtp_node("A1");
+    let (first, first_gtp) = match (settings.start, door) {
+        (Start::Door, Some(a1)) => (a1, "A1"),
+        _ => (building.start, "S1"),
+    };
     let mut plan = Plan {
         building,
         rng: StdRng::seed_from_u64(settings.seed ^ 0x3A1C_0FF5),
         legs: Vec::new(),
-        at: building.start,
+        at: first,
         secs: 0.0,
     };
-    let start = building.graph.nodes[building.start].at;
+    let start = building.graph.nodes[first].at;
     let stop = settings.gtp_stop;
-    plan.stop((20.0, 30.0), Some("S1".into()));
-    if let Some(a1) = building.gtp_node("A1") {
+    plan.stop((20.0, 30.0), Some(first_gtp.into()));
+    if let (Start::Outdoor, Some(a1)) = (settings.start, door) {
         plan.visit_gtp("A1", a1, stop);
     }
     let reachable = building.graph.reachable(building.start);

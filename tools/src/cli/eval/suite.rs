@@ -1,7 +1,8 @@
 //! `lantern eval --suite N`: FootSLAM on N generated buildings (`sim::generate`) x the six
 //! sensors (five `mtw`, one `mti600`, all with height errors) x filter seeds, with the known plan
-//! prior (built as `lantern prior build` does) and without a prior. Every run starts with a
-//! heading that is wrong by a drawn error of up to 20 degrees and the configuration's start sigma,
+//! prior (built as `lantern prior build` does) and without a prior. Every run starts (at the
+//! entrance door, or outdoors with `--suite-start outdoor`) with a heading that is wrong by a
+//! drawn error of up to 20 degrees and the configuration's start sigma,
 //! and the filter knows the building's levels in both conditions (operators know floor heights
 //! even without a walkable-area prior). One table per condition; `suite.json` holds the tables
 //! and every run; PNGs show sensor 1's paths on each building's levels.
@@ -17,7 +18,7 @@ use footslam::{FilterFile, FootSlam, Levels, NavShoeMessage, PathPoint, PriorMap
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use sim::evaluate::{Fix, accuracy, errors_at_gtps, fused_png};
-use sim::generate::walk::walk;
+use sim::generate::walk::{Start, walk};
 use sim::suite::{Run, SuiteSet, SuiteTable, right_floor, start_heading_error};
 use sim::walks::TrueWalk;
 
@@ -113,6 +114,10 @@ pub fn run(args: &Args, n: usize, set: SuiteSet) -> anyhow::Result<()> {
         bail!("--suite-seeds {}: expected 1 to 100 filter seeds", args.suite_seeds);
     }
     let file = load_filter_file(args.config.as_deref())?;
+    let start = match args.suite_start {
+        super::SuiteStartArg::Door => Start::Door,
+        super::SuiteStartArg::Outdoor => Start::Outdoor,
+    };
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     let conditions: Vec<&'static str> = if args.no_prior {
         vec!["none"]
@@ -126,7 +131,8 @@ pub fn run(args: &Args, n: usize, set: SuiteSet) -> anyhow::Result<()> {
     );
     let mut cases = Vec::with_capacity(n);
     for i in 0..n {
-        let (settings, walk_settings) = set.building(i, args.suite_minutes);
+        let (settings, mut walk_settings) = set.building(i, args.suite_minutes);
+        walk_settings.start = start;
         let building = sim::generate::generate(&settings);
         bar.set_message(building.summary());
         let walk = walk(&building, &walk_settings);
@@ -195,7 +201,7 @@ pub fn run(args: &Args, n: usize, set: SuiteSet) -> anyhow::Result<()> {
         .iter()
         .map(|c| condition_name(c))
         .chain(conditions.contains(&"none").then_some(IN_START_FRAME))
-        .map(|c| SuiteTable::new(c, set, n, particles, args.suite_minutes, &runs))
+        .map(|c| SuiteTable::new(c, set, n, particles, args.suite_minutes, &runs).started(start))
         .collect();
     for t in &tables {
         println!("{}", t.to_markdown());
