@@ -100,6 +100,8 @@ struct Shared {
     /// The restart's window, real seconds since the start: the kill to 10 s after ready.
     restart: Mutex<Option<(f64, f64)>>,
     frames: Mutex<usize>,
+    /// Messages awaiting their frame when the server was killed.
+    orphaned: Mutex<usize>,
     reconnects: Mutex<usize>,
     slow_closed: Mutex<usize>,
 }
@@ -259,6 +261,16 @@ async fn soak(args: &SoakArgs) -> anyhow::Result<Report> {
         tokio::spawn(async move {
             tokio::time::sleep_until(at).await;
             let killed = Instant::now();
+            // Messages awaiting a frame at the kill: the restarted server's replay fuses them
+            // again, minutes later; those frames time the replay, not a POST, so they are
+            // counted apart.
+            let orphaned = {
+                let mut in_flight = shared.in_flight.lock().expect("in flight");
+                let n = in_flight.len();
+                in_flight.clear();
+                n
+            };
+            *shared.orphaned.lock().expect("orphaned") = orphaned;
             let restarted = {
                 let server = server.clone();
                 tokio::task::spawn_blocking(move || {
@@ -411,6 +423,13 @@ async fn soak(args: &SoakArgs) -> anyhow::Result<Report> {
     all.sort_by(f64::total_cmp);
     steady.sort_by(f64::total_cmp);
     let missing_frames = shared.in_flight.lock().expect("in flight").len();
+    let orphaned = *shared.orphaned.lock().expect("orphaned");
+    let mut before_kill: Vec<f64> = latencies
+        .iter()
+        .filter(|(at, _)| restart_window.is_none_or(|(from, _)| *at < from))
+        .map(|l| l.1)
+        .collect();
+    before_kill.sort_by(f64::total_cmp);
     let memory = std::mem::take(&mut *memory.lock().expect("memory"));
     let sum = |f: fn(&Outcome) -> usize| outcomes.iter().map(f).sum::<usize>();
     let (posts, failed, dup_posts, gaps) = (
@@ -450,17 +469,19 @@ async fn soak(args: &SoakArgs) -> anyhow::Result<Report> {
             "posts {posts} ({failed} failed and retried), messages acknowledged {acknowledged} (rejected {rejected}, of them reused seqs after a reset {told_reused})"
         ),
         format!(
-            "acknowledged-lost: {}   trackers stalled: {}   frames {frames} ({missing_frames} never came), websocket reconnects {reconnects}",
+            "acknowledged-lost: {}   trackers stalled: {}   frames {frames} ({missing_frames} never came, {orphaned} awaited at the kill), websocket reconnects {reconnects}",
             lost.len(),
             stalled.len()
         ),
         format!(
-            "POST -> websocket ms: p50 {:.1}  p99 {:.1}  max {:.1}; outside the restart: p50 {:.1}  p99 {:.1} (target <= {})",
+            "POST -> websocket ms: p50 {:.1}  p99 {:.1}  max {:.1}; outside the restart: p50 {:.1}  p99 {:.1}; before the kill: p50 {:.1}  p99 {:.1} (target <= {})",
             percentile(&all, 50.0),
             percentile(&all, 99.0),
             percentile(&all, 100.0),
             percentile(&steady, 50.0),
             percentile(&steady, 99.0),
+            percentile(&before_kill, 50.0),
+            percentile(&before_kill, 99.0),
             args.target_ms
         ),
         format!(
@@ -486,7 +507,7 @@ async fn soak(args: &SoakArgs) -> anyhow::Result<Report> {
     if !stalled.is_empty() {
         eprintln!("stalled units: {stalled:?}");
     }
-    let json = json!({
+    let mut json = json!({
         "units": n, "minutes": args.minutes, "speed": args.speed, "seed": args.seed, "real_seconds": real_s,
         "kill_at": args.kill_at, "restart_ready_s": restart_s,
         "gaps": gaps, "duplicate_posts": dup_posts, "resets": resets, "slow_readers": args.slow_readers,
@@ -501,6 +522,8 @@ async fn soak(args: &SoakArgs) -> anyhow::Result<Report> {
         "update_mean_ms": update_ms, "wait_mean_ms": wait_ms,
         "load_before": load_before, "load_after": load_after,
     });
+    json["frames_awaited_at_kill"] = json!(orphaned);
+    json["before_kill_p99_ms"] = json!(percentile(&before_kill, 99.0));
     drop(server);
     Ok(Report {
         lines,
