@@ -11,6 +11,7 @@
 //! `--table-seed`). Independent runs go on two threads; each run is single-threaded and
 //! deterministic.
 
+mod images_prior;
 mod scan_prior;
 mod suite;
 
@@ -43,6 +44,16 @@ pub struct Args {
     /// Skip the known-plan, scan-prior and learned-map columns.
     #[arg(long)]
     no_prior: bool,
+    /// Add the images column: stereo pairs rendered along the long walk -> `lantern stereo --sequence` ->
+    /// reconstruction -> prior ([`images_prior`]).
+    #[arg(long, conflicts_with = "no_prior")]
+    images: bool,
+    /// Metres of walked path between two stations of the stereo rig (`--images`).
+    #[arg(long, default_value_t = images_prior::Capture::default().every_m)]
+    images_every: f64,
+    /// At most this many stations, the walk's first ones (`--images`; 0: all).
+    #[arg(long, default_value_t = 0)]
+    images_stations: usize,
     /// Filter configuration file replacing the built-in config/filter.toml.
     #[arg(long)]
     config: Option<PathBuf>,
@@ -120,6 +131,7 @@ struct Priors<'a> {
     scan: Option<Arc<PriorMap>>,
     /// The reconstructed plan the scan prior came from, for its pictures.
     scan_plan: Option<&'a floorplan::FloorPlan>,
+    images: Option<Arc<PriorMap>>,
 }
 
 impl Priors<'_> {
@@ -127,6 +139,7 @@ impl Priors<'_> {
         match prior {
             "plan" => self.plan.clone(),
             "scan" => self.scan.clone(),
+            "images" => self.images.clone(),
             _ => None,
         }
     }
@@ -178,10 +191,39 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
         Some(scan)
     };
+    let images = if args.images {
+        eprintln!(
+            "rendering stereo pairs along the long walk, matching, reconstructing and building the images prior ..."
+        );
+        let capture = images_prior::Capture {
+            every_m: args.images_every,
+            max_stations: args.images_stations,
+            ..images_prior::Capture::default()
+        };
+        let built = images_prior::build(&plan, &sim::walks::long_walk(&plan)?, &capture, &args.out)?;
+        let r = &built.report;
+        eprintln!(
+            "images prior: {} pairs at {} stations -> {} points -> {} levels, {} walls, {} doors ({:.0} s render, {:.0} s stereo, {:.0} s reconstruction); prior {:.1} s",
+            r.pairs,
+            r.stations,
+            r.points,
+            r.levels,
+            r.walls,
+            r.doors,
+            r.seconds_render,
+            r.seconds_stereo,
+            r.seconds_reconstruct,
+            r.seconds_prior
+        );
+        Some(Arc::new(built.map))
+    } else {
+        None
+    };
     let priors = Priors {
         plan: plan_prior,
         scan: scan.as_ref().map(|s| Arc::new(s.map.clone())),
         scan_plan: scan.as_ref().map(|s| &s.plan),
+        images,
     };
     let mut tables = Vec::new();
     for name in walks {
@@ -233,7 +275,7 @@ fn evaluate_walk(
 
     // Stage 1: no prior, the known plan and the scan prior, every sensor, the table's seed.
     let table_seed = args.table_seed;
-    let kinds: Vec<&'static str> = ["none", "plan", "scan"]
+    let kinds: Vec<&'static str> = ["none", "plan", "scan", "images"]
         .into_iter()
         .filter(|k| *k == "none" || priors.for_kind(k).is_some())
         .collect();
@@ -281,6 +323,9 @@ fn evaluate_walk(
     }
     if priors.scan.is_some() {
         columns.push("scan prior RT".into());
+    }
+    if priors.images.is_some() {
+        columns.push("images prior RT".into());
     }
     if !learned_jobs.is_empty() {
         columns.push("learned (mti600) RT".into());
@@ -417,7 +462,9 @@ impl Runner<'_> {
 
     fn run_one(&self, job: &Job, prior: Option<Arc<PriorMap>>) -> anyhow::Result<Outcome> {
         let sensor = &self.sensors[job.sensor];
-        let config = filter_config(self.file, sensor.grade, job.prior, self.args.particles, job.seed)?;
+        // A plan reconstructed from images is a reconstructed plan: the scan profile.
+        let profile = if job.prior == "images" { "scan" } else { job.prior };
+        let config = filter_config(self.file, sensor.grade, profile, self.args.particles, job.seed)?;
         let bar = self.bars.add(ProgressBar::new(sensor.messages.len() as u64));
         bar.set_style(ProgressStyle::with_template("{prefix:40} {bar:30} {pos}/{len}").expect("static template"));
         bar.set_prefix(format!(
