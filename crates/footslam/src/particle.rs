@@ -182,6 +182,7 @@ impl Particle {
 
     /// Traces the segment from `from` to the current position through the grid, counts every
     /// crossing and returns the product of the weight factors.
+    #[allow(clippy::too_many_arguments)]
     pub fn cross(
         &mut self,
         grid: &HexGrid,

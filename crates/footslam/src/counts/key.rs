@@ -78,7 +78,7 @@ pub(super) enum Extent {
 /// zero (codes 2v for v >= 0, -2v - 1 for v < 0).
 pub(super) fn extent(prefix: u64, level: u32, rect: &TileRect) -> Extent {
     // Plane digits at or below `level`: digit 0, then digits 1, 3, 5, ... (two bits of q and two of r each).
-    let free = (2 * (1 + (level + 1) / 2)).min(PLANE_BITS);
+    let free = (2 * (1 + level.div_ceil(2))).min(PLANE_BITS);
     if free >= PLANE_BITS {
         return Extent::Across;
     }
