@@ -390,16 +390,14 @@ async fn soak(args: &SoakArgs) -> anyhow::Result<Report> {
 
     // Every acknowledged message must be in the database, with its content.
     let dir = server.lock().expect("server").dir().to_path_buf();
-    let pool = lantern_server::store::open_sqlite(&dir.join("lantern.db")).await?;
-    let rows: Vec<(String, i64, f64)> = sqlx::query_as("SELECT responder, seq, t FROM messages WHERE incident = ?")
-        .bind(incident)
-        .fetch_all(&pool)
+    let store = lantern_server::store::Store::open(&dir.join("lantern.db")).await?;
+    let stored = store
+        .incident_messages(incident)
         .await
         .context("reading the stored messages")?;
-    pool.close().await;
-    let in_db: HashMap<(String, u64), f64> = rows
+    let in_db: HashMap<(String, u64), f64> = stored
         .into_iter()
-        .map(|(r, s, t)| ((r, lantern_server::seq::from_sql(s)), t))
+        .flat_map(|(r, messages)| messages.into_iter().map(move |m| ((r.clone(), m.message.seq), m.message.t)))
         .collect();
     let mut acknowledged = 0;
     let mut lost = Vec::new();
