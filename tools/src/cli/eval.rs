@@ -83,23 +83,12 @@ pub struct Args {
     /// paper's GNSS start).
     #[arg(long, value_enum, default_value = "door")]
     suite_start: SuiteStartArg,
-    /// Where the suite's walks begin: `door` (the unit started at the entrance door, where a
-    /// responder without GNSS can be placed on the plan) or `outdoor` (8-16 m before it, the
-    /// paper's GNSS start).
-    #[arg(long, value_enum, default_value = "door")]
-    suite_start: SuiteStartArg,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
 pub enum SuiteSetArg {
     Tuning,
     Test,
-}
-
-#[derive(Clone, Copy, clap::ValueEnum)]
-pub enum SuiteStartArg {
-    Door,
-    Outdoor,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
