@@ -415,7 +415,7 @@ fn plan(data: &[u8]) -> Vec<Post> {
             3 => {
                 let gap = input.pick(&[5.0, 120.0, 3600.0, 1e6, 1e10, 1e300]);
                 unit.t += gap;
-                if input.byte() % 2 == 0 {
+                if input.byte().is_multiple_of(2) {
                     unit.x += input.pick(&[3.0, 50.0, 500.0]);
                 }
                 let n = 1 + usize::from(input.byte() % 4);
@@ -437,7 +437,7 @@ fn plan(data: &[u8]) -> Vec<Post> {
             // The unit resets: its counter and clock start again, then it walks on (and may
             // learn the server's last seq from the next reply: a re-sync puts it after it).
             5 => {
-                if input.byte() % 2 == 0 {
+                if input.byte().is_multiple_of(2) {
                     unit.seq = 0;
                     unit.t = 0.0;
                 } else {

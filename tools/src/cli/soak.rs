@@ -397,7 +397,11 @@ async fn soak(args: &SoakArgs) -> anyhow::Result<Report> {
         .context("reading the stored messages")?;
     let in_db: HashMap<(String, u64), f64> = stored
         .into_iter()
-        .flat_map(|(r, messages)| messages.into_iter().map(move |m| ((r.clone(), m.message.seq), m.message.t)))
+        .flat_map(|(r, messages)| {
+            messages
+                .into_iter()
+                .map(move |m| ((r.clone(), m.message.seq), m.message.t))
+        })
         .collect();
     let mut acknowledged = 0;
     let mut lost = Vec::new();
