@@ -138,31 +138,31 @@ fn enu_to_frame(g: &GeoReference) -> [[f64; 3]; 3] {
     [[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]]
 }
 
+/// A point of `g`'s frame in east-north-up axes at its origin: the transpose of the rotation.
+fn frame_to_enu(p: [f64; 3], g: &GeoReference) -> [f64; 3] {
+    let r = enu_to_frame(g);
+    std::array::from_fn(|i| r[0][i] * p[0] + r[1][i] * p[1] + r[2][i] * p[2])
+}
+
 /// A point of `from`'s frame in `to`'s frame, through WGS84's earth-centred frame.
 fn point_through_wgs84(p: [f64; 3], from: &GeoReference, to: &GeoReference) -> [f64; 3] {
-    let r = enu_to_frame(from);
-    // Frame -> east-north-up: the transpose of the rotation.
-    let enu: [f64; 3] = std::array::from_fn(|i| r[0][i] * p[0] + r[1][i] * p[1] + r[2][i] * p[2]);
-    let (x, y, z) = map_3d::enu2ecef(
-        enu[0],
-        enu[1],
-        enu[2],
-        from.lat.to_radians(),
-        from.lon.to_radians(),
-        from.height,
-        map_3d::Ellipsoid::WGS84,
-    );
-    let (e, n, u) = map_3d::ecef2enu(
-        x,
-        y,
-        z,
-        to.lat.to_radians(),
-        to.lon.to_radians(),
-        to.height,
-        map_3d::Ellipsoid::WGS84,
-    );
-    let r = enu_to_frame(to);
-    std::array::from_fn(|i| r[i][0] * e + r[i][1] * n + r[i][2] * u)
+    let [e, n, u] = frame_to_enu(p, from);
+    let (lat, lon, h) = origin(from);
+    let (x, y, z) = map_3d::enu2ecef(e, n, u, lat, lon, h, map_3d::Ellipsoid::WGS84);
+    let (lat, lon, h) = origin(to);
+    let (e, n, u) = map_3d::ecef2enu(x, y, z, lat, lon, h, map_3d::Ellipsoid::WGS84);
+    enu_to_point([e, n, u], to)
+}
+
+/// A point in east-north-up axes at `g`'s origin, in `g`'s frame.
+fn enu_to_point(enu: [f64; 3], g: &GeoReference) -> [f64; 3] {
+    let r = enu_to_frame(g);
+    std::array::from_fn(|i| r[i][0] * enu[0] + r[i][1] * enu[1] + r[i][2] * enu[2])
+}
+
+/// `g`'s origin as map_3d takes it: latitude and longitude in radians, height in metres.
+fn origin(g: &GeoReference) -> (f64, f64, f64) {
+    (g.lat.to_radians(), g.lon.to_radians(), g.height)
 }
 
 /// The rigid map from `from`'s frame to `to`'s: the images of the origin and of points 1 km
@@ -244,28 +244,12 @@ mod tests {
     /// The building-frame point in another frame, point by point through latitude and longitude
     /// (map_3d's geodetic conversions: a path independent of the rigid fit under test).
     fn via_geodetic(p: [f64; 3], from: &GeoReference, to: &GeoReference) -> [f64; 3] {
-        let r = enu_to_frame(from);
-        let enu: [f64; 3] = std::array::from_fn(|i| r[0][i] * p[0] + r[1][i] * p[1] + r[2][i] * p[2]);
-        let (lat, lon, h) = map_3d::enu2geodetic(
-            enu[0],
-            enu[1],
-            enu[2],
-            from.lat.to_radians(),
-            from.lon.to_radians(),
-            from.height,
-            map_3d::Ellipsoid::WGS84,
-        );
-        let (e, n, u) = map_3d::geodetic2enu(
-            lat,
-            lon,
-            h,
-            to.lat.to_radians(),
-            to.lon.to_radians(),
-            to.height,
-            map_3d::Ellipsoid::WGS84,
-        );
-        let r = enu_to_frame(to);
-        std::array::from_fn(|i| r[i][0] * e + r[i][1] * n + r[i][2] * u)
+        let [e, n, u] = frame_to_enu(p, from);
+        let (lat0, lon0, h0) = origin(from);
+        let (lat, lon, h) = map_3d::enu2geodetic(e, n, u, lat0, lon0, h0, map_3d::Ellipsoid::WGS84);
+        let (lat0, lon0, h0) = origin(to);
+        let (e, n, u) = map_3d::geodetic2enu(lat, lon, h, lat0, lon0, h0, map_3d::Ellipsoid::WGS84);
+        enu_to_point([e, n, u], to)
     }
 
     #[test]

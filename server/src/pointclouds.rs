@@ -255,14 +255,37 @@ pub async fn add(
     Query(q): Query<CloudQuery>,
     body: Body,
 ) -> ApiResult<(StatusCode, Json<Value>)> {
-    caller.require_operator()?;
-    let target = target(&app, &building).await?;
-    let upload = receive(&app, &building, &target, &q, body).await?;
-    if !target.known {
-        return create_building(&app, &building, &q, upload).await;
-    }
+    let upload = match received(&app, &caller, &building, &q, body).await? {
+        Received::BuildingMade(made) => return Ok(made),
+        Received::ForKnown(upload) => upload,
+    };
     let is_default = app.store.pointclouds(&building).await?.is_empty();
     add_known(&app, upload, is_default).await
+}
+
+/// An operator's upload, received whole: for a building Lantern knows, or (an unknown id) one
+/// made from the cloud at once.
+enum Received {
+    BuildingMade((StatusCode, Json<Value>)),
+    ForKnown(Upload),
+}
+
+async fn received(
+    app: &Arc<AppState>,
+    caller: &Caller,
+    building: &str,
+    q: &CloudQuery,
+    body: Body,
+) -> ApiResult<Received> {
+    caller.require_operator()?;
+    let target = target(app, building).await?;
+    let upload = receive(app, building, &target, q, body).await?;
+    if !target.known {
+        return create_building(app, building, q, upload)
+            .await
+            .map(Received::BuildingMade);
+    }
+    Ok(Received::ForKnown(upload))
 }
 
 /// A building without a plan is made from its first cloud: reconstruction, then prior.
@@ -326,12 +349,10 @@ pub async fn upload_pointcloud(
     Query(q): Query<CloudQuery>,
     body: Body,
 ) -> ApiResult<(StatusCode, Json<Value>)> {
-    caller.require_operator()?;
-    let target = target(&app, &building).await?;
-    let upload = receive(&app, &building, &target, &q, body).await?;
-    if !target.known {
-        return create_building(&app, &building, &q, upload).await;
-    }
+    let upload = match received(&app, &caller, &building, &q, body).await? {
+        Received::BuildingMade(made) => return Ok(made),
+        Received::ForKnown(upload) => upload,
+    };
     match app.store.default_pointcloud(&building).await {
         Ok(Some(old)) => replace_known(&app, old, upload).await,
         Ok(None) => add_known(&app, upload, true).await,
