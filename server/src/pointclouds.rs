@@ -257,7 +257,7 @@ pub async fn add(
 ) -> ApiResult<(StatusCode, Json<Value>)> {
     let upload = match received(&app, &caller, &building, &q, body).await? {
         Received::BuildingMade(made) => return Ok(made),
-        Received::ForKnown(upload) => upload,
+        Received::ForKnown(upload) => *upload,
     };
     let is_default = app.store.pointclouds(&building).await?.is_empty();
     add_known(&app, upload, is_default).await
@@ -267,7 +267,7 @@ pub async fn add(
 /// made from the cloud at once.
 enum Received {
     BuildingMade((StatusCode, Json<Value>)),
-    ForKnown(Upload),
+    ForKnown(Box<Upload>),
 }
 
 async fn received(
@@ -285,7 +285,7 @@ async fn received(
             .await
             .map(Received::BuildingMade);
     }
-    Ok(Received::ForKnown(upload))
+    Ok(Received::ForKnown(Box::new(upload)))
 }
 
 /// A building without a plan is made from its first cloud: reconstruction, then prior.
@@ -351,7 +351,7 @@ pub async fn upload_pointcloud(
 ) -> ApiResult<(StatusCode, Json<Value>)> {
     let upload = match received(&app, &caller, &building, &q, body).await? {
         Received::BuildingMade(made) => return Ok(made),
-        Received::ForKnown(upload) => upload,
+        Received::ForKnown(upload) => *upload,
     };
     match app.store.default_pointcloud(&building).await {
         Ok(Some(old)) => replace_known(&app, old, upload).await,
