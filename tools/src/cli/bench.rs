@@ -505,8 +505,12 @@ pub(super) fn unit_messages(
 /// Send times of the messages in flight, by (responder index, seq).
 type InFlight = Arc<Mutex<HashMap<(usize, u64), Instant>>>;
 
-async fn one_run(args: &LoadArgs, n: usize, count: CountArg) -> anyhow::Result<Report> {
-    let (filter_table, particles) = count.filter_table(args);
+/// One row of the server's token table: name, token, the responder it may post for.
+pub(super) type TokenRow = (String, String, Option<String>);
+
+/// Fresh tokens for a benchmark's server: admin, commander and one field unit per responder
+/// (`r0`, `r1`, ...), with the token table the server is started with.
+pub(super) fn bench_tokens(n: usize) -> (String, String, Vec<String>, Vec<TokenRow>) {
     let (admin, commander) = (token(), token());
     let mut tokens = vec![
         ("admin".to_string(), admin.clone(), None),
@@ -516,6 +520,12 @@ async fn one_run(args: &LoadArgs, n: usize, count: CountArg) -> anyhow::Result<R
     for (i, t) in field.iter().enumerate() {
         tokens.push((format!("field-r{i}"), t.clone(), Some(format!("r{i}"))));
     }
+    (admin, commander, field, tokens)
+}
+
+async fn one_run(args: &LoadArgs, n: usize, count: CountArg) -> anyhow::Result<Report> {
+    let (filter_table, particles) = count.filter_table(args);
+    let (admin, commander, field, tokens) = bench_tokens(n);
     let settings = ServerSettings {
         binary: args.server.as_deref(),
         data_dir: args.data_dir.as_deref(),

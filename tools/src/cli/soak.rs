@@ -33,8 +33,10 @@ use serde_json::{Value, json};
 use tokio::time::Instant;
 use tokio_tungstenite::tungstenite::Message;
 
-use super::bench::{ServerProcess, ServerSettings, load_average, percentile, server_metrics, unit_messages};
-use super::demo::{Client, token, upload_office};
+use super::bench::{
+    ServerProcess, ServerSettings, bench_tokens, load_average, percentile, server_metrics, unit_messages,
+};
+use super::demo::{Client, upload_office};
 
 #[derive(clap::Args, Clone)]
 pub struct SoakArgs {
@@ -166,15 +168,7 @@ struct Report {
 
 async fn soak(args: &SoakArgs) -> anyhow::Result<Report> {
     let n = args.units;
-    let (admin, commander) = (token(), token());
-    let mut tokens = vec![
-        ("admin".to_string(), admin.clone(), None),
-        ("commander".to_string(), commander.clone(), None),
-    ];
-    let field: Vec<String> = (0..n).map(|_| token()).collect();
-    for (i, t) in field.iter().enumerate() {
-        tokens.push((format!("field-r{i}"), t.clone(), Some(format!("r{i}"))));
-    }
+    let (admin, commander, field, tokens) = bench_tokens(n);
     // The shipped filter defaults (config/filter.toml): the soak measures the product as it ships.
     let settings = ServerSettings {
         binary: args.server.as_deref(),
