@@ -477,8 +477,12 @@ test('after 30 s without a fix a responder is red and at the top of the board', 
 
 test('with nothing changing the page draws no frame', async () => {
   // r1's last fix must be more than 5 s and less than 30 s old (late) so that no status
-  // changes in the window: a fresh fix now.
+  // changes in the window: a fresh fix now. The page must hold that fix before its status is
+  // read (r1 may still be late from the fix before, and the fresh one turn it green in the
+  // window), and every other responder must be lost already or stay as it is for the window.
   await step();
+  const seq = walk.r1.seq;
+  await page.waitForFunction((s) => window.lantern.responders.items.get('r1')?.state.seq >= s, seq, { timeout: 10_000 });
   await page.waitForFunction(() => document.querySelector('#responders li[data-responder="r1"]').dataset.status === 'late', null, { timeout: 10_000 });
   // Every node in view loaded: none in flight and none added for 2 s.
   await page.evaluate(() => new Promise((resolve) => {
@@ -491,6 +495,11 @@ test('with nothing changing the page draws no frame', async () => {
       if (quiet >= 4) { clearInterval(iv); resolve(); }
     }, 500);
   }));
+  // No status can change in the 5 s counted (amber at 5 s, red at 30 s).
+  await page.waitForFunction(() => [...window.lantern.responders.items.values()].every((r) => {
+    const age = Date.now() - (r.lastFix ?? -Infinity);
+    return age > 30_500 || (age > 5_500 && age < 24_000);
+  }), null, { timeout: 40_000 });
   const counted = await page.evaluate(() => new Promise((resolve) => {
     let callbacks = 0;
     const original = window.requestAnimationFrame;
