@@ -6,6 +6,7 @@
 use crate::calib::Calibration;
 use crate::cloud::Pose;
 use crate::image::Image;
+use rayon::prelude::*;
 
 /// The inside of the box [0, size.x] x [0, size.y] x [0, size.z] (metres, z up).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -74,12 +75,14 @@ pub fn render_pair(
     noise_seed: u64,
 ) -> (Image, Image) {
     let right_origin = pose.apply([calib.baseline, 0.0, 0.0]);
-    let mut rng = SplitMix(noise_seed);
-    let mut render = |origin: [f64; 3], cx: f64| -> Image {
+    // Rows in parallel, each with its own noise stream (from the seed, the image and the row), so that the
+    // pictures do not depend on the number of threads.
+    let render = |origin: [f64; 3], cx: f64, image: u64| -> Image {
         let (w, h) = (calib.width, calib.height);
-        let mut rgb = Vec::with_capacity(w * h);
-        for v in 0..h {
-            for u in 0..w {
+        let mut rgb = vec![[0u8; 3]; w * h];
+        rgb.par_chunks_mut(w.max(1)).enumerate().for_each(|(v, row)| {
+            let mut rng = SplitMix(noise_seed ^ (image << 62) ^ (v as u64).wrapping_mul(0xD6E8FEB86659FD93));
+            for (u, pixel) in row.iter_mut().enumerate() {
                 let mut sum = 0.0;
                 for (su, sv) in [(0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75, 0.75)] {
                     // Pixel (u, v) covers [u - 0.5, u + 0.5): its centre is on the ray through (u, v).
@@ -93,14 +96,15 @@ pub fn render_pair(
                     sum += trace(origin, dir).unwrap_or(0.0);
                 }
                 let g = (255.0 * sum / 4.0 + noise * rng.gaussian()).round().clamp(0.0, 255.0) as u8;
-                rgb.push([g, g, g]);
+                *pixel = [g, g, g];
             }
-        }
+        });
         Image::from_rgb8(w, h, rgb)
     };
-    let left = render(pose.translation, calib.cx);
-    let right = render(right_origin, calib.cx + calib.doffs);
-    (left, right)
+    rayon::join(
+        || render(pose.translation, calib.cx, 0),
+        || render(right_origin, calib.cx + calib.doffs, 1),
+    )
 }
 
 /// A horizontal camera at `position` looking along the compass direction `yaw` (radians from building +x,
