@@ -2,7 +2,6 @@
 // floor from above (or the building in 3D) with the responders live, or a replay; the status
 // board beside it says who needs attention.
 
-import * as THREE from 'three';
 import { Api } from './api.js';
 import { View } from './scene.js';
 import { buildPlan, setShaded } from './plan.js';
@@ -21,18 +20,45 @@ const TOKEN_KEY = 'lantern.token';
 const CLOSE_UP_M = 14;
 
 // What the browser tests read (and what an operator can inspect in the console).
-const lantern = { timing: {}, plan: null, errors: [], THREE };
+const lantern = { timing: {}, plan: null, errors: [] };
 window.lantern = lantern;
 // Where the first frame's time goes (ms since the page opened): the bundle run, signed in, the
 // WebGL view made, the plan received.
 const mark = (name) => { lantern.timing[`${name}AtMs`] ??= Math.round(performance.now()); };
 mark('script');
 
+// The building to open: `?building=`, or the incident's (`?incident=` alone: the demo's link).
+async function wantedBuilding(api) {
+  if (params.get('building')) return params.get('building');
+  const incident = params.get('incident');
+  if (!incident) return null;
+  try { return String((await api.get(`/incidents/${encodeURIComponent(incident)}`)).building); } catch { return null; }
+}
+
+// Everything the first frame needs is asked for at once: the sign-in, the building and its plan
+// (as soon as the incident names it), and the WebGL view is made while the server answers (the
+// context takes a while in software GL). The view of a refused token is thrown away.
 async function signIn(token) {
   const api = new Api(token);
-  const buildings = await api.get('/buildings');
-  sessionStorage.setItem(TOKEN_KEY, token);
-  return { api, buildings };
+  const buildings = api.get('/buildings');
+  const building = wantedBuilding(api);
+  const first = building.then((id) => {
+    if (id == null) return null;
+    const data = Promise.all([api.get(`/buildings/${encodeURIComponent(id)}`), api.get(`/buildings/${encodeURIComponent(id)}/plan`)]);
+    data.catch(() => {});
+    return { id, data };
+  });
+  let view = null;
+  try {
+    view = new View($('view'));
+    mark('view');
+    const list = await buildings;
+    sessionStorage.setItem(TOKEN_KEY, token);
+    return { api, buildings: list, view, building, first };
+  } catch (error) {
+    view?.dispose();
+    throw error;
+  }
 }
 
 let stopApp = null;
@@ -64,19 +90,12 @@ $('logout').addEventListener('click', () => {
   window.location.search = '';
 });
 
-async function start({ api, buildings }) {
+async function start({ api, buildings, view, building: wanted, first }) {
   mark('signedIn');
   $('login').hidden = true;
   $('app').hidden = false;
-  // `?incident=` without `?building=` (the demo's link) opens the incident's building.
-  const incidentBuilding = async (incident) => {
-    if (!incident) return null;
-    try { return String((await api.get(`/incidents/${encodeURIComponent(incident)}`)).building); } catch { return null; }
-  };
-  // Asked for while the page sets itself up (the WebGL context takes a while in software GL).
-  const wantedBuilding = params.get('building') ?? incidentBuilding(params.get('incident'));
-  const view = new View($('view'));
-  mark('view');
+  // Made while the app was hidden: its size now.
+  view.resize();
   const levelBar = new LevelBar($('levels'));
   const responders = new Responders(view);
   const alarms = new NoMotionAlarms(api, responders, () => board.schedule());
@@ -165,7 +184,10 @@ async function start({ api, buildings }) {
     const started = performance.now();
     for (const group of plan?.groups.values() ?? []) view.scene.remove(group);
     view.removePointClouds();
-    const [building, geojson] = await Promise.all([api.get(`/buildings/${id}`), api.get(`/buildings/${id}/plan`)]);
+    // The first building's plan was asked for with the sign-in.
+    const early = await first;
+    first = null;
+    const [building, geojson] = early?.id === String(id) ? await early.data : await Promise.all([api.get(`/buildings/${id}`), api.get(`/buildings/${id}/plan`)]);
     mark('plan');
     plan = buildPlan(geojson);
     setShaded(plan.groups, view.mode !== 'plan');
@@ -285,8 +307,8 @@ async function start({ api, buildings }) {
 
   const buildingSelect = $('building');
   buildingSelect.replaceChildren(...buildings.map((b) => new Option(b.name ?? `Building ${b.id}`, b.id)));
-  const wanted = await wantedBuilding;
-  if (wanted && buildings.some((b) => String(b.id) === wanted)) buildingSelect.value = wanted;
+  const id = await wanted;
+  if (id && buildings.some((b) => String(b.id) === id)) buildingSelect.value = id;
   const open = async () => {
     try {
       const { cloud } = await loadBuilding(buildingSelect.value);

@@ -7,7 +7,6 @@
 
 import * as THREE from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
-import { Potree, PotreeRenderer, ClipMode, createClipBox, PointSizeType, PointShape } from 'potree-core';
 import { CloudLayer } from './cloudlayer.js';
 
 // potree-core's ColorEncoding.SRGB (the enum is not exported by the package).
@@ -67,10 +66,11 @@ export class View {
     // Icons, circles and trails: drawn after the point cloud (whose eye-dome pass composites
     // over everything drawn with it), so no point ever hides a responder.
     this.overlayScene = new THREE.Scene();
-    this.potree = new Potree();
+    // potree-core (its code a quarter of the page's) is loaded with the first point cloud, so the
+    // plan's first frame does not wait for it.
+    this.potree = null;
+    this.potreeRenderer = null;
     this.maxPoints = 1_000_000;
-    this.potree.pointBudget = this.maxPoints;
-    this.potreeRenderer = new PotreeRenderer({ edl: { enabled: true, strength: 0.6, radius: 1.2 } });
     this.layer = new CloudLayer();
     this.scene.add(this.layer.mesh);
     // The budget of the plan view's still frames, adapted to their time (at most maxPoints).
@@ -83,10 +83,13 @@ export class View {
     this.afterFrame = [];
     this.frames = 0;
     this.frameMs = [];
+    // Where each of the last frames' main-thread time went (ms): `npm run bench` reports it.
+    this.stepMs = [];
     this.loadedCount = 0;
     this.pending = false;
     this.setMode('plan');
-    new ResizeObserver(() => this.resize()).observe(container);
+    this.resizing = new ResizeObserver(() => this.resize());
+    this.resizing.observe(container);
     this.resize();
   }
 
@@ -104,7 +107,7 @@ export class View {
     this.mode = mode;
     this.planControls.enabled = mode === 'plan';
     this.orbitControls.enabled = mode !== 'plan';
-    this.potreeRenderer.setEDL({ enabled: this.edl !== false && mode !== 'plan' });
+    this.potreeRenderer?.setEDL({ enabled: this.edl !== false && mode !== 'plan' });
     for (const listener of this.modeListeners ?? []) listener(mode);
     this.invalidate();
   }
@@ -190,13 +193,26 @@ export class View {
     this.invalidate();
   }
 
+  // potree-core, once.
+  loadPotree() {
+    this.potreeLoading ??= import('potree-core').then((module) => {
+      this.P = module;
+      this.potree = new module.Potree();
+      this.potree.pointBudget = this.maxPoints;
+      this.potreeRenderer = new module.PotreeRenderer({ edl: { enabled: true, strength: 0.6, radius: 1.2 } });
+      this.potreeRenderer.setEDL({ enabled: this.edl !== false && this.mode !== 'plan' });
+    });
+    return this.potreeLoading;
+  }
+
   // Loads a Potree 2.0 octree through `requests` (a potree-core RequestManager).
   async loadPointCloud(requests) {
+    await this.loadPotree();
     const cloud = await this.potree.loadPointCloud('metadata.json', requests);
     // Fixed 2-pixel points: crisp at every zoom and cheap to fill (software GL included).
     cloud.material.size = 2;
-    cloud.material.pointSizeType = PointSizeType.FIXED;
-    cloud.material.shape = PointShape.CIRCLE;
+    cloud.material.pointSizeType = this.P.PointSizeType.FIXED;
+    cloud.material.shape = this.P.PointShape.CIRCLE;
     // The scan's colours are sRGB bytes and go to an sRGB canvas unchanged. potree-core 2.0.15's
     // default (sRGB in, linear out) runs its fromLinear(), whose mix() branches are swapped, so
     // every channel above ~0.08 clamps to 1 and the cloud renders white (tentone/potree-core#101,
@@ -228,7 +244,7 @@ export class View {
 
   setEDL(enabled) {
     this.edl = enabled;
-    this.potreeRenderer.setEDL({ enabled: enabled && this.mode !== 'plan' });
+    this.potreeRenderer?.setEDL({ enabled: enabled && this.mode !== 'plan' });
     this.invalidate();
   }
 
@@ -245,7 +261,7 @@ export class View {
   setMaxPoints(points) {
     this.maxPoints = points;
     this.stillPoints = points;
-    this.potree.pointBudget = points;
+    if (this.potree) this.potree.pointBudget = points;
     this.layerStale = true;
     this.invalidate();
   }
@@ -254,15 +270,15 @@ export class View {
   clipHeights(range, bounds) {
     for (const cloud of this.pointClouds) {
       if (!range) {
-        cloud.material.clipMode = ClipMode.DISABLED;
+        cloud.material.clipMode = this.P.ClipMode.DISABLED;
         cloud.material.setClipBoxes([]);
         continue;
       }
       const size = bounds.getSize(new THREE.Vector3());
       const center = bounds.getCenter(new THREE.Vector3());
       const height = range[1] - range[0];
-      const box = createClipBox(new THREE.Vector3(size.x + 2, size.y + 2, height), new THREE.Vector3(center.x, center.y, range[0] + height / 2));
-      cloud.material.clipMode = ClipMode.CLIP_OUTSIDE;
+      const box = this.P.createClipBox(new THREE.Vector3(size.x + 2, size.y + 2, height), new THREE.Vector3(center.x, center.y, range[0] + height / 2));
+      cloud.material.clipMode = this.P.ClipMode.CLIP_OUTSIDE;
       cloud.material.setClipBoxes([box]);
     }
     this.clipKey = range ? range.join(' ') : 'all';
@@ -294,12 +310,14 @@ export class View {
 
   draw(time) {
     this.pending = false;
+    if (this.disposed) return;
     const started = performance.now();
     if (this.lastDraw !== undefined && this.chained) this.adaptBudget(started - this.lastDraw);
     // Damping: the controls keep moving for a few frames after the hand lets go.
     const moving = this.controls.update() || this.cameraMoved;
     this.cameraMoved = false;
     for (const step of this.beforeFrame) step(time);
+    const placed = performance.now();
     // No cloud drawn (walls only, or none loaded): skip potree and its eye-dome pass, which would
     // render the scene into its target and composite it for nothing (half the frame rate in software GL).
     const clouds = this.pointClouds.filter((cloud) => cloud.visible);
@@ -333,22 +351,27 @@ export class View {
       if (clouds.length) result = this.potreeRenderer.updateAndRender(this.potree, clouds, this.camera, this.renderer, this.scene);
       else this.renderer.render(this.scene, this.camera);
     }
+    const drawnScene = performance.now();
     this.renderer.autoClear = false;
     this.renderer.clearDepth();
     this.renderer.render(this.overlayScene, this.camera);
     this.renderer.autoClear = true;
     this.frames += 1;
+    const drawnOverlay = performance.now();
     for (const step of this.afterFrame) step(time);
+    const done = performance.now();
+    this.stepMs.push({ at: started, before: placed - started, scene: drawnScene - placed, overlay: drawnOverlay - drawnScene, after: done - drawnOverlay });
+    if (this.stepMs.length > 240) this.stepMs.shift();
     this.lastDraw = started;
     this.chained = moving || this.pending;
     if (moving) this.invalidate();
     // The motion is over: one sharp frame with every point shortly after (a still view can
     // take a slow frame).
     clearTimeout(this.sharpen);
-    if (!this.chained && (this.resolution < 1 || (layered ? !still || this.layerStale : this.potree.pointBudget < this.maxPoints))) {
+    if (!this.chained && (this.resolution < 1 || (layered ? !still || this.layerStale : (this.potree?.pointBudget ?? this.maxPoints) < this.maxPoints))) {
       this.sharpen = setTimeout(() => {
         this.setResolution(1);
-        if (this.mode !== 'plan') this.potree.pointBudget = this.maxPoints;
+        if (this.mode !== 'plan' && this.potree) this.potree.pointBudget = this.maxPoints;
         this.invalidate();
       }, SHARP_AFTER_MS);
     }
@@ -386,7 +409,9 @@ export class View {
   // Stops drawing and takes the canvas and the labels off the page.
   dispose() {
     clearTimeout(this.poll);
-    this.draw = () => {};
+    clearTimeout(this.sharpen);
+    this.resizing.disconnect();
+    this.disposed = true;
     this.planControls.dispose();
     this.orbitControls.dispose();
     this.layer.dispose();

@@ -33,9 +33,10 @@ export function serverBinary() {
   return path.join(target, 'release', 'lantern');
 }
 
-// `extra`: more lines of the config file (whole tables: they go after the tokens).
-export async function startServer({ extra = [] } = {}) {
-  const dist = path.join(WEB, 'dist');
+// `extra`: more lines of the config file (whole tables: they go after the tokens); `web`: the
+// folder of the page served (the built viewer by default).
+export async function startServer({ extra = [], web } = {}) {
+  const dist = web ?? path.join(WEB, 'dist');
   if (!existsSync(path.join(dist, 'index.html'))) throw new Error(`${dist} is not built: run \`npm run build\` in web/`);
   const binary = serverBinary();
   const dir = mkdtempSync(path.join(tmpdir(), 'lantern-web-'));
