@@ -7,6 +7,8 @@ mod common;
 
 use std::io::BufRead;
 use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use futures_util::StreamExt;
@@ -119,6 +121,8 @@ async fn every_acknowledged_message_survives_kill_9_mid_stream() {
     let url = format!("{}{path}", server.base);
     let http = server.http.clone();
     // A unit posting as fast as it can; we keep the seqs the server acknowledged.
+    let acknowledged = Arc::new(AtomicUsize::new(0));
+    let counter = acknowledged.clone();
     let poster = tokio::spawn(async move {
         let mut acked = Vec::new();
         for (seq, m) in walk(100_000).into_iter().enumerate() {
@@ -127,10 +131,17 @@ async fn every_acknowledged_message_survives_kill_9_mid_stream() {
                 Ok(r) if r.status().as_u16() == 200 => acked.push(seq as i64),
                 _ => break,
             }
+            counter.store(acked.len(), Ordering::Relaxed);
         }
         acked
     });
-    tokio::time::sleep(Duration::from_millis(1500)).await;
+    // Killed mid-stream, whatever the host's speed: once the unit is well under way.
+    let under_way = Instant::now();
+    while acknowledged.load(Ordering::Relaxed) < 50 {
+        assert!(under_way.elapsed() < Duration::from_secs(60), "the unit's posts were not acknowledged");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    tokio::time::sleep(Duration::from_millis(300)).await;
     let dir = server.kill9();
     let acked = poster.await.expect("poster");
     assert!(acked.len() > 20, "only {} acknowledged before the kill", acked.len());
