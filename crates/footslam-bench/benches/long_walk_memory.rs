@@ -1,8 +1,9 @@
 //! Memory and update time of one filter over a long walk of new ground: a straight line at 1 m/s
 //! (the engine's synthetic walk, consumer-grade drift), the mtw profile without a prior of
 //! config/filter.toml. Every kilometre it prints the memory by part, the peak so far, the
-//! slowest update so far (thread CPU time) and the cloud's 95 % radius; at the end the peak and the
-//! slowest update.
+//! slowest update so far (thread CPU time), the cloud's 95 % radius and the keep distance of the
+//! memory budget's last pass (and the least it may fall to); at the end the peak and the slowest
+//! update.
 //!
 //! Run: `cargo bench -p footslam-bench --bench long_walk_memory -- [km] [particles] [budget MB]`
 //! (default 10 10000, the budget of config/filter.toml; a budget of 0 holds everything, as before
@@ -31,8 +32,10 @@ fn main() {
         "straight walk, {km} km at 1 m/s, {particles} particles, memory budget {} MB",
         config.memory_budget_mb
     );
-    println!("| km | memory, MB | peak so far, MB | slowest update so far, ms | radius95, m | by part |");
-    println!("|---:|---:|---:|---:|---:|---|");
+    println!(
+        "| km | memory, MB | peak so far, MB | slowest update so far, ms | radius95, m | keep distance (least), m | by part |"
+    );
+    println!("|---:|---:|---:|---:|---:|---:|---|");
     let mut slam = FootSlam::new(config, StartPose::exact(0.0, 0.0, 0.0, 0.0, 0), None);
     let (mut peak, mut slowest) = (0usize, Duration::ZERO);
     for (k, m) in walk.messages.iter().enumerate() {
@@ -42,12 +45,14 @@ fn main() {
         peak = peak.max(slam.memory_bytes());
         if (k + 1) % 1000 == 0 || k + 1 == walk.messages.len() {
             println!(
-                "| {:.1} | {:.1} | {:.1} | {:.0} | {:.1} | {} |",
+                "| {:.1} | {:.1} | {:.1} | {:.0} | {:.1} | {:.1} ({:.1}) | {} |",
                 (k + 1) as f64 / 1000.0,
                 slam.memory_bytes() as f64 / 1e6,
                 peak as f64 / 1e6,
                 slowest.as_secs_f64() * 1e3,
                 e.radius95,
+                slam.merge_stats().distance,
+                slam.merge_stats().hard_distance,
                 slam.memory()
             );
         }

@@ -764,12 +764,10 @@ impl FootSlam {
         } else {
             0
         };
-        let held = self.memory_bytes();
-        // What a pass takes goes at the map store's next collection: collecting a store of
-        // millions of nodes at once would cost one update seconds.
+        let other = self.memory_bytes() - self.maps.memory_bytes() - self.merged.memory_bytes();
         let passed = self
             .merged
-            .bound(budget, held, &mut self.particles, &mut self.maps, &self.grid);
+            .bound(budget, other, &mut self.particles, &mut self.maps, &self.grid);
         if passed.is_none() {
             return;
         }

@@ -1,7 +1,8 @@
 //! A filter stays within its memory budget whatever the walk (`memory_budget_mb`,
 //! `footslam::merged_ground`): a straight walk of new ground used to grow every particle's map
-//! with the distance (5.6 GB after 10 km at 10,000 particles); and merging the ground the cloud
-//! left costs little accuracy on a walk that keeps coming back to it.
+//! with the distance (5.6 GB after 10 km at 10,000 particles), a cloud that spreads wide without
+//! walls as much as one that stays narrow; and merging the ground each particle left costs little
+//! accuracy on a walk that keeps coming back to it.
 
 use footslam::synthetic::{Drift, corridor_and_loops, straight};
 use footslam::{FilterConfig, FootSlam, StartPose};
@@ -51,6 +52,39 @@ fn a_long_straight_walk_stays_within_the_budget() {
         "peak {peak} bytes over a budget of {BUDGET_MB} MB"
     );
     assert!(slam.merge_stats().tiles > 0);
+}
+
+/// A unit of the default noise with no walls to hold its cloud: after half an hour the cloud is
+/// hundreds of metres wide, so little ground is far from every particle, and each particle must
+/// give up its own ground beyond its keep box. The budget holds at every message.
+#[test]
+fn a_cloud_spread_wide_stays_within_the_budget() {
+    const BUDGET_MB: f64 = 6.0;
+    let config = FilterConfig {
+        particles: 200,
+        seed: 9,
+        memory_budget_mb: BUDGET_MB,
+        ..FilterConfig::default()
+    };
+    let mut slam = FootSlam::new(config, StartPose::exact(0.0, 0.0, 0.0, 0.0, 0), None);
+    let (mut peak, mut radius) = (0, 0.0);
+    for m in &straight(1800, 1.0, Drift::consumer(), 9).messages {
+        radius = slam.update(m).expect("synthetic messages are valid").radius95;
+        peak = peak.max(slam.memory_bytes());
+    }
+    let stats = slam.merge_stats();
+    eprintln!(
+        "1.8 km, 200 particles, default noise: peak {:.2} MB against {BUDGET_MB} MB, radius95 {radius:.0} m ({stats:?}; {})",
+        peak as f64 / 1e6,
+        slam.memory()
+    );
+    assert!(radius > 100.0, "the cloud is {radius:.0} m wide");
+    assert!(
+        peak as f64 <= BUDGET_MB * 1e6,
+        "peak {peak} bytes over a budget of {BUDGET_MB} MB"
+    );
+    // Each particle gave up its own ground beyond its box, though the cloud covers it.
+    assert!(stats.tiles > 100_000, "{stats:?}");
 }
 
 /// Mean distance between the estimates and the truth over the synthetic corridor-and-loops walk

@@ -33,34 +33,39 @@ pub(super) fn untile_key(key: u64) -> (i32, i32, i32) {
     (unzigzag(q), unzigzag(r), unzigzag(gather_nibbles(key >> 8)))
 }
 
-/// Tile coordinates, inclusive ranges along q and r: a rectangle of the plane (all layers).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// Tile coordinates, inclusive ranges along q and r, and layers: a box of the grid.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct TileRect {
     pub q: (i32, i32),
     pub r: (i32, i32),
+    pub layer: (i32, i32),
 }
 
 impl TileRect {
-    /// The tiles that hold the prisms of axial coordinates q in `q` and r in `r` (inclusive).
-    pub fn of_prisms(q: (i32, i32), r: (i32, i32)) -> TileRect {
+    /// The tiles that hold the prisms of axial coordinates q in `q` and r in `r`, on the layers
+    /// `layer` (all inclusive).
+    pub fn of_prisms(q: (i32, i32), r: (i32, i32), layer: (i32, i32)) -> TileRect {
         let tile = |v: i32| v.div_euclid(TILE_SIDE);
         TileRect {
             q: (tile(q.0), tile(q.1)),
             r: (tile(r.0), tile(r.1)),
+            layer,
         }
     }
 
-    fn meets(&self, q: (i32, i32), r: (i32, i32)) -> bool {
-        q.0 <= self.q.1 && self.q.0 <= q.1 && r.0 <= self.r.1 && self.r.0 <= r.1
+    fn meets(&self, [q, r, layer]: [(i32, i32); 3]) -> bool {
+        let meets = |a: (i32, i32), b: (i32, i32)| a.0 <= b.1 && b.0 <= a.1;
+        meets(self.q, q) && meets(self.r, r) && meets(self.layer, layer)
     }
 
-    fn holds(&self, q: (i32, i32), r: (i32, i32)) -> bool {
-        self.q.0 <= q.0 && q.1 <= self.q.1 && self.r.0 <= r.0 && r.1 <= self.r.1
+    fn holds(&self, [q, r, layer]: [(i32, i32); 3]) -> bool {
+        let holds = |a: (i32, i32), b: (i32, i32)| a.0 <= b.0 && b.1 <= a.1;
+        holds(self.q, q) && holds(self.r, r) && holds(self.layer, layer)
     }
 
     pub(super) fn holds_tile(&self, key: u64) -> bool {
-        let (q, r, _) = untile_key(key);
-        self.holds((q, q), (r, r))
+        let (q, r, layer) = untile_key(key);
+        self.holds([(q, q), (r, r), (layer, layer)])
     }
 }
 
@@ -72,33 +77,44 @@ pub(super) enum Extent {
     Across,
 }
 
+/// Bits of the zig-zag encoded layer in a key.
+const LAYER_BITS: u32 = 28;
+
 /// Where the tiles under the branch at trie level `level` on the path of `prefix` (the digits
-/// above `level`) lie against `rect`. Below the branch the low bits of the zig-zag encoded q and
-/// r are free: a range of 2^b codes, which is a range of coordinates and its mirror image across
-/// zero (codes 2v for v >= 0, -2v - 1 for v < 0).
+/// above `level`) lie against `rect`. Below the branch the low bits of the zig-zag encoded q, r
+/// and layer are free: a range of 2^b codes, which is a range of coordinates and its mirror
+/// image across zero (codes 2v for v >= 0, -2v - 1 for v < 0).
 pub(super) fn extent(prefix: u64, level: u32, rect: &TileRect) -> Extent {
-    // Plane digits at or below `level`: digit 0, then digits 1, 3, 5, ... (two bits of q and two of r each).
+    // Plane digits at or below `level`: digit 0, then digits 1, 3, 5, ... (two bits of q and two
+    // of r each); layer digits: 2, 4, 6, ... (four bits each).
     let free = (2 * (1 + level.div_ceil(2))).min(PLANE_BITS);
     if free >= PLANE_BITS {
         return Extent::Across;
     }
+    let free_layer = (4 * (level / 2)).min(LAYER_BITS);
     let (zq, zr) = plane_codes(prefix);
-    let halves = |code: u64| {
-        let (lo, hi) = (
-            (code >> free << free) as i64,
-            ((code >> free << free) + (1 << free)) as i64,
-        );
+    let zl = gather_nibbles(prefix >> 8);
+    let halves = |code: u64, free: u32| {
+        if free == 0 {
+            let v = unzigzag(code);
+            return [(v, v); 2];
+        }
+        let lo = (code >> free << free) as i64;
+        let hi = lo + (1i64 << free);
         [
             ((lo / 2) as i32, (hi / 2 - 1) as i32),
             ((-hi / 2) as i32, (-lo / 2 - 1) as i32),
         ]
     };
-    let (qs, rs) = (halves(zq), halves(zr));
-    let pieces = qs.iter().flat_map(|&q| rs.iter().map(move |&r| (q, r)));
+    let (qs, rs, ls) = (halves(zq, free), halves(zr, free), halves(zl, free_layer));
     let (mut any_in, mut all_in) = (false, true);
-    for (q, r) in pieces {
-        any_in |= rect.meets(q, r);
-        all_in &= rect.holds(q, r);
+    for q in qs {
+        for r in rs {
+            for l in ls {
+                any_in |= rect.meets([q, r, l]);
+                all_in &= rect.holds([q, r, l]);
+            }
+        }
     }
     match (any_in, all_in) {
         (false, _) => Extent::Outside,

@@ -39,7 +39,7 @@ pub type FaceCounts = [u8; Face::COUNT];
 
 /// Hexagons per side of a tile. A tile is what a particle copies at its first write into it after
 /// resampling: 2 x 2 cut the peak memory of a filter by 13 % against 4 x 4, at the same speed.
-const TILE_SIDE: i32 = 2;
+pub const TILE_SIDE: i32 = 2;
 const TILE_PRISMS: usize = (TILE_SIDE * TILE_SIDE) as usize;
 const FANOUT: usize = 16;
 const BITS: u32 = 4;

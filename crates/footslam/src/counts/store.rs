@@ -250,7 +250,7 @@ impl MapStore {
         }
     }
 
-    fn fresh_owner(&mut self) -> Owner {
+    pub(super) fn fresh_owner(&mut self) -> Owner {
         self.next_owner += 1;
         self.next_owner
     }
@@ -376,13 +376,38 @@ impl MapStore {
         self.alloc_branch(copy)
     }
 
-    /// Removes the child of `branch` at digit `d` in place, whoever owns the branch: for a change
-    /// that every map reaching the branch makes alike (taking far ground out of all maps).
-    pub(super) fn remove_child(&mut self, branch: u32, d: usize) {
+    /// Whether `owner` may change `branch` in place (only the map of that tag reaches it).
+    pub(super) fn owns_branch(&self, branch: u32, owner: Owner) -> bool {
         match kind(branch) {
-            Kind::Full(i) => self.full.items[i].children[d] = NONE,
-            Kind::Sparse(i) => self.sparse.items[i].remove(d),
+            Kind::Full(i) => self.full.items[i].owner == owner,
+            Kind::Sparse(i) => self.sparse.items[i].owner == owner,
         }
+    }
+
+    /// `branch` with the children at the digits of `changes` replaced (`NONE`: removed): in place
+    /// if `in_place`, else as a new branch tagged `owner`. Only existing children are replaced or
+    /// removed, so a sparse branch keeps room for them.
+    pub(super) fn with_children(&mut self, branch: u32, changes: &[(usize, u32)], in_place: bool, owner: Owner) -> u32 {
+        let mut b = self.branch_copy(branch, owner);
+        for &(d, child) in changes {
+            match (&mut b, child) {
+                (AnyBranch::Full(f), _) => f.children[d] = child,
+                (AnyBranch::Sparse(s), NONE) => s.remove(d),
+                (AnyBranch::Sparse(s), _) => s.set(d, child),
+            }
+        }
+        if !in_place {
+            return self.alloc_branch(b);
+        }
+        match (kind(branch), b) {
+            (Kind::Full(i), AnyBranch::Full(f)) => self.full.items[i].children = f.children,
+            (Kind::Sparse(i), AnyBranch::Sparse(s)) => {
+                self.sparse.items[i].digits = s.digits;
+                self.sparse.items[i].children = s.children;
+            }
+            _ => unreachable!("a branch copy keeps its kind"),
+        }
+        branch
     }
 
     /// Like [`Self::writable_branch`], for a tile.
@@ -588,6 +613,14 @@ impl MapStore {
             sparse_branches: self.sparse.in_use(),
             tiles: self.tiles.in_use(),
         }
+    }
+
+    /// Bytes of the nodes in use (live, or unreachable and not yet collected): what the store
+    /// holds but for the room it keeps to grow.
+    pub fn in_use_bytes(&self) -> usize {
+        self.full.in_use() * std::mem::size_of::<FullBranch>()
+            + self.sparse.in_use() * std::mem::size_of::<SparseBranch>()
+            + self.tiles.in_use() * std::mem::size_of::<Tile>()
     }
 
     /// Heap bytes held by the store, unreachable nodes not yet collected included.
