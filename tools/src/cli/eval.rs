@@ -14,6 +14,7 @@
 mod images_prior;
 mod scan_prior;
 mod suite;
+mod suite_trace;
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -83,6 +84,20 @@ pub struct Args {
     /// paper's GNSS start).
     #[arg(long, value_enum, default_value = "door")]
     suite_start: SuiteStartArg,
+    /// The suite's conditions: `both`, `plan` (the known plan only) or `none` (no prior only, as
+    /// `--no-prior`).
+    #[arg(long, value_enum, default_value = "both")]
+    suite_condition: SuiteConditionArg,
+    /// Write where the suite's error comes from into this CSV (docs/formats.md "suite trace").
+    #[arg(long, value_name = "FILE")]
+    suite_trace: Option<PathBuf>,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SuiteConditionArg {
+    Both,
+    Plan,
+    None,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]

@@ -48,6 +48,8 @@ struct Outcome {
     /// Without a prior: the same run measured in the start's frame (below).
     in_start_frame: Option<Run>,
     path: Vec<PathPoint>,
+    /// With `--suite-trace`: the run's traced fixes.
+    trace: Vec<super::suite_trace::Row>,
 }
 
 #[derive(Serialize)]
@@ -119,10 +121,11 @@ pub fn run(args: &Args, n: usize, set: SuiteSet) -> anyhow::Result<()> {
         super::SuiteStartArg::Outdoor => Start::Outdoor,
     };
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
-    let conditions: Vec<&'static str> = if args.no_prior {
-        vec!["none"]
-    } else {
-        vec!["plan", "none"]
+    let conditions: Vec<&'static str> = match args.suite_condition {
+        _ if args.no_prior => vec!["none"],
+        super::SuiteConditionArg::None => vec!["none"],
+        super::SuiteConditionArg::Plan => vec!["plan"],
+        super::SuiteConditionArg::Both => vec!["plan", "none"],
     };
 
     let bar = ProgressBar::new(n as u64);
@@ -244,6 +247,15 @@ pub fn run(args: &Args, n: usize, set: SuiteSet) -> anyhow::Result<()> {
         tables: &tables,
         runs: runs.iter().collect(),
     };
+    if let Some(file) = &args.suite_trace {
+        let mut out = std::io::BufWriter::new(
+            std::fs::File::create(file).with_context(|| format!("creating {}", file.display()))?,
+        );
+        for (k, o) in outcomes.iter().enumerate() {
+            super::suite_trace::write(&mut out, k == 0, (&o.run, &o.trace))
+                .with_context(|| format!("writing {}", file.display()))?;
+        }
+    }
     let json = args.out.join("suite.json");
     std::fs::write(&json, serde_json::to_string_pretty(&report)?)
         .with_context(|| format!("writing {}", json.display()))?;
@@ -302,8 +314,19 @@ fn run_one(args: &Args, file: &FilterFile, case: &Case, job: &Job) -> anyhow::Re
     let mut slam = FootSlam::new(config, start, prior).with_levels(case.levels.clone());
     let mut realtime = Vec::with_capacity(messages.len());
     let mut reported = Vec::with_capacity(messages.len());
+    let mut tracer = args
+        .suite_trace
+        .is_some()
+        .then(|| super::suite_trace::Tracer::new(&case.plan, &case.walk));
+    let dt = match messages.as_slice() {
+        [a, b, ..] => b.t - a.t,
+        _ => 1.0,
+    };
     for m in messages {
         if let Ok(e) = slam.update(m) {
+            if let Some(tracer) = tracer.as_mut() {
+                tracer.fix(&slam, &e, dt);
+            }
             realtime.push(Fix {
                 t: e.t,
                 x: e.x,
@@ -314,6 +337,9 @@ fn run_one(args: &Args, file: &FilterFile, case: &Case, job: &Job) -> anyhow::Re
         }
     }
     let path = slam.path();
+    if let Some(tracer) = tracer.as_mut() {
+        tracer.finish(&path);
+    }
     let smoothed: Vec<Fix> = path
         .iter()
         .map(|p| Fix {
@@ -348,5 +374,6 @@ fn run_one(args: &Args, file: &FilterFile, case: &Case, job: &Job) -> anyhow::Re
         run,
         in_start_frame,
         path,
+        trace: tracer.map(|t| t.rows).unwrap_or_default(),
     })
 }
