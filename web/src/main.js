@@ -92,6 +92,8 @@ $('logout').addEventListener('click', () => {
 
 async function start({ api, buildings, view, building: wanted, first }) {
   mark('signedIn');
+  // The plan is asked for (once the incident names its building) before the page sets itself up.
+  let early = await first;
   $('login').hidden = true;
   $('app').hidden = false;
   // Made while the app was hidden: its size now.
@@ -185,22 +187,25 @@ async function start({ api, buildings, view, building: wanted, first }) {
     for (const group of plan?.groups.values() ?? []) view.scene.remove(group);
     view.removePointClouds();
     // The first building's plan was asked for with the sign-in.
-    const early = await first;
-    first = null;
-    const [building, geojson] = early?.id === String(id) ? await early.data : await Promise.all([api.get(`/buildings/${id}`), api.get(`/buildings/${id}/plan`)]);
+    const asked = early?.id === String(id) ? early.data : null;
+    early = null;
+    const [building, geojson] = await (asked ?? Promise.all([api.get(`/buildings/${id}`), api.get(`/buildings/${id}/plan`)]));
     mark('plan');
     plan = buildPlan(geojson);
     setShaded(plan.groups, view.mode !== 'plan');
     for (const group of plan.groups.values()) view.scene.add(group);
+    view.setPlan([...plan.groups.values()]);
     lantern.plan = { counts: plan.counts, levels: plan.levels, rooms: plan.rooms.length };
     responders.setRooms(plan.rooms);
     hasCloud = Boolean(building.has_pointcloud);
     // One floor first, framed.
     levelBar.setLevels(building.levels?.length ? building.levels : plan.levels);
+    mark('planBuilt');
     // The first frame with the building in it.
     await nextFrame();
     lantern.timing.firstBuildingFrameMs = performance.now() - started;
     lantern.timing.firstBuildingFrameSinceLoadMs = performance.now();
+    lantern.timing.planDrawnAtMs = Math.round(view.planDrawnAt);
     prior.load(id, plan.levels);
     // The cloud streams in after the plan: the incident and its responders do not wait for it
     // (wrapped: an async function's returned promise would be waited for with it).

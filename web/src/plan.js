@@ -26,11 +26,30 @@ const materials = (Material) => Object.fromEntries(Object.entries(COLOURS).map((
   kind, new Material({ color, transparent: true, opacity, depthWrite: opacity > 0.6, side: THREE.DoubleSide }),
 ]));
 
-const MATERIALS = { flat: materials(THREE.MeshBasicMaterial), shaded: materials(THREE.MeshLambertMaterial) };
+// The plan view's layer (`cloudlayer.js`) is drawn into a texture whose bytes go to the canvas
+// unchanged, as the point cloud writes them; three.js writes linear values into a texture, so these
+// materials carry the sRGB numbers as if linear, and blend in the texture as on the canvas.
+function layerMaterials() {
+  const set = materials(THREE.MeshBasicMaterial);
+  for (const [kind, [color]] of Object.entries(COLOURS)) {
+    const srgb = new THREE.Color(color).getRGB({ r: 0, g: 0, b: 0 }, THREE.SRGBColorSpace);
+    set[kind].color.setRGB(srgb.r, srgb.g, srgb.b, THREE.LinearSRGBColorSpace);
+  }
+  return set;
+}
 
-// Flat (plan view) or shaded (3D) materials for every mesh of the plan's groups.
+const MATERIALS = { flat: materials(THREE.MeshBasicMaterial), shaded: materials(THREE.MeshLambertMaterial), layer: layerMaterials() };
+
+// Flat (plan view), shaded (3D) or layer materials for every mesh of the plan's groups.
 export function setShaded(groups, shaded) {
-  const set = shaded ? MATERIALS.shaded : MATERIALS.flat;
+  setMaterials(groups, shaded ? 'shaded' : 'flat');
+}
+
+// One set of the plan's materials by kind ('flat', 'shaded', 'layer').
+export const planMaterials = (kind) => MATERIALS[kind];
+
+export function setMaterials(groups, kind) {
+  const set = MATERIALS[kind];
   for (const group of groups.values()) for (const mesh of group.children) mesh.material = set[mesh.userData.kind];
 }
 

@@ -4,8 +4,7 @@
 // the 3D view. Their status (fresh, late, lost, no motion) is worked out here for the board.
 
 import * as THREE from 'three';
-import { mergeGeometries } from 'three/examples/jsm/utils/BufferGeometryUtils.js';
-import { Assignments, outline } from './colours.js';
+import { Assignments } from './colours.js';
 import { LabelLayer, groupByDistance } from './labels.js';
 import { roomAt } from './plan.js';
 import { OverlayBatch } from './overlaybatch.js';
@@ -20,63 +19,35 @@ const MAX_BREADCRUMBS = 20_000;
 // A breadcrumb fades to its floor over this many seconds of age.
 const FADE_S = 600;
 const FADE_FLOOR = 0.15;
-// Render order: circles over the cloud and the plan, trails over circles, icons over all.
-const ORDER = { disc: 5, icon: 10 };
-
 const STATUS_COLOUR = { late: 0xffb020, lost: 0xff3b30, alarm: 0xff3b30, selected: 0xffffff, ok: 0x10141a, none: 0x10141a };
 
-const overlayMaterial = (options) => new THREE.MeshBasicMaterial({ transparent: true, depthTest: false, depthWrite: false, side: THREE.DoubleSide, ...options });
-
-function shapeGeometry(points, scale = 1) {
-  const shape = new THREE.Shape(points.map(([x, y]) => new THREE.Vector2(x * scale, y * scale)));
-  return new THREE.ShapeGeometry(shape);
-}
-
-const ARROW = [[0.95, 0.5], [1.75, 0], [0.95, -0.5]];
+const rgba = (hex, alpha) => {
+  const c = new THREE.Color(hex);
+  return [c.r, c.g, c.b, alpha];
+};
 
 class Responder {
-  constructor(state, scene, colour, shape) {
+  constructor(state, colour, shape) {
     this.id = state.id;
     this.colour = colour;
     this.shape = shape;
-    this.group = new THREE.Group();
-    this.disc = new THREE.Mesh(new THREE.CircleGeometry(1, 48), overlayMaterial({ color: colour, opacity: 0.2 }));
-    const ring = new THREE.BufferGeometry().setFromPoints(outline(['circle', 0, 0], 64).map(([x, y]) => new THREE.Vector3(x, y, 0)));
-    this.ring = new THREE.LineLoop(ring, new THREE.LineBasicMaterial({ color: colour, transparent: true, opacity: 0.95, depthTest: false }));
-    this.disc.renderOrder = ORDER.disc;
-    this.ring.renderOrder = ORDER.disc;
-    // The icon: scaled every frame to ICON_PX on screen; turned by the heading. One mesh (one
-    // draw call; software GL pays per call): the edge (the halo around the shape and behind the
-    // arrow) first, then the shape and the arrow over it, in vertex colours.
-    const edge = [shapeGeometry(outline(shape), 1.45), shapeGeometry([[0.75, 0.78], [2.05, 0], [0.75, -0.78]])];
-    const body = [shapeGeometry(outline(shape)), shapeGeometry(ARROW)];
-    this.edgeVertices = edge.reduce((n, g) => n + g.attributes.position.count, 0);
-    const paint = (g, hex, alpha) => {
-      const c = new THREE.Color(hex);
-      const rgba = new Float32Array(g.attributes.position.count * 4);
-      for (let i = 0; i < rgba.length; i += 4) rgba.set([c.r, c.g, c.b, alpha], i);
-      g.setAttribute('color', new THREE.BufferAttribute(rgba, 4));
-      g.deleteAttribute('normal');
-      g.deleteAttribute('uv');
-      return g;
-    };
-    const parts = [...edge.map((g) => paint(g, STATUS_COLOUR.ok, 0.95)), ...body.map((g) => paint(g, colour, 1))];
-    this.icon = new THREE.Mesh(mergeGeometries(parts), overlayMaterial({ vertexColors: true }));
-    for (const g of parts) g.dispose();
-    this.icon.renderOrder = ORDER.icon;
-    this.group.add(this.disc, this.ring, this.icon);
+    // Where the icon is (`group.position`, `group.visible`), its heading and its size on screen
+    // (`icon.rotation.z`, `icon.scale.x`, metres) and the 95 % circle's radius: the overlay
+    // batch (`overlaybatch.js`) draws all responders' icons and circles from these at once.
+    this.group = new THREE.Object3D();
+    this.icon = new THREE.Object3D();
+    this.radius = 0.5;
+    this.discColour = rgba(colour, 0.2);
+    this.ringColour = rgba(colour, 0.95);
+    this.iconColour = rgba(colour, 1);
+    // The halo and the arrow's edge: dark normally, amber or red when escalated, white selected.
+    this.edgeColour = rgba(STATUS_COLOUR.ok, 0.95);
     // Breadcrumbs: one buffer, drawn as dots and as a line; alpha in the colour (fading by age).
     this.breadcrumbs = [];
     this.trailGeometry = new THREE.BufferGeometry();
     this.allocateTrail(256);
     this.trailVersion = 0;
-    const trailColour = new THREE.Color(colour);
-    this.trailColour = trailColour;
-    this.discColour = [trailColour.r, trailColour.g, trailColour.b, 0.2];
-    this.ringColour = [trailColour.r, trailColour.g, trailColour.b, 0.95];
-    // These meshes are not drawn themselves: they place the parts that the overlay batch
-    // (`overlaybatch.js`) draws for all responders at once.
-    this.scene = scene;
+    this.trailColour = new THREE.Color(colour);
     this.status = 'none';
   }
 
@@ -90,9 +61,7 @@ class Responder {
   place(p) {
     this.group.position.set(p.x, p.y, p.z + 0.05);
     this.icon.rotation.z = p.heading ?? 0;
-    const r = Math.max(p.radius95 ?? 0.5, 0.1);
-    this.disc.scale.set(r, r, 1);
-    this.ring.scale.set(r, r, 1);
+    this.radius = Math.max(p.radius95 ?? 0.5, 0.1);
     this.level = p.level;
     this.shown = p;
   }
@@ -125,14 +94,10 @@ class Responder {
     this.trailVersion += 1;
   }
 
-  // The halo and the arrow's edge: dark normally, amber or red when escalated, white selected.
   setEmphasis(key) {
     if (this.emphasis === key) return;
     this.emphasis = key;
-    const c = new THREE.Color(STATUS_COLOUR[key]);
-    const colour = this.icon.geometry.attributes.color;
-    for (let i = 0; i < this.edgeVertices; i += 1) colour.setXYZ(i, c.r, c.g, c.b);
-    colour.needsUpdate = true;
+    this.edgeColour = rgba(STATUS_COLOUR[key], 0.95);
   }
 
   setVisible(visible) {
@@ -140,10 +105,6 @@ class Responder {
   }
 
   dispose() {
-    this.group.traverse((o) => {
-      o.geometry?.dispose();
-      o.material?.dispose();
-    });
     this.trailGeometry.dispose();
   }
 }
@@ -159,8 +120,8 @@ export class Responders {
     this.replaying = false;
     this.rooms = [];
     this.listeners = [];
-    this.labels = new LabelLayer(view.overlay, 'label');
-    this.roomLabels = new LabelLayer(view.overlay, 'room-label');
+    this.labels = new LabelLayer(view.labelPlane, 'label');
+    this.roomLabels = new LabelLayer(view.labelPlane, 'room-label');
     // For the browser tests and the latency figures: when each responder's icon last moved on
     // screen (ms, epoch), when its update arrived, and the seqs drawn.
     this.movedAt = new Map();
@@ -175,6 +136,7 @@ export class Responders {
     this.drawnLog = null;
     this.scratch = new THREE.Vector3();
     this.batch = new OverlayBatch(view.overlayScene);
+    view.warmUp(view.overlayScene);
     view.beforeFrame.push(() => this.scale());
     view.afterFrame.push(() => this.drawn());
   }
@@ -203,7 +165,7 @@ export class Responders {
   upsert(state, receivedAt = Date.now()) {
     let r = this.items.get(state.id);
     if (!r) {
-      r = new Responder(state, this.view.overlayScene, this.assign.colour(state.id), this.assign.shape(state.team));
+      r = new Responder(state, this.assign.colour(state.id), this.assign.shape(state.team));
       this.items.set(state.id, r);
       r.place(state);
       r.setVisible(!this.replaying && (!this.visibleLevels || this.visibleLevels.has(state.level)));
@@ -267,7 +229,7 @@ export class Responders {
   }
 
   clear() {
-    for (const r of this.items.values()) r.dispose(this.view.overlayScene);
+    for (const r of this.items.values()) r.dispose();
     this.items.clear();
     this.assign = new Assignments();
     this.selected = null;
@@ -382,6 +344,7 @@ export class Responders {
 
   // Callsign labels, the most urgent first; icons closer than a label's reach share one label.
   placeLabels() {
+    const origin = this.view.placeLabelPlane();
     const rank = { alarm: 0, lost: 1, late: 2, none: 3, ok: 4, replay: 4 };
     const shown = [];
     for (const r of this.items.values()) {
@@ -399,14 +362,16 @@ export class Responders {
         const room = this.roomOf(first.r.shown);
         text = `${group.members.length} ${room?.name ? `at ${room.name}` : 'here'}`;
       }
-      this.labels.show(`r:${first.id}`, text, group.x, group.y, (element) => {
+      this.labels.show(`r:${first.id}`, text, group.x - origin.x, group.y - origin.y, (element) => {
         const single = group.members.length === 1;
         if (single) element.dataset.responder = first.id;
         else delete element.dataset.responder;
         const members = group.members.map((m) => m.id).join(' ');
         if (element.dataset.members !== members) element.dataset.members = members;
-        element.title = group.members.map(callsign).join(', ');
-        element.style.setProperty('--team', `#${first.r.colour.toString(16).padStart(6, '0')}`);
+        const title = group.members.map(callsign).join(', ');
+        if (element.title !== title) element.title = title;
+        const team = `#${first.r.colour.toString(16).padStart(6, '0')}`;
+        if (element.style.getPropertyValue('--team') !== team) element.style.setProperty('--team', team);
         element.classList.toggle('group', !single);
         element.classList.toggle('late', first.r.status === 'late');
         element.classList.toggle('lost', first.r.status === 'lost');
@@ -425,7 +390,7 @@ export class Responders {
       const xs = room.ring.map((p) => p[0]);
       const metres = Math.max(...xs) - Math.min(...xs);
       if (metres / this.view.metresPerPixel(this.scratch.set(...room.at)) < 8 * room.name.length) continue;
-      this.roomLabels.show(`${room.level}:${room.name}`, room.name, at.x, at.y);
+      this.roomLabels.show(`${room.level}:${room.name}`, room.name, at.x - origin.x, at.y - origin.y);
     }
     this.roomLabels.finish();
   }

@@ -2,12 +2,13 @@
 // 3D camera (perspective, orbiting), the Potree point cloud (budget, EDL, level clipping), and
 // drawing on demand: a frame is drawn only when the camera moves, data arrives or point-cloud
 // nodes finish loading, so an idle page draws nothing (software GL has no time to spare). In the
-// plan view the points are drawn only into the cloud layer (`cloudlayer.js`) once the view is
-// still; every other frame draws that layer.
+// plan view the floor (the plan, and the points once the view is still) is drawn into the floor
+// layer (`cloudlayer.js`); every frame draws that one texture, and the responders over it.
 
 import * as THREE from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 import { CloudLayer } from './cloudlayer.js';
+import { setMaterials, planMaterials } from './plan.js';
 
 // potree-core's ColorEncoding.SRGB (the enum is not exported by the package).
 const SRGB = 1;
@@ -51,6 +52,12 @@ export class View {
     this.overlay = document.createElement('div');
     this.overlay.className = 'overlay';
     container.appendChild(this.overlay);
+    // The labels sit on a plane moved by the screen position of a fixed world point: panning
+    // moves the plane (one transform, no repaint), not each label.
+    this.labelPlane = document.createElement('div');
+    this.labelPlane.className = 'label-plane';
+    this.overlay.appendChild(this.labelPlane);
+    this.labelAnchor = new THREE.Vector3();
     this.planControls = new OrbitControls(this.plan, this.renderer.domElement);
     Object.assign(this.planControls, { enableRotate: false, screenSpacePanning: true, zoomToCursor: true });
     this.planControls.mouseButtons = { LEFT: THREE.MOUSE.PAN, MIDDLE: THREE.MOUSE.DOLLY, RIGHT: THREE.MOUSE.PAN };
@@ -73,6 +80,7 @@ export class View {
     this.maxPoints = 1_000_000;
     this.layer = new CloudLayer();
     this.scene.add(this.layer.mesh);
+    this.planGroups = [];
     // The budget of the plan view's still frames, adapted to their time (at most maxPoints).
     this.stillPoints = this.maxPoints;
     this.layerStale = true;
@@ -118,9 +126,32 @@ export class View {
 
   // Asks for one frame (several calls before it is drawn still draw one).
   invalidate() {
-    if (this.pending) return;
+    // Nothing to draw before the plan or a cloud: the first frames would only cost the first
+    // building frame their time (and their compositing).
+    if (this.pending || (!this.planGroups.length && !this.pointClouds.length)) return;
     this.pending = true;
     requestAnimationFrame(this.draw);
+  }
+
+  // Compiles the shader programs of the first building frame while the plan is on its way (in
+  // software GL each takes tens of milliseconds): the plan's flat materials, their layer
+  // variants (drawn into the layer's texture), the layer's own, and those of `overlays`.
+  warmUp(overlays) {
+    const plane = new THREE.PlaneGeometry(1, 1);
+    const meshes = (set) => {
+      const scene = new THREE.Scene();
+      for (const material of Object.values(set)) scene.add(new THREE.Mesh(plane, material));
+      return scene;
+    };
+    this.renderer.setRenderTarget(this.layer.target);
+    this.renderer.compile(meshes(planMaterials('layer')), this.plan);
+    this.renderer.setRenderTarget(null);
+    const screen = meshes(planMaterials('flat'));
+    screen.add(new THREE.Mesh(plane, this.layer.material));
+    this.renderer.compile(screen, this.plan);
+    this.renderer.compile(overlays, this.plan);
+    // Sent to the GPU process now, compiled there while the main thread goes on.
+    this.renderer.getContext().flush();
   }
 
   resize() {
@@ -156,6 +187,15 @@ export class View {
     out.copy(position).project(this.camera);
     if (out.z > 1) return null;
     return { x: ((out.x + 1) / 2) * this.width, y: ((1 - out.y) / 2) * this.height };
+  }
+
+  // The screen position of the label plane's origin this frame (the anchor's, or the view's
+  // corner when the anchor is behind the camera); labels are placed relative to it.
+  placeLabelPlane() {
+    const at = this.toScreen(this.labelAnchor) ?? { x: 0, y: 0 };
+    const transform = `translate(${Math.round(at.x)}px, ${Math.round(at.y)}px)`;
+    if (this.labelPlane.style.transform !== transform) this.labelPlane.style.transform = transform;
+    return at;
   }
 
   // Frames a box: from above (plan) or from the south-west, above (3D).
@@ -232,7 +272,7 @@ export class View {
       cloud.dispose();
     }
     this.pointClouds = [];
-    this.layer.key = null;
+    this.layer.content = null;
     this.invalidate();
   }
 
@@ -318,15 +358,15 @@ export class View {
     this.cameraMoved = false;
     for (const step of this.beforeFrame) step(time);
     const placed = performance.now();
-    // No cloud drawn (walls only, or none loaded): skip potree and its eye-dome pass, which would
-    // render the scene into its target and composite it for nothing (half the frame rate in software GL).
     const clouds = this.pointClouds.filter((cloud) => cloud.visible);
     let result = null;
     let still = true;
-    const layered = this.mode === 'plan' && clouds.length > 0;
+    const layered = this.mode === 'plan';
     if (layered) {
-      // The plan view: the points only into the layer, and only once the camera has not moved
-      // for SHARP_AFTER_MS (however it was moved: controls, a click on the board, a script).
+      // The plan view draws the floor layer: captured at once when it shows another floor, cut
+      // or kind of content (the plan alone while the camera moves), and with the points once the
+      // camera has not moved for SHARP_AFTER_MS (however it was moved: controls, a click on the
+      // board, a script).
       const { x, y } = this.plan.position;
       const camera = `${x} ${y} ${this.plan.zoom} ${this.plan.top} ${this.plan.right}`;
       if (camera !== this.planCamera) {
@@ -334,19 +374,28 @@ export class View {
         this.planCameraAt = started;
       }
       still = started - this.planCameraAt >= SHARP_AFTER_MS;
-      const content = `${this.clipKey ?? 'all'}|${clouds.length}`;
-      const key = `${content}|${camera}`;
-      const pause = Math.max(LOADING_CAPTURE_MS, (this.captureMs.at(-1) ?? 0) / LOADING_CAPTURE_SHARE);
-      const due = this.layer.key !== key || (this.layerStale && (this.nodesLoading() === 0 || started - this.capturedAt >= pause));
-      if (still && due) result = this.capture(clouds, key);
-      // Nodes arriving: potree goes on choosing and loading them without a frame of points.
-      else if (still && this.layerStale) result = this.potree.updatePointClouds(clouds, this.plan, this.renderer);
-      // A layer of another floor or cut is not shown: walls only until the view is still.
-      this.layer.mesh.visible = this.layer.key?.startsWith(`${content}|`) ?? false;
-      for (const cloud of clouds) cloud.visible = false;
+      const baked = this.planGroups.filter((group) => group.visible);
+      const content = `${this.clipKey ?? 'all'}|${clouds.length}|${baked.map((group) => group.id).join(' ')}`;
+      const layer = this.layer;
+      if (layer.content !== content) result = this.capture(clouds, baked, content, camera, still);
+      else if (still) {
+        const pause = Math.max(LOADING_CAPTURE_MS, (this.captureMs.at(-1) ?? 0) / LOADING_CAPTURE_SHARE);
+        const due = layer.view !== camera || !layer.full || (this.layerStale && clouds.length > 0 && (this.nodesLoading() === 0 || started - this.capturedAt >= pause));
+        if (due) result = this.capture(clouds, baked, content, camera, true);
+        // Nodes arriving: potree goes on choosing and loading them without a frame of points.
+        else if (this.layerStale && clouds.length) {
+          layer.frame(this.plan);
+          result = this.potree.updatePointClouds(clouds, layer.camera, this.renderer);
+        }
+      }
+      layer.mesh.visible = true;
+      const hidden = [...baked, ...clouds];
+      for (const object of hidden) object.visible = false;
       this.renderer.render(this.scene, this.camera);
-      for (const cloud of clouds) cloud.visible = true;
+      for (const object of hidden) object.visible = true;
     } else {
+      // No cloud drawn (walls only, or none loaded): skip potree and its eye-dome pass, which
+      // would render the scene into its target and composite it for nothing.
       this.layer.mesh.visible = false;
       if (clouds.length) result = this.potreeRenderer.updateAndRender(this.potree, clouds, this.camera, this.renderer, this.scene);
       else this.renderer.render(this.scene, this.camera);
@@ -360,6 +409,7 @@ export class View {
     const drawnOverlay = performance.now();
     for (const step of this.afterFrame) step(time);
     const done = performance.now();
+    if (this.planGroups.length) this.planDrawnAt ??= done;
     this.stepMs.push({ at: started, before: placed - started, scene: drawnScene - placed, overlay: drawnOverlay - drawnScene, after: done - drawnOverlay });
     if (this.stepMs.length > 240) this.stepMs.shift();
     this.lastDraw = started;
@@ -368,7 +418,7 @@ export class View {
     // The motion is over: one sharp frame with every point shortly after (a still view can
     // take a slow frame).
     clearTimeout(this.sharpen);
-    if (!this.chained && (this.resolution < 1 || (layered ? !still || this.layerStale : (this.potree?.pointBudget ?? this.maxPoints) < this.maxPoints))) {
+    if (!this.chained && (this.resolution < 1 || (layered ? !still || !this.layer.full || (this.layerStale && clouds.length > 0) : (this.potree?.pointBudget ?? this.maxPoints) < this.maxPoints))) {
       this.sharpen = setTimeout(() => {
         this.setResolution(1);
         if (this.mode !== 'plan' && this.potree) this.potree.pointBudget = this.maxPoints;
@@ -385,14 +435,26 @@ export class View {
     this.loadedCount = loaded;
   }
 
-  // The plan view's still frame: potree picks (and loads) the nodes in view within the still
-  // budget and the points are drawn into the layer. Its time (until the next animation frame,
-  // when the GPU's work is done) sets the next one's budget.
-  capture(clouds, key) {
+  // Captures the floor layer: the plan's `baked` groups and, when `withPoints` (the view still),
+  // the points, for which potree picks (and loads) the nodes in view within the still budget.
+  // A capture with points is timed (until the next animation frame, when the GPU's work is
+  // done) and sets the next one's budget.
+  capture(clouds, baked, content, camera, withPoints) {
     const started = performance.now();
-    this.potree.pointBudget = this.stillPoints;
-    const result = this.potree.updatePointClouds(clouds, this.plan, this.renderer);
-    this.layer.capture(this.renderer, this.scene, this.plan, clouds, key);
+    const points = withPoints && clouds.length > 0;
+    let result = null;
+    // The nodes of the captured area (the view and its margin).
+    this.layer.frame(this.plan);
+    if (points) {
+      this.potree.pointBudget = this.stillPoints;
+      result = this.potree.updatePointClouds(clouds, this.layer.camera, this.renderer);
+    }
+    const planGroups = new Map(baked.map((group, i) => [i, group]));
+    setMaterials(planGroups, 'layer');
+    this.layer.capture(this.renderer, this.scene, this.plan, points ? [...baked, ...clouds] : baked);
+    setMaterials(planGroups, 'flat');
+    Object.assign(this.layer, { content, view: camera, full: withPoints || clouds.length === 0 });
+    if (!points) return result;
     this.layerStale = false;
     this.capturedAt = started;
     this.captures += 1;
@@ -404,6 +466,13 @@ export class View {
       else if (ms < STILL_MS / 2) this.stillPoints = Math.min(this.maxPoints, Math.round(this.stillPoints * 1.25));
     });
     return result;
+  }
+
+  // The plan's groups (one per level): drawn into the plan view's layer, not frame by frame.
+  setPlan(groups) {
+    this.planGroups = groups;
+    this.layer.content = null;
+    this.invalidate();
   }
 
   // Stops drawing and takes the canvas and the labels off the page.

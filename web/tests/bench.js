@@ -102,7 +102,7 @@ async function measurePage(browser, server, building, name, prefix) {
       const firstFrameMs = await page.evaluate(() => window.lantern.timing.firstBuildingFrameSinceLoadMs);
       const firstFrameSteps = await page.evaluate(() => {
         const t = window.lantern.timing;
-        return { script: t.scriptAtMs, signedIn: t.signedInAtMs, view: t.viewAtMs, plan: t.planAtMs, frame: Math.round(t.firstBuildingFrameSinceLoadMs) };
+        return { script: t.scriptAtMs, view: t.viewAtMs, signedIn: t.signedInAtMs, plan: t.planAtMs, planBuilt: t.planBuiltAtMs, drawn: t.planDrawnAtMs, frame: Math.round(t.firstBuildingFrameSinceLoadMs) };
       });
       // Idle means every node in view loaded: no load in flight and no new node for 3 s.
       await page.evaluate(() => new Promise((resolve) => {
@@ -269,7 +269,7 @@ function printTable(results) {
     ['frames/s, plan camera moving', '>= 20', (r) => `${r.cameraMoving.fps}`, (r) => r.cameraMoving.fps >= 20],
     ['  moving frame: between / before / scene / overlay / after', '', (r) => { const f = r.cameraMoving.frameMs; return `${f.between} / ${f.before} / ${f.scene} / ${f.overlay} / ${f.after} ms`; }],
     ['first frame with the building after open', '<= 1000 ms', (r) => `${r.firstFrameSincePageOpenMs} ms`, (r) => r.firstFrameSincePageOpenMs <= 1000],
-    ['  bundle run / signed in / view / plan', '', (r) => { const t = r.firstFrameStepsMs; return `${t.script} / ${t.signedIn} / ${t.view} / ${t.plan} ms`; }],
+    ['  bundle run / view made / signed in / plan received / built / drawn', '', (r) => { const t = r.firstFrameStepsMs; return [t.script, t.view, t.signedIn, t.plan, t.planBuilt, t.drawn].map((v) => v ?? '-').join(' / '); }],
     ['click on a row -> its frame', '<= 100 ms', (r) => `${r.clickToFrameMs} ms`, (r) => r.clickToFrameMs <= 100],
     ['host load average (1, 5, 15 min)', '', (r) => r.host.load.split(' before')[0]],
   ];
