@@ -15,7 +15,7 @@
 
 import { chromium } from 'playwright-core';
 import { execFileSync } from 'node:child_process';
-import { cpSync, mkdtempSync, mkdirSync, symlinkSync, writeFileSync } from 'node:fs';
+import { cpSync, mkdtempSync, mkdirSync, readdirSync, readFileSync, symlinkSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import path from 'node:path';
 import { startServer, call, TOKENS, WEB, ROOT } from './server.js';
@@ -69,6 +69,35 @@ function buildPageAt(commit) {
   const out = path.join(dir, 'out');
   execFileSync(path.join(WEB, 'node_modules', '.bin', 'vite'), ['build', '--base', '/before/', '--outDir', out, '--emptyOutDir', '--logLevel', 'warn'], { cwd: source, stdio: 'inherit' });
   return out;
+}
+
+// CPU seconds (user + system) used so far by this run's Chromium, by process type (browser,
+// gpu-process, renderer...): a moving frame's cost in CPU, which a busy host does not inflate as it
+// does the wall-clock time. (Linux /proc; the processes descending from this one.)
+function chromiumCpu() {
+  const procs = new Map();
+  for (const entry of readdirSync('/proc')) {
+    if (!/^\d+$/.test(entry)) continue;
+    try {
+      const stat = readFileSync(`/proc/${entry}/stat`, 'utf8');
+      const fields = stat.slice(stat.lastIndexOf(')') + 2).split(' ');
+      const command = readFileSync(`/proc/${entry}/cmdline`, 'utf8');
+      procs.set(Number(entry), { ppid: Number(fields[1]), cpu: (Number(fields[11]) + Number(fields[12])) / 100, command });
+    } catch { /* gone meanwhile */ }
+  }
+  const ours = new Set([process.pid]);
+  for (let grew = true; grew;) {
+    grew = false;
+    for (const [pid, p] of procs) if (!ours.has(pid) && ours.has(p.ppid)) { ours.add(pid); grew = true; }
+  }
+  const cpu = {};
+  for (const pid of ours) {
+    const p = procs.get(pid);
+    if (!p || !p.command.includes('chrom')) continue;
+    const type = (p.command.match(/--type=([a-z-]+)/) ?? [null, 'browser'])[1];
+    cpu[type] = (cpu[type] ?? 0) + p.cpu;
+  }
+  return cpu;
 }
 
 // Load average and cores: what else the host was doing.
@@ -174,6 +203,7 @@ async function measurePage(browser, server, building, name, prefix) {
           // BENCH_TRACE=name: a Chromium trace (name.page.json, name.before.json) of the motion (every process's threads), for
           // chrome://tracing or Perfetto.
           if (process.env.BENCH_TRACE) await browser.startTracing(page, { path: `${process.env.BENCH_TRACE}.${prefix === '/' ? 'page' : 'before'}.json`, categories: ['devtools.timeline', 'disabled-by-default-devtools.timeline', 'gpu', 'viz', 'cc', 'blink', 'v8.execute', 'toplevel'] });
+          const cpuBefore = chromiumCpu();
           moving = page.evaluate(() => new Promise((resolve) => {
             const { view } = window.lantern;
             const frames = view.frames;
@@ -201,7 +231,12 @@ async function measurePage(browser, server, building, name, prefix) {
               }
             };
             requestAnimationFrame(move);
-          }));
+          })).then((camera) => {
+            const cpuAfter = chromiumCpu();
+            const frames = camera.fps * 5;
+            camera.cpuMsPerFrame = Object.fromEntries(Object.keys(cpuAfter).map((k) => [k, Math.round(((cpuAfter[k] - (cpuBefore[k] ?? 0)) * 1000) / frames)]));
+            return camera;
+          });
         }
         next += 1000;
         await sleep(Math.max(0, next - Date.now()));
@@ -243,7 +278,7 @@ async function measurePage(browser, server, building, name, prefix) {
         page: name, responders: RESPONDERS, seconds: SECONDS, points: POINTS, fixes: posted.size,
         host: { ...hostBefore, load: `${hostBefore.load} before, ${hostAfter.load} after` },
         firstFrameSincePageOpenMs: Math.round(firstFrameMs), firstFrameStepsMs: firstFrameSteps, idleFramesPerSecond: idle, clickToFrameMs: Math.round(clickMs),
-        cameraMoving: { fps: Math.round(camera.fps * 10) / 10, stillPointBudget: camera.points, pointCapturesWhileMoving: camera.pointCaptures, frameMs: camera.frameMs, resolution: camera.resolution },
+        cameraMoving: { fps: Math.round(camera.fps * 10) / 10, stillPointBudget: camera.points, pointCapturesWhileMoving: camera.pointCaptures, frameMs: camera.frameMs, resolution: camera.resolution, cpuMsPerFrame: camera.cpuMsPerFrame },
         stillFrames: { captures: still.captures, captureMs: summary(still.captureMs) },
         postToDrawnMs: summary(total), serverShareMs: summary(server_), postAnsweredMs: summary(answer), pageShareMs: summary(pageShare),
         bareClientReceivedMs: summary(delivery), viewerAfterBareClientMs: summary(viewerAfterDelivery),
@@ -268,6 +303,7 @@ function printTable(results) {
     ['frames/s while idle', '0', (r) => `${r.idleFramesPerSecond}`, (r) => r.idleFramesPerSecond === 0],
     ['frames/s, plan camera moving', '>= 20', (r) => `${r.cameraMoving.fps}`, (r) => r.cameraMoving.fps >= 20],
     ['  moving frame: between / before / scene / overlay / after', '', (r) => { const f = r.cameraMoving.frameMs; return `${f.between} / ${f.before} / ${f.scene} / ${f.overlay} / ${f.after} ms`; }],
+    ['  CPU a moving frame: GPU process / renderers / browser', '', (r) => { const c = r.cameraMoving.cpuMsPerFrame ?? {}; return `${c['gpu-process'] ?? '-'} / ${c.renderer ?? '-'} / ${c.browser ?? '-'} ms`; }],
     ['first frame with the building after open', '<= 1000 ms', (r) => `${r.firstFrameSincePageOpenMs} ms`, (r) => r.firstFrameSincePageOpenMs <= 1000],
     ['  bundle run / view made / signed in / plan received / built / drawn', '', (r) => { const t = r.firstFrameStepsMs; return [t.script, t.view, t.signedIn, t.plan, t.planBuilt, t.drawn].map((v) => v ?? '-').join(' / '); }],
     ['click on a row -> its frame', '<= 100 ms', (r) => `${r.clickToFrameMs} ms`, (r) => r.clickToFrameMs <= 100],
