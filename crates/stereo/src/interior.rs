@@ -1,8 +1,10 @@
 //! A building's interior as a scene to render stereo pairs of: on one level of a floor plan, every wall segment
-//! is a vertical quad from the level's floor to its ceiling, and the floor and the ceiling are planes, each surface
-//! with its own seeded noise texture. The same surfaces measure how far a reconstructed point lies from the truth.
+//! is a vertical quad from the level's floor to its ceiling, and the floor and the ceiling cover the level's
+//! outline (a camera outside sees the facade, not a ceiling over the street), each surface with its own seeded
+//! noise texture. The same surfaces measure how far a reconstructed point lies from the truth.
 
-use floorplan::{FeatureKind, FloorPlan};
+use floorplan::validate::point_in_ring;
+use floorplan::{FeatureKind, FloorPlan, Point2};
 
 use crate::calib::Calibration;
 use crate::cloud::Pose;
@@ -14,6 +16,8 @@ use crate::render::{render_pair, surface_texture};
 pub struct Interior {
     /// Wall segments (x0, y0, x1, y1).
     walls: Vec<[f64; 4]>,
+    /// The level's outlines; none: the floor and the ceiling are unbounded planes.
+    outlines: Vec<Vec<Point2>>,
     floor: f64,
     ceiling: f64,
     seed: u64,
@@ -21,7 +25,7 @@ pub struct Interior {
 
 impl Interior {
     /// The walls of `level` of `plan` between its floor (the level's elevation) and its ceiling (elevation +
-    /// height). `None` if the plan has no such level.
+    /// height), the floor and the ceiling within the level's outline. `None` if the plan has no such level.
     pub fn new(plan: &FloorPlan, level: i32, seed: u64) -> Option<Interior> {
         let record = plan.level(level)?;
         let walls = plan
@@ -33,8 +37,16 @@ impl Interior {
             .flat_map(|line| line.windows(2).map(|w| [w[0][0], w[0][1], w[1][0], w[1][1]]))
             .filter(|s| (s[2] - s[0]).hypot(s[3] - s[1]) > 1e-9)
             .collect();
+        let outlines = plan
+            .features_on(level)
+            .filter_map(|f| match &f.kind {
+                FeatureKind::Outline { polygon } => Some(polygon.clone()),
+                _ => None,
+            })
+            .collect();
         Some(Interior {
             walls,
+            outlines,
             floor: record.elevation,
             ceiling: record.elevation + record.height,
             seed,
@@ -46,6 +58,11 @@ impl Interior {
         self.walls.len()
     }
 
+    /// Whether plan point (x, y) is inside the level (within an outline, or anywhere if it has none).
+    pub fn contains(&self, x: f64, y: f64) -> bool {
+        self.outlines.is_empty() || self.outlines.iter().any(|o| point_in_ring([x, y], o))
+    }
+
     /// The grey level of the first surface the ray meets.
     pub fn trace(&self, o: [f64; 3], d: [f64; 3]) -> Option<f64> {
         let mut best: Option<(f64, f64)> = None;
@@ -54,12 +71,18 @@ impl Interior {
                 best = Some((t, grey()));
             }
         };
-        if d[2] < -1e-12 {
-            let t = (self.floor - o[2]) / d[2];
-            offer(t, &|| surface_texture(o[0] + t * d[0], o[1] + t * d[1], self.seed ^ 1));
+        let horizontal = if d[2] < -1e-12 {
+            Some(((self.floor - o[2]) / d[2], self.seed ^ 1))
         } else if d[2] > 1e-12 {
-            let t = (self.ceiling - o[2]) / d[2];
-            offer(t, &|| surface_texture(o[0] + t * d[0], o[1] + t * d[1], self.seed ^ 2));
+            Some(((self.ceiling - o[2]) / d[2], self.seed ^ 2))
+        } else {
+            None
+        };
+        if let Some((t, seed)) = horizontal {
+            let (x, y) = (o[0] + t * d[0], o[1] + t * d[1]);
+            if self.contains(x, y) {
+                offer(t, &|| surface_texture(x, y, seed));
+            }
         }
         for (i, &[x0, y0, x1, y1]) in self.walls.iter().enumerate() {
             // o + t d = a + s (b - a) in the plan; 2 x 2 by Cramer's rule.

@@ -11,6 +11,7 @@
 //! `--table-seed`). Independent runs go on two threads; each run is single-threaded and
 //! deterministic.
 
+mod cloud_prior;
 mod images_prior;
 mod scan_prior;
 mod suite;
@@ -191,7 +192,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let r = &scan.report;
         eprintln!(
             "scan prior: {} points -> {} levels, {} walls, {} doors, {} stairs ({:.1} s); prior {:.1} s",
-            r.points, r.levels, r.walls, r.doors, r.stairs, r.seconds_scan_and_reconstruct, r.seconds_prior
+            r.points, r.plan.levels, r.plan.walls, r.plan.doors, r.plan.stairs, r.seconds_scan_and_reconstruct, r.seconds_prior
         );
         Some(scan)
     };
@@ -211,9 +212,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             r.pairs,
             r.stations,
             r.points,
-            r.levels,
-            r.walls,
-            r.doors,
+            r.plan.levels,
+            r.plan.walls,
+            r.plan.doors,
             r.seconds_render,
             r.seconds_stereo,
             r.seconds_reconstruct,

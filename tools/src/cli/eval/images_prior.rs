@@ -13,14 +13,16 @@ use std::path::Path;
 use std::time::Instant;
 
 use anyhow::Context;
+use floorplan::validate::point_in_ring;
 use floorplan::{FeatureKind, FloorPlan};
 use footslam::PriorMap;
-use reconstruct::quality::{self, LevelQuality};
 use serde::Serialize;
 use sim::walks::TrueWalk;
 use stereo::interior::Interior;
 use stereo::render::level_camera;
 use stereo::{Calibration, PosesFile};
+
+use super::cloud_prior::{self, PlanSummary};
 
 /// The camera: a small rig (20 cm baseline, 320 x 240 pixels, 56 degrees across and 44 up), 96
 /// disparities (depth from 0.63 m out).
@@ -79,13 +81,8 @@ pub struct ImagesReport {
     pub stations: usize,
     pub pairs: usize,
     pub points: u64,
-    pub levels: usize,
-    pub walls: usize,
-    pub doors: usize,
-    pub stairs: usize,
-    pub warnings: Vec<String>,
-    /// The reconstructed plan against the building's plan.
-    pub quality: LevelQuality,
+    #[serde(flatten)]
+    pub plan: PlanSummary,
     pub seconds_render: f64,
     pub seconds_stereo: f64,
     pub seconds_reconstruct: f64,
@@ -93,8 +90,15 @@ pub struct ImagesReport {
 }
 
 /// The stations of a walk: a true pose every `every_m` metres of path, on a floor (not on stairs: the
-/// interior renderer draws one level at a time).
+/// interior renderer draws one level at a time) and inside the building (the walks start outdoors, where the
+/// rig would film the street).
 fn stations(building: &FloorPlan, walk: &TrueWalk, capture: &Capture) -> Vec<(i32, [f64; 3], f64)> {
+    let inside = |level: i32, x: f64, y: f64| {
+        building.features_on(level).any(|f| match &f.kind {
+            FeatureKind::Outline { polygon } => point_in_ring([x, y], polygon),
+            _ => false,
+        })
+    };
     let mut out = Vec::new();
     let mut walked = f64::INFINITY;
     let mut last: Option<[f64; 2]> = None;
@@ -106,7 +110,7 @@ fn stations(building: &FloorPlan, walk: &TrueWalk, capture: &Capture) -> Vec<(i3
         let Some(elevation) = building.elevation(s.level) else {
             continue;
         };
-        if walked < capture.every_m || (s.z - elevation).abs() > 0.05 {
+        if walked < capture.every_m || (s.z - elevation).abs() > 0.05 || !inside(s.level, s.x, s.y) {
             continue;
         }
         walked = 0.0;
@@ -196,7 +200,6 @@ pub fn build(building: &FloorPlan, walk: &TrueWalk, capture: &Capture, out: &Pat
     PosesFile::read(&poses)?;
     let seconds_stereo = started.elapsed().as_secs_f64();
 
-    let started = Instant::now();
     let mut source = pointcloud::open(&cloud, &pointcloud::ReadOptions::default())
         .with_context(|| format!("reading {}", cloud.display()))?;
     // The lowest floor the rig was carried on: what the operator who carried it tells the reconstruction.
@@ -209,49 +212,23 @@ pub fn build(building: &FloorPlan, walk: &TrueWalk, capture: &Capture, out: &Pat
         first_level,
         ..reconstruct::Config::default()
     };
-    let rec = reconstruct::reconstruct(
-        &mut source,
-        &cfg,
-        &reconstruct::OperatorInput::default(),
-        &mut |_, _| {},
-    )?;
-    drop(source);
-    let seconds_reconstruct = started.elapsed().as_secs_f64();
-    let path = dir.join("images-plan.geojson");
-    std::fs::write(&path, rec.plan.to_geojson_string()).with_context(|| format!("writing {}", path.display()))?;
-    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let plan = FloorPlan::from_geojson_str(&text).with_context(|| format!("reading {}", path.display()))?;
-    for level in &rec.levels {
-        let png = dir.join(format!("images-plan.level-{}.png", level.level));
-        std::fs::write(&png, reconstruct::render::level_png(level, 1200)?)
-            .with_context(|| format!("writing {}", png.display()))?;
-    }
-
-    let started = Instant::now();
-    let map = prior::build_from_plan(&plan, &prior::PriorConfig::default(), &mut |_| {})
-        .with_context(|| format!("building the images prior from {}", path.display()))?;
-    let count = |f: fn(&FeatureKind) -> bool| plan.features.iter().filter(|x| f(&x.kind)).count();
+    let built = cloud_prior::build(&mut source, &cfg, building, &dir, "images")?;
     let report = ImagesReport {
         walk: walk.name.clone(),
         capture: *capture,
         stations,
         pairs,
-        points: rec.points,
-        levels: plan.levels.len(),
-        walls: count(|k| matches!(k, FeatureKind::Wall { .. })),
-        doors: count(|k| matches!(k, FeatureKind::Door { .. })),
-        stairs: count(|k| matches!(k, FeatureKind::Stairs { .. })),
-        warnings: rec.warnings.clone(),
-        quality: quality::evaluate(&plan, building).summary(),
+        points: built.points,
+        plan: built.summary,
         seconds_render,
         seconds_stereo,
-        seconds_reconstruct,
-        seconds_prior: started.elapsed().as_secs_f64(),
+        seconds_reconstruct: built.seconds_reconstruct,
+        seconds_prior: built.seconds_prior,
     };
     let json = dir.join("images-prior.json");
     std::fs::write(&json, serde_json::to_string_pretty(&report)?)
         .with_context(|| format!("writing {}", json.display()))?;
-    Ok(ImagesPrior { map, report })
+    Ok(ImagesPrior { map: built.map, report })
 }
 
 #[cfg(test)]
