@@ -189,10 +189,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     } else {
         eprintln!("scanning the simulated building, reconstructing its plan and building the scan prior ...");
         let scan = scan_prior::build(&plan, &args.out)?;
-        let r = &scan.report;
+        let (r, p) = (&scan.report, &scan.report.plan);
         eprintln!(
             "scan prior: {} points -> {} levels, {} walls, {} doors, {} stairs ({:.1} s); prior {:.1} s",
-            r.points, r.plan.levels, r.plan.walls, r.plan.doors, r.plan.stairs, r.seconds_scan_and_reconstruct, r.seconds_prior
+            r.points, p.levels, p.walls, p.doors, p.stairs, r.seconds_scan_and_reconstruct, r.seconds_prior
         );
         Some(scan)
     };
