@@ -33,25 +33,21 @@ const CHUNK: usize = 32;
 pub fn aggregate(cost: &[u8], gray8: &[u8], width: usize, height: usize, ndisp: usize, pen: Penalties) -> Vec<u16> {
     let n = ndisp;
     let mut s = vec![0u16; width * height * n];
-    let costs = |y: usize, x0: usize, out: &mut [u8]| out.copy_from_slice(&cost[(y * width + x0) * n..][..out.len()]);
-    aggregate_rows(&costs, gray8, width, height, n, pen, |y, row| {
+    aggregate_rows(cost, gray8, width, height, n, pen, |y, row| {
         s[y * width * n..][..width * n].copy_from_slice(row)
     });
     s
 }
 
-/// Streams the eight directions over the image: `costs(y, x0, out)` writes the matching costs of pixels x0, x0 + 1,
-/// .. of row y, `out[(x - x0) * ndisp + d]`, and `on_row(y, sums)` receives each row's summed path costs once all
-/// eight directions are in, bottom row first.
-///
-/// The costs are computed again on each sweep rather than kept as a volume: a row of census costs takes less time
-/// to compute than a whole volume takes to write out to memory and read back twice (width x height x ndisp bytes).
+/// Streams the eight directions over the image: `cost` is the matching-cost volume, `cost[(y * width + x) *
+/// ndisp + d]`, and `on_row(y, sums)` receives each row's summed path costs once all eight directions are in,
+/// bottom row first.
 ///
 /// The downward sweep runs left-to-right and the three directions from the row above and keeps their sums (the
 /// only whole-image array, u16); the upward sweep adds right-to-left and the three directions from the row below
 /// and hands the finished row on while the next is aggregated.
-pub fn aggregate_rows<C, R>(
-    costs: &C,
+pub fn aggregate_rows<R>(
+    cost: &[u8],
     gray8: &[u8],
     width: usize,
     height: usize,
@@ -59,7 +55,6 @@ pub fn aggregate_rows<C, R>(
     pen: Penalties,
     mut on_row: R,
 ) where
-    C: Fn(usize, usize, &mut [u8]) + Sync,
     R: FnMut(usize, &[u16]) + Send,
 {
     let n = ndisp;
@@ -67,7 +62,6 @@ pub fn aggregate_rows<C, R>(
     let table = p2_table(pen);
     let mut s = vec![0u16; width * height * n];
     let mut horizontal_sums = vec![0u16; row_len];
-    let mut c_row = vec![0u8; row_len];
     let stride = n + 2;
     let mut prev = vec![SENTINEL; width * 3 * stride];
     let mut cur = vec![SENTINEL; width * 3 * stride];
@@ -80,11 +74,7 @@ pub fn aggregate_rows<C, R>(
             (0..height).rev().collect()
         };
         for (i, &y) in rows.iter().enumerate() {
-            c_row
-                .par_chunks_mut(CHUNK * n)
-                .enumerate()
-                .for_each(|(k, chunk)| costs(y, k * CHUNK, chunk));
-            let c_row = &c_row[..];
+            let c_row = &cost[y * row_len..][..row_len];
             let g_row = &gray8[y * width..][..width];
             let from = (i > 0).then(|| {
                 let yp = rows[i - 1];

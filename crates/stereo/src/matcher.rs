@@ -66,13 +66,14 @@ pub fn match_pair(left: &Image, right: &Image, params: &SgmParams) -> Result<Dis
     // Each row of the right census backwards: the costs then read it forwards.
     let mut census_right = census(&right.gray, w, h);
     census_right.par_chunks_mut(w).for_each(|row| row.reverse());
-    let costs = |y: usize, x0: usize, out: &mut [u8]| {
-        cost_row(&census_left[y * w..][..w], &census_right[y * w..][..w], x0, n, out);
-    };
+    let mut cost = vec![0u8; w * h * n];
+    cost.par_chunks_mut(w * n).enumerate().for_each(|(y, row)| {
+        cost_row(&census_left[y * w..][..w], &census_right[y * w..][..w], 0, n, row);
+    });
     let gray8: Vec<u8> = left.gray.iter().map(|&g| (g >> 8) as u8).collect();
     let mut map = DisparityMap::new(w, h);
     let rows = &mut map.data;
-    aggregate_rows(&costs, &gray8, w, h, n, params.penalties, |y, sums| {
+    aggregate_rows(&cost, &gray8, w, h, n, params.penalties, |y, sums| {
         select_row(sums, n, params.uniqueness, params.lr_tolerance, &mut rows[y * w..][..w]);
     });
     remove_speckles(&mut map, params.speckle_size, params.speckle_step);
@@ -108,8 +109,8 @@ fn check(left: &Image, right: &Image, params: &SgmParams) -> Result<()> {
             pen.p1, pen.p2
         )));
     }
-    // The summed costs of the downward sweep, 2 bytes per pixel and disparity.
-    let bytes = left.width as u128 * left.height as u128 * n.next_multiple_of(16) as u128 * 2;
+    // The cost volume (1 byte) and the summed costs (2 bytes) per pixel and disparity.
+    let bytes = left.width as u128 * left.height as u128 * n.next_multiple_of(16) as u128 * 3;
     if bytes > MAX_VOLUME_BYTES {
         return Err(StereoError::Params(format!(
             "{}x{} pixels with {n} disparities need {} GiB; use fewer disparities or smaller images",
