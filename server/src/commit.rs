@@ -12,10 +12,13 @@ use tokio::sync::{mpsc, oneshot};
 use crate::admit::Admission;
 use crate::error::{ApiError, ApiResult};
 use crate::store::Store;
-use crate::store::messages::Post;
+use crate::store::messages::{GreatestStored, Post};
 
 struct Request {
     post: Post,
+    /// When the handler asked: from then to the end of its group's commit is
+    /// `lantern_commit_wait_seconds` (the group's own transaction, `lantern_commit_seconds`).
+    asked: std::time::Instant,
     reply: oneshot::Sender<Result<Admission, String>>,
 }
 
@@ -38,7 +41,11 @@ impl Committer {
     /// Admits and stores the messages of a post; returns once they are committed.
     pub async fn store(&self, post: Post) -> ApiResult<Admission> {
         let (reply, answer) = oneshot::channel();
-        let request = Request { post, reply };
+        let request = Request {
+            post,
+            asked: std::time::Instant::now(),
+            reply,
+        };
         let stopped = || ApiError::unavailable("the message store has stopped".into());
         self.requests.send(request).await.map_err(|_| stopped())?;
         answer
@@ -50,12 +57,18 @@ impl Committer {
 
 async fn run(store: Store, mut rx: mpsc::Receiver<Request>) {
     let mut group = Vec::with_capacity(GROUP);
+    let mut known = GreatestStored::default();
     while rx.recv_many(&mut group, GROUP).await > 0 {
         metrics::histogram!("lantern_commit_group_posts").record(group.len() as f64);
         let posts: Vec<&Post> = group.iter().map(|r| &r.post).collect();
-        match store.commit_posts(&posts).await {
+        let began = std::time::Instant::now();
+        let committed = store.commit_posts_knowing(&posts, &mut known).await;
+        metrics::histogram!("lantern_commit_seconds").record(began.elapsed().as_secs_f64());
+        match committed {
             Ok(results) => {
+                let waited = metrics::histogram!("lantern_commit_wait_seconds");
                 for (request, stored) in group.drain(..).zip(results) {
+                    waited.record(request.asked.elapsed().as_secs_f64());
                     let _ = request.reply.send(Ok(stored));
                 }
             }

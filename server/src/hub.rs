@@ -18,6 +18,8 @@ use crate::store::incidents::ResponderMeta;
 pub(crate) struct Update {
     pub(crate) responder: Arc<str>,
     pub(crate) frame: Utf8Bytes,
+    /// When it was sent on the channel: to its write to a client is `lantern_live_send_seconds`.
+    pub(crate) published: std::time::Instant,
 }
 
 /// One incident's live picture.
@@ -71,6 +73,7 @@ impl IncidentHub {
         let _ = self.updates.send(Update {
             responder: Arc::from(responder),
             frame: Utf8Bytes::from(frame),
+            published: std::time::Instant::now(),
         });
     }
 
@@ -80,6 +83,7 @@ impl IncidentHub {
         let _ = self.updates.send(Update {
             responder: Arc::from(format!("event:{event}")),
             frame: Utf8Bytes::from(frame),
+            published: std::time::Instant::now(),
         });
     }
 

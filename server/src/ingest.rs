@@ -93,7 +93,9 @@ pub async fn post_messages(
 
     // Admit, commit, then enqueue, under the responder's lock: the tracker sees commit order.
     let lane = app.lanes.get(incident, &responder);
+    let waited = std::time::Instant::now();
     let mut lane = lane.lock().await;
+    metrics::histogram!("lantern_ingest_lane_wait_seconds").record(waited.elapsed().as_secs_f64());
     if tracker.is_none() && lane.responder.is_none() {
         lane.responder = Some(lookup::responder(&app.store, incident, &responder).await?);
     }
@@ -160,7 +162,7 @@ pub async fn post_messages(
             .map_err(|e| ApiError::unavailable(format!("{e:#}")))?;
     } else if let Some(tracker) = tracker {
         tracker
-            .send(Command::Fuse(fused))
+            .send(Command::Fuse(fused, std::time::Instant::now()))
             .await
             .map_err(|e| ApiError::unavailable(e.to_string()))?;
     }

@@ -188,12 +188,17 @@ async fn follow(ws: WebSocket, hub: Arc<IncidentHub>, timeout: Duration, socket:
             }
         }
     });
-    let mut frames = vec![snapshot];
+    let sending = metrics::histogram!("lantern_live_send_seconds");
+    let mut frames = vec![(snapshot, None::<std::time::Instant>)];
     'client: loop {
-        for frame in frames.drain(..) {
+        for (frame, published) in frames.drain(..) {
             tokio::select! {
                 sent = deliver(&mut sink, frame, timeout, socket) => match sent {
-                    Ok(()) => {}
+                    Ok(()) => {
+                        if let Some(published) = published {
+                            sending.record(published.elapsed().as_secs_f64());
+                        }
+                    }
                     Err(Undelivered::Gone) => break 'client,
                     Err(Undelivered::Stalled(waited)) => {
                         metrics::counter!("lantern_live_dropped_total").increment(1);
@@ -221,8 +226,12 @@ async fn follow(ws: WebSocket, hub: Arc<IncidentHub>, timeout: Duration, socket:
 
 /// Waits for the next update, then takes every update already waiting: the newest frame of each
 /// responder, in the order they first came. A snapshot instead if the channel dropped updates
-/// this client had not taken. `None` once the channel is closed.
-async fn next_frames(updates: &mut broadcast::Receiver<Update>, hub: &IncidentHub) -> Option<Vec<Utf8Bytes>> {
+/// this client had not taken. Each with when it was published (none for a snapshot). `None` once
+/// the channel is closed.
+async fn next_frames(
+    updates: &mut broadcast::Receiver<Update>,
+    hub: &IncidentHub,
+) -> Option<Vec<(Utf8Bytes, Option<std::time::Instant>)>> {
     let mut newest: Vec<Update> = Vec::new();
     let mut next = updates.recv().await;
     let mut taken = 0u64;
@@ -246,7 +255,7 @@ async fn next_frames(updates: &mut broadcast::Receiver<Update>, hub: &IncidentHu
                     skipped,
                     "live client lagged: fresh snapshot"
                 );
-                return Some(vec![snapshot]);
+                return Some(vec![(snapshot, None)]);
             }
             Err(broadcast::error::RecvError::Closed) => return None,
         }
@@ -261,7 +270,7 @@ async fn next_frames(updates: &mut broadcast::Receiver<Update>, hub: &IncidentHu
     if merged > 0 {
         metrics::counter!("lantern_live_merged_total").increment(merged);
     }
-    Some(newest.into_iter().map(|u| u.frame).collect())
+    Some(newest.into_iter().map(|u| (u.frame, Some(u.published))).collect())
 }
 
 #[cfg(test)]
@@ -332,18 +341,18 @@ mod tests {
         publish(&hub, "r2", 0);
         publish(&hub, "r1", 5);
         let frames = next_frames(&mut updates, &hub).await.unwrap();
-        let seen: Vec<_> = frames.iter().map(read).collect();
+        let seen: Vec<_> = frames.iter().map(|f| read(&f.0)).collect();
         assert_eq!(
             seen,
             [("update".into(), "r1".into(), 5), ("update".into(), "r2".into(), 0)]
         );
         // The trail of the newest holds the merged ones.
-        let v: serde_json::Value = serde_json::from_str(frames[0].as_str()).unwrap();
+        let v: serde_json::Value = serde_json::from_str(frames[0].0.as_str()).unwrap();
         assert_eq!(v["responder"]["trail"].as_array().unwrap().len(), 6);
         publish(&hub, "r1", 6);
         let frames = next_frames(&mut updates, &hub).await.unwrap();
         assert_eq!(
-            frames.iter().map(read).collect::<Vec<_>>(),
+            frames.iter().map(|f| read(&f.0)).collect::<Vec<_>>(),
             [("update".into(), "r1".into(), 6)]
         );
     }
@@ -361,7 +370,7 @@ mod tests {
         let frames = next_frames(&mut updates, &hub).await.unwrap();
         let kinds: Vec<serde_json::Value> = frames
             .iter()
-            .map(|f| serde_json::from_str(f.as_str()).unwrap())
+            .map(|f| serde_json::from_str(f.0.as_str()).unwrap())
             .collect();
         assert_eq!(kinds.len(), 3, "{kinds:?}");
         assert_eq!(
@@ -382,14 +391,14 @@ mod tests {
         }
         let frames = next_frames(&mut updates, &hub).await.unwrap();
         assert_eq!(
-            frames.iter().map(read).collect::<Vec<_>>(),
+            frames.iter().map(|f| read(&f.0)).collect::<Vec<_>>(),
             [("snapshot".into(), "r1".into(), 9)]
         );
         // The channel's older updates were skipped: the next frame is the next update.
         publish(&hub, "r1", 10);
         let frames = next_frames(&mut updates, &hub).await.unwrap();
         assert_eq!(
-            frames.iter().map(read).collect::<Vec<_>>(),
+            frames.iter().map(|f| read(&f.0)).collect::<Vec<_>>(),
             [("update".into(), "r1".into(), 10)]
         );
     }

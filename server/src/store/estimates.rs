@@ -86,7 +86,11 @@ impl Store {
             .filter(|r| seen.insert((r.incident, r.responder.as_str(), r.estimate.seq)))
             .collect();
         rows.reverse();
-        with_db!(self, pool => {
+        let derived = self.derived.as_ref().map(|pool| Store {
+            db: super::Db::Sqlite(pool.clone()),
+            derived: None,
+        });
+        with_db!(derived.as_ref().unwrap_or(self), pool => {
             let mut tx = pool.begin().await?;
             // 12 columns per row; SQLite allows 32766 bound values per statement.
             for chunk in rows.chunks(1000) {

@@ -28,6 +28,12 @@ pub struct Post {
     pub received_at: i64,
 }
 
+/// The greatest stored seq of each responder the group commit has seen (`None`: none stored),
+/// kept between its groups. Only this server writes the messages of a database of its own, so
+/// no seq above it is stored. On a shared database it stays empty.
+#[derive(Default)]
+pub struct GreatestStored(HashMap<(i64, String), Option<u64>>);
+
 /// A row of `messages` (the columns every read selects).
 #[derive(sqlx::FromRow)]
 struct Row {
@@ -178,15 +184,33 @@ impl Store {
     /// Admits each post's messages against what is stored and stores them, all in one
     /// transaction: one sync of the disk for the whole group. Nothing is stored on an error.
     pub async fn commit_posts(&self, posts: &[&Post]) -> sqlx::Result<Vec<Admission>> {
+        self.commit_posts_knowing(posts, &mut GreatestStored::default()).await
+    }
+
+    /// As [`Store::commit_posts`], with what the committer knows of the stored seqs from its
+    /// earlier groups (`known`, brought up to date once this group is committed). A database of
+    /// this server's own: a post's seqs above the responder's greatest stored one are looked up
+    /// in no statement, and the whole group's rows go in one insert. So a group of posts, each a
+    /// message after the last, costs two statements and one sync instead of two statements per
+    /// post: each statement is a round trip to the database's thread, which on a busy host waits
+    /// for the CPU. On a shared database each post is read under its lock, as other servers write.
+    pub async fn commit_posts_knowing(
+        &self,
+        posts: &[&Post],
+        known: &mut GreatestStored,
+    ) -> sqlx::Result<Vec<Admission>> {
         let shared = self.is_shared();
         // SQLite: IMMEDIATE, because admission reads before it writes and a read lock cannot
         // wait to become a write lock (SQLite answers "database is locked" at once).
         let begin = if shared { "BEGIN" } else { "BEGIN IMMEDIATE" };
-        with_db!(self, pool => {
+        let mut learned: HashMap<(i64, String), Option<u64>> = HashMap::new();
+        let results = with_db!(self, pool => {
             let mut tx = pool.begin_with(begin).await?;
             let mut results = Vec::with_capacity(posts.len());
             for post in posts {
                 let mut last = post.last.clone();
+                let key = (post.incident, post.responder.clone());
+                let mut greatest = None;
                 if shared {
                     // Another server may have stored this responder's messages since.
                     sqlx::query("SELECT pg_advisory_xact_lock($1)")
@@ -201,44 +225,77 @@ impl Store {
                         .fetch_optional(&mut *tx)
                         .await?;
                     last = row.map(|r| r.message());
+                } else {
+                    greatest = match learned.get(&key).or_else(|| known.0.get(&key)) {
+                        Some(&g) => Some(g),
+                        None => {
+                            let row: (Option<i64>,) = sqlx::query_as(
+                                "SELECT MAX(seq) FROM messages WHERE incident = $1 AND responder = $2",
+                            )
+                            .bind(post.incident)
+                            .bind(&post.responder)
+                            .fetch_one(&mut *tx)
+                            .await?;
+                            Some(row.0.map(seq::from_sql))
+                        }
+                    };
                 }
                 // The stored messages with this post's seqs: duplicates, or a counter that
-                // started again.
-                let seqs: Vec<i64> = post.messages.iter().map(|m| seq::to_sql(m.seq)).collect();
+                // started again. Above the greatest stored seq there are none.
+                let seqs: Vec<i64> = post
+                    .messages
+                    .iter()
+                    .filter(|m| greatest.is_none_or(|g: Option<u64>| g.is_some_and(|g| m.seq <= g)))
+                    .map(|m| seq::to_sql(m.seq))
+                    .collect();
                 let mut stored = HashMap::new();
-                for row in StoredSeqs::stored_seqs(&mut *tx, post.incident, &post.responder, &seqs).await? {
-                    let m = row.message();
-                    stored.insert(m.seq, m);
+                if !seqs.is_empty() {
+                    for row in StoredSeqs::stored_seqs(&mut *tx, post.incident, &post.responder, &seqs).await? {
+                        let m = row.message();
+                        stored.insert(m.seq, m);
+                    }
                 }
                 let admission = admit::admit(last.as_ref(), post.messages.clone(), &stored, post.rules);
-                // A post of seq jumps only stores nothing.
-                if !admission.only_seq_jumps() {
-                    // 11 values per row.
-                    for chunk in admission.store.chunks(1000) {
-                        let mut query = sqlx::QueryBuilder::new(
-                            "INSERT INTO messages (incident, responder, seq, t, x, y, z, heading, stairs, received_at, skipped) ",
-                        );
-                        query.push_values(chunk, |mut b, (m, skipped)| {
-                            b.push_bind(post.incident)
-                                .push_bind(&post.responder)
-                                .push_bind(seq::to_sql(m.seq))
-                                .push_bind(m.t)
-                                .push_bind(m.x)
-                                .push_bind(m.y)
-                                .push_bind(m.z)
-                                .push_bind(m.heading)
-                                .push_bind(stairs_str(m.stairs))
-                                .push_bind(post.received_at)
-                                .push_bind(skipped.map(Skip::code));
-                        });
-                        query.build().execute(&mut *tx).await?;
-                    }
+                if let Some(greatest) = greatest {
+                    // A post of seq jumps only stores nothing.
+                    let newest = (!admission.only_seq_jumps())
+                        .then(|| admission.store.iter().map(|(m, _)| m.seq).max())
+                        .flatten();
+                    learned.insert(key, greatest.max(newest));
                 }
                 results.push(admission);
             }
+            // Every post's rows, 11 values a row, a thousand rows a statement.
+            let rows: Vec<(&Post, &NavShoeMessage, Option<Skip>)> = posts
+                .iter()
+                .zip(&results)
+                .filter(|(_, a)| !a.only_seq_jumps())
+                .flat_map(|(post, a)| a.store.iter().map(move |(m, skipped)| (*post, m, *skipped)))
+                .collect();
+            for chunk in rows.chunks(1000) {
+                let mut query = sqlx::QueryBuilder::new(
+                    "INSERT INTO messages (incident, responder, seq, t, x, y, z, heading, stairs, received_at, skipped) ",
+                );
+                query.push_values(chunk, |mut b, (post, m, skipped)| {
+                    b.push_bind(post.incident)
+                        .push_bind(&post.responder)
+                        .push_bind(seq::to_sql(m.seq))
+                        .push_bind(m.t)
+                        .push_bind(m.x)
+                        .push_bind(m.y)
+                        .push_bind(m.z)
+                        .push_bind(m.heading)
+                        .push_bind(stairs_str(m.stairs))
+                        .push_bind(post.received_at)
+                        .push_bind(skipped.map(Skip::code));
+                });
+                query.build().execute(&mut *tx).await?;
+            }
             tx.commit().await?;
-            Ok(results)
-        })
+            results
+        });
+        known.0.extend(learned);
+        Ok(results)
     }
 
     /// The messages a tracker fuses after seq `after` (all with `None`): those handed to a filter

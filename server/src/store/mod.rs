@@ -44,6 +44,9 @@ pub enum Db {
 #[derive(Clone, Debug)]
 pub struct Store {
     pub(crate) db: Db,
+    /// SQLite: the connection for derived rows (the fused estimates, which a restart's replay
+    /// writes again), which commits without a sync of its own (`open_sqlite_derived`).
+    pub(crate) derived: Option<SqlitePool>,
 }
 
 /// Runs `$body` with `$pool` bound to the store's concrete pool: the same statement text and
@@ -84,11 +87,14 @@ impl Store {
     /// Opens the database `database` names (creating a SQLite file and its folder if needed)
     /// and brings its schema up to date.
     pub async fn open(database: &Path) -> anyhow::Result<Store> {
-        let db = match Location::of(database) {
-            Location::Sqlite(path) => Db::Sqlite(open_sqlite(&path).await?),
-            Location::Postgres(url) => Db::Postgres(open_postgres(&url).await?),
+        let (db, derived) = match Location::of(database) {
+            Location::Sqlite(path) => {
+                let pool = open_sqlite(&path).await?;
+                (Db::Sqlite(pool), Some(open_sqlite_derived(&path).await?))
+            }
+            Location::Postgres(url) => (Db::Postgres(open_postgres(&url).await?), None),
         };
-        Ok(Store { db })
+        Ok(Store { db, derived })
     }
 
     /// Whether several servers may share this database (PostgreSQL): incidents then go by lease.
@@ -109,6 +115,12 @@ impl Store {
     }
 }
 
+/// Pages of write-ahead log after which a commit of the acknowledged messages copies it into the
+/// database (a checkpoint, with a sync of the database file). The derived connection does that at
+/// SQLite's default of 1,000 pages, every few seconds under load, off the path of a post; this
+/// larger bound only keeps the log bounded when no estimates are written.
+const MESSAGES_CHECKPOINT_PAGES: &str = "16000";
+
 /// The SQLite file: WAL journal with `synchronous = FULL`, so a message is on disk when its
 /// transaction commits, which is before the 2xx goes out.
 pub async fn open_sqlite(path: &Path) -> anyhow::Result<SqlitePool> {
@@ -119,6 +131,7 @@ pub async fn open_sqlite(path: &Path) -> anyhow::Result<SqlitePool> {
         .create_if_missing(true)
         .journal_mode(SqliteJournalMode::Wal)
         .synchronous(SqliteSynchronous::Full)
+        .pragma("wal_autocheckpoint", MESSAGES_CHECKPOINT_PAGES)
         .foreign_keys(true)
         .busy_timeout(Duration::from_secs(10));
     let pool = SqlitePoolOptions::new()
@@ -127,6 +140,23 @@ pub async fn open_sqlite(path: &Path) -> anyhow::Result<SqlitePool> {
         .await?;
     sqlx::migrate!("../migrations/sqlite").run(&pool).await?;
     Ok(pool)
+}
+
+/// One connection to the same SQLite file for derived rows, with `synchronous = NORMAL`: in WAL
+/// mode its commits are not synced by themselves (the next sync of a message commit covers them;
+/// a power cut may lose the last ones, which the replay writes again), so the estimates written
+/// four times a second take the write lock for a moment instead of a sync of the disk each, and
+/// the acknowledged messages' commits wait for none of them. It also runs the checkpoints.
+async fn open_sqlite_derived(path: &Path) -> anyhow::Result<SqlitePool> {
+    let options = SqliteConnectOptions::from_str(&format!("sqlite://{}", path.display()))?
+        .journal_mode(SqliteJournalMode::Wal)
+        .synchronous(SqliteSynchronous::Normal)
+        .foreign_keys(true)
+        .busy_timeout(Duration::from_secs(10));
+    Ok(SqlitePoolOptions::new()
+        .max_connections(1)
+        .connect_with(options)
+        .await?)
 }
 
 /// A PostgreSQL database (it must exist; the schema is created in it). PostgreSQL's default

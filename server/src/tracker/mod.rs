@@ -36,7 +36,9 @@ pub mod writer;
 
 /// What a tracker thread is asked to do.
 pub enum Command {
-    Fuse(Vec<StoredMessage>),
+    /// New messages, and when they were queued (the time they waited is
+    /// `lantern_tracker_queue_seconds`).
+    Fuse(Vec<StoredMessage>, Instant),
     /// Stored messages fused again at start: each one counts towards readiness.
     Replay(Vec<StoredMessage>),
     Path(oneshot::Sender<Vec<PathPoint>>),
@@ -283,16 +285,23 @@ fn run(
     let mut last_seq: Option<u64> = None;
     let latency = metrics::histogram!("lantern_tracker_update_seconds");
     let waiting = metrics::histogram!("lantern_tracker_wait_seconds");
+    let in_queue = metrics::histogram!("lantern_tracker_queue_seconds");
+    let publishing = metrics::histogram!("lantern_hub_publish_seconds");
+    let received_to_published = metrics::histogram!("lantern_received_to_published_seconds");
     #[cfg(feature = "rerun")]
     let mut live = crate::rerun::stream::Live::new(&s.responder);
     while let Some(command) = commands.blocking_recv() {
         match command {
-            command @ (Command::Fuse(_) | Command::Replay(_)) => {
+            command @ (Command::Fuse(..) | Command::Replay(_)) => {
                 let (messages, replayed) = match command {
                     Command::Replay(messages) => (messages, Some(s.replayed.clone())),
-                    Command::Fuse(messages) => (messages, None),
+                    Command::Fuse(messages, queued) => {
+                        in_queue.record(queued.elapsed().as_secs_f64());
+                        (messages, None)
+                    }
                     _ => unreachable!("matched above"),
                 };
+                let live = replayed.is_none();
                 for stored in messages {
                     // Counted when taken, fused or not: readiness waits for every one.
                     let _count = Counted(replayed.as_deref());
@@ -313,7 +322,13 @@ fn run(
                     match result {
                         Ok(estimate) => {
                             last_seq = Some(estimate.seq);
+                            let publish = Instant::now();
                             s.hub.publish(&s.responder, &estimate, stored.received_at);
+                            publishing.record(publish.elapsed().as_secs_f64());
+                            if live {
+                                let ms = crate::store::now_ms() - stored.received_at;
+                                received_to_published.record(ms.max(0) as f64 / 1e3);
+                            }
                             let row = EstimateRow {
                                 incident: s.incident,
                                 responder: s.responder.clone(),

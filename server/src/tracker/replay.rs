@@ -66,7 +66,7 @@ pub async fn feed(
                 app.replay.add_total(n);
                 Command::Replay(batch)
             }
-            Handing::Fuse => Command::Fuse(batch),
+            Handing::Fuse => Command::Fuse(batch, std::time::Instant::now()),
         };
         tracker.send(command).await?;
         lane.handed = Some(last);

@@ -183,6 +183,7 @@ fn load(args: LoadArgs) -> anyhow::Result<()> {
             let report = runtime.block_on(one_run(&args, n, count))?;
             println!("{}", report.line());
             println!("      particles per responder over time: {}", report.particles_line());
+            println!("      {}", report.stages.0);
             if let Some(path) = &args.json {
                 let mut file = std::fs::OpenOptions::new().create(true).append(true).open(path)?;
                 writeln!(file, "{}", report.json())?;
@@ -235,6 +236,8 @@ struct Report {
     server_cpu_s: f64,
     update_ms: Option<f64>,
     wait_ms: Option<f64>,
+    /// The server's stages ([`server_stages`]).
+    stages: (String, Value),
     load_before: String,
     load_after: String,
 }
@@ -313,6 +316,7 @@ impl Report {
             "post_p50_ms": percentile(&self.rtt_ms, 50.0), "post_p99_ms": percentile(&self.rtt_ms, 99.0),
             "update_mean_ms": self.update_ms, "wait_mean_ms": self.wait_ms,
             "filter_mb": self.filter_mb, "rss_mb": self.rss_mb, "peak_rss_mb": self.peak_rss_mb, "server_cpu_s": self.server_cpu_s,
+            "stages": self.stages.1,
             "load_before": self.load_before, "load_after": self.load_after})
     }
 }
@@ -719,6 +723,7 @@ async fn one_run(args: &LoadArgs, n: usize, count: CountArg) -> anyhow::Result<R
         .filter(|&&sent| sent >= measure_from)
         .count();
     (report.update_ms, report.wait_ms, report.filter_mb) = server_metrics(&http, &server.base).await;
+    report.stages = server_stages(&http, &server.base).await;
     sampler.abort();
     report.particles_over_time = std::mem::take(&mut *readings.lock().expect("readings"));
     reader.abort();
@@ -825,6 +830,69 @@ pub(super) async fn server_metrics(http: &reqwest::Client, base: &str) -> (Optio
         mean("lantern_tracker_update_seconds"),
         mean("lantern_tracker_wait_seconds"),
         value("lantern_filter_bytes").map(|b| b / 1048576.0),
+    )
+}
+
+/// Where a message's time goes inside the server, stage by stage, from its `/metrics`
+/// histograms: (stage, mean ms, the upper bound of the bucket holding the p99, ms).
+pub(super) const STAGES: [(&str, &str); 9] = [
+    ("lane wait", "lantern_ingest_lane_wait_seconds"),
+    ("commit (asked -> done)", "lantern_commit_wait_seconds"),
+    ("one group's transaction", "lantern_commit_seconds"),
+    ("tracker queue", "lantern_tracker_queue_seconds"),
+    ("gate wait", "lantern_tracker_wait_seconds"),
+    ("filter update", "lantern_tracker_update_seconds"),
+    ("hub publish", "lantern_hub_publish_seconds"),
+    ("received -> published", "lantern_received_to_published_seconds"),
+    ("published -> written to a client", "lantern_live_send_seconds"),
+];
+
+/// The server's stages ([`STAGES`]) as one line, and as JSON.
+pub(super) async fn server_stages(http: &reqwest::Client, base: &str) -> (String, Value) {
+    let text = match http.get(format!("{base}/metrics")).send().await {
+        Ok(r) => r.text().await.unwrap_or_default(),
+        Err(_) => String::new(),
+    };
+    let mut parts = Vec::new();
+    let mut json = serde_json::Map::new();
+    for (label, metric) in STAGES {
+        let value = |suffix: &str| {
+            text.lines().find_map(|l| {
+                l.strip_prefix(&format!("{metric}{suffix} "))?
+                    .trim()
+                    .parse::<f64>()
+                    .ok()
+            })
+        };
+        let (Some(sum), Some(count)) = (value("_sum"), value("_count")) else {
+            continue;
+        };
+        if count == 0.0 {
+            continue;
+        }
+        // Cumulative buckets: the first whose count reaches 99 % of all.
+        let p99 = text
+            .lines()
+            .filter_map(|l| {
+                let rest = l.strip_prefix(&format!("{metric}_bucket{{le=\""))?;
+                let (le, n) = rest.split_once("\"} ")?;
+                Some((
+                    le.parse::<f64>().unwrap_or(f64::INFINITY),
+                    n.trim().parse::<f64>().ok()?,
+                ))
+            })
+            .find(|&(_, n)| n >= 0.99 * count)
+            .map_or(f64::NAN, |(le, _)| le * 1e3);
+        let mean = 1e3 * sum / count;
+        parts.push(format!("{label} {mean:.1} (p99 <= {p99:.0})"));
+        json.insert(
+            metric.to_string(),
+            json!({"mean_ms": mean, "p99_le_ms": p99, "count": count}),
+        );
+    }
+    (
+        format!("server stages, mean ms (p99 bucket): {}", parts.join("; ")),
+        Value::Object(json),
     )
 }
 

@@ -34,7 +34,7 @@ use tokio::time::Instant;
 use tokio_tungstenite::tungstenite::Message;
 
 use super::bench::{
-    ServerProcess, ServerSettings, bench_tokens, load_average, percentile, server_metrics, unit_messages,
+    ServerProcess, ServerSettings, bench_tokens, load_average, percentile, server_metrics, server_stages, unit_messages,
 };
 use super::demo::{Client, upload_office};
 
@@ -378,6 +378,8 @@ async fn soak(args: &SoakArgs) -> anyhow::Result<Report> {
         s.abort();
     }
     let (update_ms, wait_ms, filter_mb) = server_metrics(&http, &base).await;
+    // The restarted server's: its counters start at the restart.
+    let stages = server_stages(&http, &base).await;
     let (rss_end, hwm) = server.lock().expect("server").memory_mb();
     let peak_mb = peak.lock().expect("peak").max(hwm);
     let load_after = load_average();
@@ -488,6 +490,7 @@ async fn soak(args: &SoakArgs) -> anyhow::Result<Report> {
             ms(update_ms),
             ms(wait_ms)
         ),
+        format!("after the restart, {}", stages.0),
         format!(
             "RSS over time (real s: MB): {}",
             memory
@@ -520,6 +523,7 @@ async fn soak(args: &SoakArgs) -> anyhow::Result<Report> {
     });
     json["frames_awaited_at_kill"] = json!(orphaned);
     json["before_kill_p99_ms"] = json!(percentile(&before_kill, 99.0));
+    json["stages_after_restart"] = stages.1;
     drop(server);
     Ok(Report {
         lines,
