@@ -29,7 +29,7 @@
 use std::collections::HashMap;
 use std::hash::BuildHasherDefault;
 
-use crate::counts::{FaceCounts, MapStore, TileRect};
+use crate::counts::{MapStore, TileRect};
 use crate::hexgrid::{Face, HexGrid, PrismId};
 use crate::particle::Particle;
 use crate::transition::{PrismAlpha, PrismHasher};
@@ -227,27 +227,46 @@ impl MergedGround {
                 (&mut p.counts, p.weight, i)
             })
             .collect();
-        let mut touched = Vec::new();
-        let counts = &mut self.counts;
-        let taken = maps.take_outside(&mut kept, &boxes, |id, c, w| {
-            merge_into(counts.entry(id).or_insert([0.0; Face::COUNT]), c, w);
-            touched.push(id);
-        });
-        for id in touched {
-            if let Some(c) = self.counts.get(&id)
-                && c.iter().sum::<f32>() < MIN_MERGED_SUM
-            {
-                self.counts.remove(&id);
+        let mut taken = maps.take_outside(&mut kept, &boxes);
+        // The copies of one tile in the maps that lost it, summed, then kept only if they say
+        // something next to alpha0 (or add to a merged prism): a wide cloud hands over millions
+        // of prisms that one particle alone crossed, and the table must not hold them even for
+        // the pass.
+        taken.sort_by_key(|&(tile, key, _)| (key, tile));
+        for same in taken.chunk_by(|a, b| a.1 == b.1) {
+            let mut sums: Vec<(PrismId, [f64; Face::COUNT])> = Vec::new();
+            for &(tile, key, w) in same {
+                maps.read_tile(tile, key, |id, c| {
+                    let at = match sums.iter().position(|(p, _)| *p == id) {
+                        Some(i) => i,
+                        None => {
+                            sums.push((id, [0.0; Face::COUNT]));
+                            sums.len() - 1
+                        }
+                    };
+                    for (s, n) in sums[at].1.iter_mut().zip(c) {
+                        *s += w * f64::from(*n);
+                    }
+                });
+            }
+            for (id, sum) in sums {
+                match self.counts.get_mut(&id) {
+                    Some(merged) => merge_into(merged, &sum),
+                    None if sum.iter().sum::<f64>() >= f64::from(MIN_MERGED_SUM) => {
+                        merge_into(self.counts.entry(id).or_insert([0.0; Face::COUNT]), &sum)
+                    }
+                    None => {}
+                }
             }
         }
-        taken
+        taken.len()
     }
 }
 
-/// Adds `w` times the counters `c` to the merged ones `into`.
-fn merge_into(into: &mut [f32; Face::COUNT], c: &FaceCounts, w: f64) {
-    for (m, n) in into.iter_mut().zip(c) {
-        *m += (w * f64::from(*n)) as f32;
+/// Adds the weighted counters `sum` to the merged ones `into`.
+fn merge_into(into: &mut [f32; Face::COUNT], sum: &[f64; Face::COUNT]) {
+    for (m, n) in into.iter_mut().zip(sum) {
+        *m += *n as f32;
     }
     if into.iter().any(|&m| m > MAX_MERGED) {
         for m in into.iter_mut() {

@@ -59,16 +59,10 @@ pub type Kept<'a> = (&'a mut TransitionCounts, f64, usize);
 
 impl MapStore {
     /// Removes from every map of `maps` (with their weights and the index of their box in
-    /// `boxes`) the tiles outside its box, and calls `merge` with every prism of them that has
-    /// counts, its counters and the summed weight of maps that lost it (a prism may come more
-    /// than once: the weights add up to those of all maps that lost it). Returns the tiles handed
-    /// over. All live maps must be given; their cached nodes are forgotten.
-    pub fn take_outside(
-        &mut self,
-        maps: &mut [Kept],
-        boxes: &[TileRect],
-        mut merge: impl FnMut(PrismId, &FaceCounts, f64),
-    ) -> usize {
+    /// `boxes`) the tiles outside its box, and returns them as (tile, trie key, summed weight of
+    /// maps that lost it); a tile may come more than once, the weights adding up to those of all
+    /// maps that lost it. The tiles stay readable ([`Self::read_tile`]) until the next collection. All live maps must be given; their cached nodes are forgotten.
+    pub fn take_outside(&mut self, maps: &mut [Kept], boxes: &[TileRect]) -> Vec<(u32, u64, f64)> {
         const LEVELS: usize = 16;
         let mut across: Vec<Vec<Reached>> = vec![Vec::new(); LEVELS];
         let mut outside: Vec<Vec<Reached>> = vec![Vec::new(); LEVELS];
@@ -85,9 +79,7 @@ impl MapStore {
                 Extent::Outside => outside[level].push((map.root, 0, 0, *w)),
             }
         }
-        // Tiles are handed over as they are met (adding their counts twice with two weights is
-        // adding them once with the sum), not gathered: a first pass may meet millions.
-        let mut taken = 0;
+        let mut taken = Vec::new();
         for level in (0..LEVELS as u32).rev() {
             let mut here = std::mem::take(&mut across[level as usize]);
             distinct(&mut here);
@@ -100,10 +92,7 @@ impl MapStore {
                     match place(key, level, &boxes[keep]) {
                         Extent::Inside => {}
                         Extent::Across => across[level as usize - 1].push((child, key, keep, w)),
-                        Extent::Outside if level == 0 => {
-                            taken += 1;
-                            self.hand_over(child, key, w, &mut merge);
-                        }
+                        Extent::Outside if level == 0 => taken.push((child, key, w)),
                         Extent::Outside => outside[level as usize - 1].push((child, key, 0, w)),
                     }
                 }
@@ -117,8 +106,7 @@ impl MapStore {
                     }
                     let key = prefix | (d as u64) << (BITS * level);
                     if level == 0 {
-                        taken += 1;
-                        self.hand_over(child, key, w, &mut merge);
+                        taken.push((child, key, w));
                     } else {
                         outside[level as usize - 1].push((child, key, 0, w));
                     }
@@ -193,13 +181,13 @@ impl MapStore {
     }
 
     /// Calls `merge` with every prism of `tile` (at trie key `key`) that has counts.
-    fn hand_over(&self, tile: u32, key: u64, w: f64, merge: &mut impl FnMut(PrismId, &FaceCounts, f64)) {
+    pub fn read_tile(&self, tile: u32, key: u64, mut merge: impl FnMut(PrismId, &FaceCounts)) {
         let (tq, tr, layer) = untile_key(key);
         for (slot, c) in self.tile_counts(tile).iter().enumerate() {
             if c.iter().any(|&n| n > 0) {
                 let q = tq * TILE_SIDE + slot as i32 / TILE_SIDE;
                 let r = tr * TILE_SIDE + slot as i32 % TILE_SIDE;
-                merge(PrismId { q, r, layer }, c, w);
+                merge(PrismId { q, r, layer }, c);
             }
         }
     }
@@ -272,13 +260,16 @@ mod tests {
             .enumerate()
             .map(|(m, (map, w))| (map, *w, keeps(m)))
             .collect();
-        let taken = store.take_outside(&mut weighted, &boxes, |id, c, w| {
-            let e = handed.entry(id).or_insert([0.0; 8]);
-            for (e, n) in e.iter_mut().zip(c) {
-                *e += w * f64::from(*n);
-            }
-        });
-        assert!(taken > 1000, "{taken} tiles taken");
+        let taken = store.take_outside(&mut weighted, &boxes);
+        for &(tile, key, w) in &taken {
+            store.read_tile(tile, key, |id, c| {
+                let e = handed.entry(id).or_insert([0.0; 8]);
+                for (e, n) in e.iter_mut().zip(c) {
+                    *e += w * f64::from(*n);
+                }
+            });
+        }
+        assert!(taken.len() > 1000, "{} tiles taken", taken.len());
         let mut expected: HashMap<PrismId, [f64; 8]> = HashMap::new();
         for (m, (map, w)) in maps.iter().zip(&weights).enumerate() {
             let kept: HashMap<_, _> = before[m]
