@@ -113,7 +113,7 @@ impl<'a> Tracer<'a> {
     pub fn fix(&mut self, slam: &FootSlam, e: &Estimate, dt: f64) {
         self.fixes += 1;
         let gtp = self.gtp_times.iter().any(|&t| (t - e.t).abs() <= 0.5 * dt);
-        if !gtp && self.fixes % EVERY != 0 {
+        if !gtp && !self.fixes.is_multiple_of(EVERY) {
             return;
         }
         let Some(s) = self.walk.sample_at(e.t) else { return };
