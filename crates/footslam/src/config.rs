@@ -68,9 +68,10 @@ pub struct FilterConfig {
     /// particle's own errors (docs/footslam.md, "Memory"). The poses of diverging lines are
     /// most of a filter's memory otherwise.
     pub history_every: u32,
-    /// Heap the filter may hold, megabytes (0: no bound). Past it, the ground the cloud has left
-    /// is merged into one map all particles share ([`crate::merged_ground`]), and the particles'
-    /// oldest kept poses give way to the smoothed path; docs/footslam.md, "Memory".
+    /// Heap the filter may hold, megabytes (0: no bound). Past half of it, each particle keeps its
+    /// own counts only near itself, the rest merged into one map all particles share
+    /// ([`crate::merged_ground`]), and the particles' oldest kept poses give way to the smoothed
+    /// path; docs/footslam.md, "Memory budget".
     pub memory_budget_mb: f64,
     /// Start position uncertainty (metres, one sigma on each horizontal axis) a tool uses when the
     /// start pose does not give one: a unit aligned by hand at a door. The filter itself takes the
