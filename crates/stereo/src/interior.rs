@@ -11,6 +11,11 @@ use crate::cloud::Pose;
 use crate::image::Image;
 use crate::render::{render_pair, surface_texture};
 
+/// Floor slab thickness: the ceiling is this far below the next floor (a level's height in the plan is floor to
+/// floor). Without it the ceiling of one storey and the floor of the next are one surface, and a reconstruction
+/// cannot tell them apart.
+pub const SLAB: f64 = 0.3;
+
 /// The surfaces of one level.
 #[derive(Clone, Debug)]
 pub struct Interior {
@@ -24,8 +29,8 @@ pub struct Interior {
 }
 
 impl Interior {
-    /// The walls of `level` of `plan` between its floor (the level's elevation) and its ceiling (elevation +
-    /// height), the floor and the ceiling within the level's outline. `None` if the plan has no such level.
+    /// The walls of `level` of `plan` between its floor (the level's elevation) and its ceiling ([`SLAB`] below
+    /// the next floor), the floor and the ceiling within the level's outline. `None` if the plan has no such level.
     pub fn new(plan: &FloorPlan, level: i32, seed: u64) -> Option<Interior> {
         let record = plan.level(level)?;
         let walls = plan
@@ -48,7 +53,7 @@ impl Interior {
             walls,
             outlines,
             floor: record.elevation,
-            ceiling: record.elevation + record.height,
+            ceiling: record.elevation + (record.height - SLAB).max(record.height / 2.0),
             seed,
         })
     }

@@ -235,9 +235,9 @@ pub fn build(building: &FloorPlan, walk: &TrueWalk, capture: &Capture, out: &Pat
 mod tests {
     use super::*;
 
-    /// The chain on the short walk's first 12 stations (the ground floor's entrance corridor): the fused cloud
-    /// lies on the plan's surfaces and the reconstruction finds the ground floor's height. A strip of corridor
-    /// gives no walkable area, so the prior step is left to the full walk (`lantern eval --images`).
+    /// The chain on the short walk's first 12 stations inside the building (the ground floor's entrance
+    /// corridor): the fused cloud lies on the plan's surfaces and the reconstruction finds the ground floor's
+    /// height. The prior of one corridor is not graded here; the whole walk's is (`lantern eval --images`).
     #[test]
     fn a_few_stations_give_a_cloud_on_the_surfaces_and_the_floor() {
         let building = sim::building::office();
@@ -265,8 +265,9 @@ mod tests {
         let plan = FloorPlan::from_geojson_str(&text).unwrap();
         let ground = plan.level(0).expect("the ground floor");
         assert!(ground.elevation.abs() < 0.1, "ground floor at {} m", ground.elevation);
+        // Floor to ceiling, the one storey seen: 3 m floor to floor less the slab.
         assert!(
-            (ground.height - 3.0).abs() < 0.1,
+            (ground.height - (3.0 - stereo::interior::SLAB)).abs() < 0.1,
             "ground floor {} m high",
             ground.height
         );
