@@ -7,16 +7,18 @@ use std::sync::{Arc, Mutex};
 
 use footslam::{Levels, PriorMap};
 
-use super::{Store, now_ms, with_db};
+use super::{Store, now_ms, row_struct, with_db};
 
-/// A building as stored; `levels` and `georef` are JSON text.
-#[derive(Clone, Debug, sqlx::FromRow)]
-pub struct BuildingRow {
-    pub id: String,
-    pub name: String,
-    pub plan: String,
-    pub levels: String,
-    pub georef: Option<String>,
+row_struct! {
+    /// A building as stored; `levels` and `georef` are JSON text.
+    #[derive(Clone, Debug)]
+    pub struct BuildingRow {
+        pub id: String,
+        pub name: String,
+        pub plan: String,
+        pub levels: String,
+        pub georef: Option<String>,
+    }
 }
 
 macro_rules! building {

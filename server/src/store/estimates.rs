@@ -5,7 +5,7 @@
 
 use std::collections::HashSet;
 
-use super::{Store, with_db};
+use super::{Store, from_row, row_struct, with_db};
 use crate::position::{Fix, TrackPoint};
 use crate::seq;
 
@@ -18,19 +18,20 @@ pub struct EstimateRow {
     pub estimate: footslam::Estimate,
 }
 
-#[derive(sqlx::FromRow)]
-struct Row {
-    responder: String,
-    seq: i64,
-    at: i64,
-    t: f64,
-    x: f64,
-    y: f64,
-    z: f64,
-    level: i32,
-    heading: f64,
-    radius95: f64,
-    converged: bool,
+row_struct! {
+    struct Row {
+        responder: String,
+        seq: i64,
+        at: i64,
+        t: f64,
+        x: f64,
+        y: f64,
+        z: f64,
+        level: i32,
+        heading: f64,
+        radius95: f64,
+        converged: bool,
+    }
 }
 
 impl Row {
@@ -54,13 +55,17 @@ impl Row {
 }
 
 /// A responder's last estimate with the names a CoT report carries.
-#[derive(sqlx::FromRow)]
 struct LastRow {
-    #[sqlx(flatten)]
     row: Row,
     callsign: String,
     team: String,
 }
+
+from_row!(LastRow, |row| Ok(Self {
+    row: sqlx::FromRow::from_row(row)?,
+    callsign: row.try_get("callsign")?,
+    team: row.try_get("team")?,
+}));
 
 /// The last stored position of a responder, for Cursor on Target.
 pub struct LastPosition {

@@ -1,25 +1,27 @@
 //! The `incident_events` table: events a commander must acknowledge (the no-motion alarm), at
 //! most one open per responder and kind.
 
-use super::{Store, now_ms, with_db};
+use super::{Store, now_ms, row_struct, with_db};
 
-/// One stored event with its responder's callsign.
-#[derive(Clone, Debug, PartialEq, sqlx::FromRow)]
-pub struct EventRow {
-    pub id: i64,
-    pub incident: i64,
-    pub responder: String,
-    pub callsign: Option<String>,
-    pub kind: String,
-    pub at: i64,
-    pub still_s: f64,
-    pub x: f64,
-    pub y: f64,
-    pub z: f64,
-    pub level: i32,
-    pub raised_by: String,
-    pub acknowledged_at: Option<i64>,
-    pub acknowledged_by: Option<String>,
+row_struct! {
+    /// One stored event with its responder's callsign.
+    #[derive(Clone, Debug, PartialEq)]
+    pub struct EventRow {
+        pub id: i64,
+        pub incident: i64,
+        pub responder: String,
+        pub callsign: Option<String>,
+        pub kind: String,
+        pub at: i64,
+        pub still_s: f64,
+        pub x: f64,
+        pub y: f64,
+        pub z: f64,
+        pub level: i32,
+        pub raised_by: String,
+        pub acknowledged_at: Option<i64>,
+        pub acknowledged_by: Option<String>,
+    }
 }
 
 /// A new event's fields.

@@ -3,7 +3,7 @@
 
 use footslam::StartPose;
 
-use super::{Store, now_ms, with_db};
+use super::{Store, now_ms, row_struct, with_db};
 
 /// A responder of an incident, as the tracker and the viewer need it.
 #[derive(Clone, Debug)]
@@ -16,26 +16,29 @@ pub struct ResponderMeta {
     pub start: StartPose,
 }
 
-/// An incident as stored; `start` and `georef` are JSON text.
-#[derive(Clone, Debug, sqlx::FromRow)]
-pub struct IncidentRow {
-    pub id: i64,
-    pub name: String,
-    pub building: Option<String>,
-    pub start: String,
-    pub georef: Option<String>,
-    pub created_at: i64,
+row_struct! {
+    /// An incident as stored; `start` and `georef` are JSON text.
+    #[derive(Clone, Debug)]
+    pub struct IncidentRow {
+        pub id: i64,
+        pub name: String,
+        pub building: Option<String>,
+        pub start: String,
+        pub georef: Option<String>,
+        pub created_at: i64,
+    }
 }
 
-#[derive(sqlx::FromRow)]
-struct ResponderRow {
-    incident: i64,
-    id: String,
-    callsign: String,
-    team: String,
-    grade: String,
-    start: String,
-    created_at: i64,
+row_struct! {
+    struct ResponderRow {
+        incident: i64,
+        id: String,
+        callsign: String,
+        team: String,
+        grade: String,
+        start: String,
+        created_at: i64,
+    }
 }
 
 impl ResponderRow {

@@ -14,7 +14,7 @@ use std::sync::{Arc, Mutex};
 use serde::Serialize;
 use serde_json::Value;
 
-use super::{Store, with_db};
+use super::{Store, row_struct, with_db};
 
 #[derive(Clone, Debug, Serialize, PartialEq, utoipa::ToSchema)]
 pub struct JobView {
@@ -29,13 +29,14 @@ pub struct JobView {
     pub result: Option<Value>,
 }
 
-#[derive(sqlx::FromRow)]
-struct Row {
-    kind: String,
-    state: String,
-    progress: f64,
-    message: String,
-    result: Option<String>,
+row_struct! {
+    struct Row {
+        kind: String,
+        state: String,
+        progress: f64,
+        message: String,
+        result: Option<String>,
+    }
 }
 
 /// The stored jobs and the live progress of those running here; cheap to clone.
@@ -49,11 +50,13 @@ pub struct Jobs {
     progress: Arc<Mutex<HashMap<i64, f64>>>,
 }
 
-/// A job whose holder stopped renewing it.
-#[derive(Debug, PartialEq, sqlx::FromRow)]
-pub struct Abandoned {
-    pub id: i64,
-    pub holder: Option<String>,
+row_struct! {
+    /// A job whose holder stopped renewing it.
+    #[derive(Debug, PartialEq)]
+    pub struct Abandoned {
+        pub id: i64,
+        pub holder: Option<String>,
+    }
 }
 
 impl Jobs {

@@ -6,7 +6,7 @@ use std::collections::{BTreeMap, HashMap};
 
 use footslam::{NavShoeMessage, Stairs};
 
-use super::{Store, with_db};
+use super::{Store, from_row, row_struct, with_db};
 use crate::admit::{self, Admission, Rules, Skip};
 use crate::seq;
 
@@ -34,17 +34,18 @@ pub struct Post {
 #[derive(Default)]
 pub struct GreatestStored(HashMap<(i64, String), Option<u64>>);
 
-/// A row of `messages` (the columns every read selects).
-#[derive(sqlx::FromRow)]
-struct Row {
-    seq: i64,
-    t: f64,
-    x: f64,
-    y: f64,
-    z: f64,
-    heading: f64,
-    stairs: String,
-    received_at: i64,
+row_struct! {
+    /// A row of `messages` (the columns every read selects).
+    struct Row {
+        seq: i64,
+        t: f64,
+        x: f64,
+        y: f64,
+        z: f64,
+        heading: f64,
+        stairs: String,
+        received_at: i64,
+    }
 }
 
 impl Row {
@@ -69,12 +70,15 @@ impl Row {
 }
 
 /// A row of `messages` with its responder (reads over a whole incident).
-#[derive(sqlx::FromRow)]
 struct ResponderRow {
     responder: String,
-    #[sqlx(flatten)]
     row: Row,
 }
+
+from_row!(ResponderRow, |row| Ok(Self {
+    responder: row.try_get("responder")?,
+    row: sqlx::FromRow::from_row(row)?,
+}));
 
 macro_rules! columns {
     () => {

@@ -23,6 +23,7 @@ pub mod incidents;
 pub mod jobs;
 pub mod leases;
 pub mod messages;
+mod migrations;
 pub mod pointclouds;
 pub mod tokens;
 
@@ -60,6 +61,40 @@ macro_rules! with_db {
     };
 }
 pub(crate) use with_db;
+
+/// `sqlx::FromRow` on both backends, the row read by `$body` (sqlx's derive needs its `macros`
+/// feature, which builds a second SQLite and PostgreSQL driver for the compiler to run: minutes
+/// of every build, for code this short).
+macro_rules! from_row {
+    ($name:ident, |$row:ident| $body:expr) => {
+        impl<'r> sqlx::FromRow<'r, sqlx::sqlite::SqliteRow> for $name {
+            fn from_row($row: &'r sqlx::sqlite::SqliteRow) -> sqlx::Result<Self> {
+                use sqlx::Row as _;
+                $body
+            }
+        }
+        impl<'r> sqlx::FromRow<'r, sqlx::postgres::PgRow> for $name {
+            fn from_row($row: &'r sqlx::postgres::PgRow) -> sqlx::Result<Self> {
+                use sqlx::Row as _;
+                $body
+            }
+        }
+    };
+}
+pub(crate) use from_row;
+
+/// A struct whose fields are the columns of the same names, read with [`from_row!`].
+macro_rules! row_struct {
+    (
+        $(#[$attr:meta])*
+        $vis:vis struct $name:ident { $($(#[$fattr:meta])* $fvis:vis $field:ident: $ty:ty),* $(,)? }
+    ) => {
+        $(#[$attr])*
+        $vis struct $name { $($(#[$fattr])* $fvis $field: $ty),* }
+        $crate::store::from_row!($name, |row| Ok(Self { $($field: row.try_get(stringify!($field))?),* }));
+    };
+}
+pub(crate) use row_struct;
 
 /// Where `database` points: a PostgreSQL URL, else a SQLite file.
 #[derive(Clone, Debug, PartialEq)]
@@ -138,7 +173,7 @@ pub async fn open_sqlite(path: &Path) -> anyhow::Result<SqlitePool> {
         .max_connections(4)
         .connect_with(options)
         .await?;
-    sqlx::migrate!("../migrations/sqlite").run(&pool).await?;
+    migrations::sqlite().run(&pool).await?;
     Ok(pool)
 }
 
@@ -170,7 +205,7 @@ pub async fn open_postgres(url: &str) -> anyhow::Result<PgPool> {
         .await
         .map_err(|e| anyhow::anyhow!("connecting to PostgreSQL: {e}"))?;
     // Several servers may start at once: the migrator takes PostgreSQL's advisory lock.
-    sqlx::migrate!("../migrations/postgres").run(&pool).await?;
+    migrations::postgres().run(&pool).await?;
     Ok(pool)
 }
 

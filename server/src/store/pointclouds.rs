@@ -5,26 +5,28 @@
 //! A cloud is `checking` from its upload until its file has been read whole; only `ready` clouds
 //! go into the merged cloud, so a file that turns out bad never disturbs the others.
 
-use super::{Store, now_ms, with_db};
+use super::{Store, now_ms, row_struct, with_db};
 
-/// A cloud as stored; `georef` and `transform` are JSON text.
-#[derive(Clone, Debug, sqlx::FromRow)]
-pub struct PointCloudRow {
-    pub id: i64,
-    pub building: String,
-    pub source: String,
-    pub format: String,
-    pub scale: f64,
-    pub up: String,
-    pub georef: Option<String>,
-    pub transform: String,
-    pub path: String,
-    pub bytes: i64,
-    pub points: Option<i64>,
-    pub state: String,
-    pub is_default: bool,
-    pub created_at: i64,
-    pub updated_at: i64,
+row_struct! {
+    /// A cloud as stored; `georef` and `transform` are JSON text.
+    #[derive(Clone, Debug)]
+    pub struct PointCloudRow {
+        pub id: i64,
+        pub building: String,
+        pub source: String,
+        pub format: String,
+        pub scale: f64,
+        pub up: String,
+        pub georef: Option<String>,
+        pub transform: String,
+        pub path: String,
+        pub bytes: i64,
+        pub points: Option<i64>,
+        pub state: String,
+        pub is_default: bool,
+        pub created_at: i64,
+        pub updated_at: i64,
+    }
 }
 
 /// What an upload says about a cloud.

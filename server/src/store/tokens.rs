@@ -1,28 +1,32 @@
 //! The `tokens` table: API tokens an admin created, as SHA-256 digests (never the token).
 
-use super::{Store, now_ms, with_db};
+use super::{Store, now_ms, row_struct, with_db};
 
-/// A stored token, without its digest.
-#[derive(Clone, Debug, sqlx::FromRow)]
-pub struct TokenRow {
-    pub id: i64,
-    pub name: String,
-    pub role: String,
-    pub responder: Option<String>,
-    pub incident: Option<i64>,
-    pub created_at: i64,
-    pub revoked_at: Option<i64>,
+row_struct! {
+    /// A stored token, without its digest.
+    #[derive(Clone, Debug)]
+    pub struct TokenRow {
+        pub id: i64,
+        pub name: String,
+        pub role: String,
+        pub responder: Option<String>,
+        pub incident: Option<i64>,
+        pub created_at: i64,
+        pub revoked_at: Option<i64>,
+    }
 }
 
-/// A token that is not revoked, with its digest, for authentication.
-#[derive(Clone, Debug, sqlx::FromRow)]
-pub struct LiveToken {
-    pub id: i64,
-    pub name: String,
-    pub role: String,
-    pub sha256: Vec<u8>,
-    pub responder: Option<String>,
-    pub incident: Option<i64>,
+row_struct! {
+    /// A token that is not revoked, with its digest, for authentication.
+    #[derive(Clone, Debug)]
+    pub struct LiveToken {
+        pub id: i64,
+        pub name: String,
+        pub role: String,
+        pub sha256: Vec<u8>,
+        pub responder: Option<String>,
+        pub incident: Option<i64>,
+    }
 }
 
 /// A new token's fields.
