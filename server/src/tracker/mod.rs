@@ -301,7 +301,8 @@ fn run(
                     }
                     _ => unreachable!("matched above"),
                 };
-                let live = replayed.is_none();
+                // Fixes fused as they come (not replayed after a restart) are timed to publication.
+                let arriving = replayed.is_none();
                 for stored in messages {
                     // Counted when taken, fused or not: readiness waits for every one.
                     let _count = Counted(replayed.as_deref());
@@ -325,7 +326,7 @@ fn run(
                             let publish = Instant::now();
                             s.hub.publish(&s.responder, &estimate, stored.received_at);
                             publishing.record(publish.elapsed().as_secs_f64());
-                            if live {
+                            if arriving {
                                 let ms = crate::store::now_ms() - stored.received_at;
                                 received_to_published.record(ms.max(0) as f64 / 1e3);
                             }
