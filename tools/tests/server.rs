@@ -138,7 +138,10 @@ async fn every_acknowledged_message_survives_kill_9_mid_stream() {
     // Killed mid-stream, whatever the host's speed: once the unit is well under way.
     let under_way = Instant::now();
     while acknowledged.load(Ordering::Relaxed) < 50 {
-        assert!(under_way.elapsed() < Duration::from_secs(60), "the unit's posts were not acknowledged");
+        assert!(
+            under_way.elapsed() < Duration::from_secs(60),
+            "the unit's posts were not acknowledged"
+        );
         tokio::time::sleep(Duration::from_millis(20)).await;
     }
     tokio::time::sleep(Duration::from_millis(300)).await;
