@@ -483,7 +483,6 @@ test('with nothing changing the page draws no frame', async () => {
   await step();
   const seq = walk.r1.seq;
   await page.waitForFunction((s) => window.lantern.responders.items.get('r1')?.state.seq >= s, seq, { timeout: 10_000 });
-  await page.waitForFunction(() => document.querySelector('#responders li[data-responder="r1"]').dataset.status === 'late', null, { timeout: 10_000 });
   // Every node in view loaded: none in flight and none added for 2 s.
   await page.evaluate(() => new Promise((resolve) => {
     const { view } = window.lantern;
@@ -495,23 +494,45 @@ test('with nothing changing the page draws no frame', async () => {
       if (quiet >= 4) { clearInterval(iv); resolve(); }
     }, 500);
   }));
-  // No status can change in the 5 s counted (amber at 5 s, red at 30 s).
+  // No status can change in the 5 s counted (amber at 5 s, red at 30 s), and the board has
+  // shown each status its age gives (it looks once a second, so a fix 5.5 s old may still be
+  // shown green and turn amber in the window).
   await page.waitForFunction(() => [...window.lantern.responders.items.values()].every((r) => {
     const age = Date.now() - (r.lastFix ?? -Infinity);
-    return age > 30_500 || (age > 5_500 && age < 24_000);
+    const settled = age > 30_500 || (age > 5_500 && age < 24_000);
+    return settled && r.status === (age > 30_000 ? 'lost' : 'late');
   }), null, { timeout: 40_000 });
+  // The frames that change asked for are drawn (a status turned amber draws its icon, and the
+  // still view then its sharp layer): none for a second.
+  await page.evaluate(() => new Promise((resolve) => {
+    const { view } = window.lantern;
+    let last = view.frames;
+    const iv = setInterval(() => {
+      if (view.frames === last && !view.pending) { clearInterval(iv); resolve(); }
+      last = view.frames;
+    }, 1000);
+  }));
   const counted = await page.evaluate(() => new Promise((resolve) => {
     let callbacks = 0;
+    // Who asked for each frame, for the failure message.
+    const askers = [];
     const original = window.requestAnimationFrame;
-    window.requestAnimationFrame = (cb) => original((t) => { callbacks += 1; cb(t); });
+    window.requestAnimationFrame = (cb) => {
+      askers.push(new Error().stack.split('\n').slice(2, 6).map((l) => l.trim()).join(' < '));
+      return original((t) => { callbacks += 1; cb(t); });
+    };
     const frames = window.lantern.view.frames;
+    const emphasis = () => [...window.lantern.responders.items.values()].map((r) => `${r.id} ${r.emphasis} ${Date.now() - r.lastFix}`).join(', ');
+    const before = emphasis();
     setTimeout(() => {
       window.requestAnimationFrame = original;
-      resolve({ callbacks, frames: window.lantern.view.frames - frames });
+      askers.push(`before: ${before}; after: ${emphasis()}`);
+      resolve({ callbacks, frames: window.lantern.view.frames - frames, askers });
     }, 5000);
   }));
-  figures.idle = counted;
-  assert.deepEqual(counted, { callbacks: 0, frames: 0 });
+  const { askers, ...idle } = counted;
+  figures.idle = idle;
+  assert.deepEqual(idle, { callbacks: 0, frames: 0 }, `frames asked for by: ${JSON.stringify(askers)}`);
 });
 
 test('a moving camera is drawn frame after frame (frame rate reported)', async () => {
