@@ -3,8 +3,8 @@
 //! cloud had. A measurement, not a timing: the figures of docs/footslam.md, "Open areas".
 //!
 //! Run: `cargo bench -p footslam-bench --bench open_hall -- [particles] [seeds] [laps] [filter seed]`
-//! (default 10000 5 2 1). For experiments, `SIGMA_SCALE`, `SIGMA_HEADING`, `PMWF`, `RESAMPLE` and
-//! `ALPHA0` in the environment replace the profile's values for both columns, and `TRACE` prints
+//! (default 10000 5 2 1). For experiments, `SIGMA_SCALE`, `SIGMA_HEADING`, `PMWF`, `RESAMPLE`,
+//! `ALPHA0` and `PRIOR_ALPHA0` in the environment replace the profile's values for both columns, and `TRACE` prints
 //! sensor 5's plan run every 10 s (truth, estimate, error, radius, modes, effective sample size).
 
 use std::sync::Arc;
@@ -54,6 +54,9 @@ fn main() {
             }
             if let Some(v) = env("ALPHA0") {
                 config.alpha0 = v;
+            }
+            if let Some(v) = env("PRIOR_ALPHA0") {
+                config.prior_alpha0 = v;
             }
             let mut slam = FootSlam::new(config, walk.start.exact(), with_plan.then(|| prior.clone()));
             let mut fixes = Vec::with_capacity(messages.len());
