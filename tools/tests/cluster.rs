@@ -145,8 +145,17 @@ async fn a_job_cut_off_by_a_kill_is_failed_by_the_other_server_naming_it() {
     let a = start("a");
     let b = start("b");
 
-    // The six-level office: its prior takes seconds to build, so the job is running at the kill.
-    let plan = sim::building::office().to_geojson_string();
+    // A large generated building (a courtyard of four 100 m wings, eight floors over a
+    // basement): its prior takes many seconds to build even with the prior builder optimised, so
+    // the job is running at the kill (the office's took under 1.5 s).
+    let settings = sim::generate::Settings {
+        shape: Some(sim::generate::Shape::Courtyard),
+        upper_floors: (7, 7),
+        basement: 1.0,
+        wing_length: (100.0, 100.0),
+        ..sim::generate::Settings::test(10_001)
+    };
+    let plan = sim::generate::generate(&settings).plan.to_geojson_string();
     let (status, created) = a
         .call(reqwest::Method::POST, "/api/v1/buildings", Some(OPERATOR), Some(plan))
         .await;
