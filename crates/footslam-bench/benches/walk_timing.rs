@@ -14,6 +14,7 @@
 //!
 //! Run: `cargo bench -p footslam-bench --bench walk_timing -- [particles] [minutes] [walk]` (default
 //! 10000 60 corridor; the adaptive filter's floor and ceiling are the configuration's defaults).
+//! With `SMOOTHING_LAG=N` the "adaptive" columns are the fixed count with the smoother's lag at N.
 
 use footslam::{FootSlam, PathPoint};
 use footslam_bench::timing::in_turns;
@@ -34,7 +35,20 @@ fn main() {
     let minutes: usize = args.next().map_or(60, |a| a.parse().expect("minutes: a number"));
     let name = args.next().unwrap_or_else(|| "corridor".into());
     let fixed = walk(&name, particles, minutes * 60, 1);
-    let adaptive = walk(&name, 0, minutes * 60, 1);
+    // `SMOOTHING_LAG=N`: the second filter is the first with the smoother's lag at N kept poses
+    // instead of the adaptive count (the smoother's cost side by side).
+    let lag: Option<u32> = std::env::var("SMOOTHING_LAG")
+        .ok()
+        .map(|v| v.parse().expect("SMOOTHING_LAG: a number of kept poses"));
+    let adaptive = match lag {
+        Some(lag) => {
+            let mut second = walk(&name, particles, minutes * 60, 1);
+            second.config.smoothing_lag = lag;
+            println!("second filter: smoothing lag {lag} (first: {})", fixed.config.smoothing_lag);
+            second
+        }
+        None => walk(&name, 0, minutes * 60, 1),
+    };
     let messages = fixed.messages;
     let mut filters = [
         FootSlam::new(fixed.config, fixed.start, fixed.prior),

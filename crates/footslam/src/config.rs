@@ -2,6 +2,10 @@
 
 use serde::{Deserialize, Serialize};
 
+/// The longest smoothing lag accepted, kept poses (about half an hour of walking at the default
+/// `history_every`): the smoother's work per kept pose is the particles times the lag.
+pub const MAX_SMOOTHING_LAG: u32 = 256;
+
 /// Filter parameters. Defaults follow the paper (0.5 m hexagons, six prism layers per floor) but
 /// for the particle count, which follows the cloud (the paper's fixed 10,000 is `particles =
 /// 10000`); sensor- and prior-dependent values come from `config/` (Table 4).
@@ -68,6 +72,13 @@ pub struct FilterConfig {
     /// particle's own errors (docs/footslam.md, "Memory"). The poses of diverging lines are
     /// most of a filter's memory otherwise.
     pub history_every: u32,
+    /// Kept poses (of `history_every` moving messages each) between a pose and the cloud whose
+    /// ancestors' weighted mean is its non-real-time pose (the fixed-lag smoother,
+    /// docs/footslam.md "Resampling, estimates, path"). Long enough for the lines to have been
+    /// weighed by what came after, short enough that they have not merged into one ancestor: a
+    /// prior resamples often and merges them within a minute, a cloud without one keeps them
+    /// apart for minutes (config/filter.toml sets it per prior kind).
+    pub smoothing_lag: u32,
     /// Heap the filter may hold, megabytes (0: no bound). Past half of it, each particle keeps its
     /// own counts only near itself, the rest merged into one map all particles share
     /// ([`crate::merged_ground`]), and the particles' oldest kept poses give way to the smoothed
@@ -107,6 +118,7 @@ impl Default for FilterConfig {
             converged_radius: 2.0,
             floors_alike: true,
             history_every: 8,
+            smoothing_lag: 4,
             memory_budget_mb: 300.0,
             start_sigma_xy: 0.5,
             start_sigma_heading: 15f64.to_radians(),
@@ -235,6 +247,13 @@ impl FilterConfig {
         }
         if self.layers_per_floor == 0 {
             out.push("`layers_per_floor` must be at least 1".to_string());
+        }
+        if self.smoothing_lag > MAX_SMOOTHING_LAG {
+            out.push(format!(
+                "`smoothing_lag` = {} must be at most {MAX_SMOOTHING_LAG} kept poses (each kept pose walks every line \
+                 that far back)",
+                self.smoothing_lag
+            ));
         }
         for (name, v) in [
             ("start_sigma_xy", self.start_sigma_xy),

@@ -122,17 +122,9 @@ pub enum MapCopy {
     Deep,
 }
 
-/// Kept poses (of `history_every` moving messages each) between a pose and the cloud whose
-/// ancestors' mean is its non-real-time pose: 4 x 8 messages, half a minute of walking.
-pub const SMOOTHING_LAG: usize = 4;
-
 /// A size check between resamplings resamples when the KLD bound's size differs from the present
 /// one by more than this fraction (a resampling costs diversity: not for a few per cent).
 pub const RESIZE_MARGIN: f64 = 0.2;
-
-/// Kept poses a particle's line holds once the filter is over a quarter of its memory budget
-/// (twice what the fixed-lag smoother reads): the path before them is the smoother's.
-const BOUNDED_LINE_POSES: usize = 2 * (SMOOTHING_LAG + 1);
 
 /// The map nodes of the particle this many places ahead are fetched while one is moved.
 const PREFETCH_AHEAD: usize = 4;
@@ -246,7 +238,7 @@ pub struct FootSlam {
     /// The inputs at which every particle kept a pose: the first, then one every `history_every`
     /// messages in which the unit moved (all particles keep at the same inputs).
     kept_at: Vec<u32>,
-    /// The fixed-lag smoother's pose at each kept input older than the last [`SMOOTHING_LAG`].
+    /// The fixed-lag smoother's pose at each kept input older than the last `smoothing_lag`.
     lagged: Vec<crate::ancestry::Pose>,
     /// Messages with movement since the last kept pose.
     moved_since_kept: u32,
@@ -287,6 +279,7 @@ impl FootSlam {
         config.floor_height = positive_or(config.floor_height, defaults.floor_height);
         config.layers_per_floor = config.layers_per_floor.max(1);
         config.history_every = config.history_every.max(1);
+        config.smoothing_lag = config.smoothing_lag.min(crate::config::MAX_SMOOTHING_LAG);
         config.alpha0 = positive_or(config.alpha0, defaults.alpha0);
         config.prior_alpha0 = positive_or(config.prior_alpha0, config.alpha0);
         // A start sigma that is no number means an exact start; a negative one its size
@@ -511,18 +504,19 @@ impl FootSlam {
         offsets
     }
 
-    /// The fixed-lag smoother: once the particles have kept [`SMOOTHING_LAG`] more poses, the
+    /// The fixed-lag smoother: once the particles have kept `smoothing_lag` more poses, the
     /// weighted mean of their ancestors' poses at a kept input is that input's non-real-time
     /// pose. The lines have had the lag's messages to be weighed but not long enough to have
     /// merged into one ancestor (as they do over minutes): a mean over the smoothing distribution,
     /// not one sample of it. N x lag steps back through the ancestry per kept pose.
     fn smooth_lagged(&mut self) {
-        let Some(k) = (self.kept_at.len()).checked_sub(SMOOTHING_LAG + 1) else {
+        let lag = self.config.smoothing_lag as usize;
+        let Some(k) = (self.kept_at.len()).checked_sub(lag + 1) else {
             return;
         };
         debug_assert_eq!(k, self.lagged.len());
         let lines: Vec<_> = self.particles.iter().map(|p| (p.history, p.weight)).collect();
-        if let Some(pose) = self.histories.weighted_mean_back(&lines, SMOOTHING_LAG) {
+        if let Some(pose) = self.histories.weighted_mean_back(&lines, lag) {
             self.lagged.push(pose);
         }
     }
@@ -773,11 +767,17 @@ impl FootSlam {
         }
         if self
             .histories
-            .trim(self.particles.iter().map(|p| p.history), BOUNDED_LINE_POSES)
+            .trim(self.particles.iter().map(|p| p.history), self.bounded_line_poses())
         {
             let mut histories: Vec<_> = self.particles.iter_mut().map(|p| &mut p.history).collect();
             self.histories.collect(&mut histories);
         }
+    }
+
+    /// Kept poses a particle's line holds once the filter is past half its memory budget (twice
+    /// what the fixed-lag smoother reads): the path before them is the smoother's.
+    fn bounded_line_poses(&self) -> usize {
+        2 * (self.config.smoothing_lag as usize + 1)
     }
 
     /// `kept` (one pose for each of the last kept inputs) with the fixed-lag smoother's poses

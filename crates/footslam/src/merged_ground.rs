@@ -75,6 +75,9 @@ const SMALL_BRANCH_BYTES: f64 = 32.0;
 /// says nothing, and without a floor the merged map would grow with the cloud's spread.
 const MIN_MERGED_SUM: f32 = 0.05;
 
+/// Tiles read this many places ahead are fetched while one is summed (see `take_outside_boxes`).
+const PREFETCH_AHEAD: usize = 8;
+
 /// A merged counter past this halves its prism's eight, as a particle's own counters do.
 const MAX_MERGED: f32 = 255.0;
 
@@ -232,10 +235,16 @@ impl MergedGround {
         // something next to alpha0 (or add to a merged prism): a wide cloud hands over millions
         // of prisms that one particle alone crossed, and the table must not hold them even for
         // the pass.
-        taken.sort_by_key(|&(tile, key, _)| (key, tile));
+        taken.sort_unstable_by_key(|&(tile, key, w)| (key, tile, w.to_bits()));
+        let mut read = 0;
         for same in taken.chunk_by(|a, b| a.1 == b.1) {
             let mut sums: Vec<(PrismId, [f64; Face::COUNT])> = Vec::new();
             for &(tile, key, w) in same {
+                // Tiles lie in the store in no order the keys follow: fetch the one a few places on.
+                if let Some(&(ahead, ..)) = taken.get(read + PREFETCH_AHEAD) {
+                    maps.prefetch_tile(ahead);
+                }
+                read += 1;
                 maps.read_tile(tile, key, |id, c| {
                     let at = match sums.iter().position(|(p, _)| *p == id) {
                         Some(i) => i,

@@ -21,6 +21,9 @@ pub struct Profile {
     /// The uninformed pseudo-count on a prism the prior knows (absent: the filter's).
     #[serde(default)]
     pub prior_alpha0: Option<f64>,
+    /// The fixed-lag smoother's lag in kept poses (absent: the filter's).
+    #[serde(default)]
+    pub smoothing_lag: Option<u32>,
 }
 
 /// The whole filter configuration file.
@@ -33,7 +36,8 @@ pub struct FilterFile {
 }
 
 impl Profile {
-    /// Sets the three tuned parameters of `config` to this profile's (PMWF only if it has one).
+    /// Sets the tuned parameters of `config` to this profile's (PMWF, `prior_alpha0` and the
+    /// smoothing lag only if it has them).
     pub fn apply_to(&self, config: &mut FilterConfig) {
         config.sigma_heading = self.sigma_heading;
         config.sigma_scale = self.sigma_scale;
@@ -42,6 +46,9 @@ impl Profile {
         }
         if let Some(alpha0) = self.prior_alpha0 {
             config.prior_alpha0 = alpha0;
+        }
+        if let Some(lag) = self.smoothing_lag {
+            config.smoothing_lag = lag;
         }
     }
 }

@@ -29,9 +29,10 @@ use crate::hexgrid::PrismId;
 type Reached = (u32, u64, usize, f64);
 
 /// Sorts `nodes` and merges those met more than once with the same box, summing their weights
-/// (in a fixed order: the same sums bit for bit on every run).
+/// (in a fixed order, the smallest first: the same sums bit for bit on every run; weights are
+/// positive, so their bits sort as they do).
 fn distinct(nodes: &mut Vec<Reached>) {
-    nodes.sort_by_key(|&(node, _, keep, _)| (node, keep));
+    nodes.sort_unstable_by_key(|&(node, _, keep, w)| (node, keep, w.to_bits()));
     nodes.dedup_by(|later, kept| {
         let same = later.0 == kept.0 && later.2 == kept.2;
         if same {
@@ -53,6 +54,10 @@ fn place(key: u64, level: u32, keep: &TileRect) -> Extent {
         extent(key, level - 1, keep)
     }
 }
+
+/// The node this many places ahead is fetched while one is walked: each is nearly always a cache
+/// miss, and this way the misses of independent nodes overlap.
+const PREFETCH_AHEAD: usize = 8;
 
 /// One map to cut: the map, its weight, and the index of its keep box.
 pub type Kept<'a> = (&'a mut TransitionCounts, f64, usize);
@@ -83,7 +88,10 @@ impl MapStore {
         for level in (0..LEVELS as u32).rev() {
             let mut here = std::mem::take(&mut across[level as usize]);
             distinct(&mut here);
-            for &(branch, prefix, keep, w) in &here {
+            for (i, &(branch, prefix, keep, w)) in here.iter().enumerate() {
+                if let Some(&(ahead, ..)) = here.get(i + PREFETCH_AHEAD) {
+                    self.prefetch_branch(ahead);
+                }
                 for (d, child) in self.children(branch).into_iter().enumerate() {
                     if child == NONE {
                         continue;
@@ -99,7 +107,10 @@ impl MapStore {
             }
             let mut gone = std::mem::take(&mut outside[level as usize]);
             distinct(&mut gone);
-            for &(branch, prefix, _, w) in &gone {
+            for (i, &(branch, prefix, _, w)) in gone.iter().enumerate() {
+                if let Some(&(ahead, ..)) = gone.get(i + PREFETCH_AHEAD) {
+                    self.prefetch_branch(ahead);
+                }
                 for (d, child) in self.children(branch).into_iter().enumerate() {
                     if child == NONE {
                         continue;

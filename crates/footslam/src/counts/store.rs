@@ -464,6 +464,14 @@ impl MapStore {
         }
     }
 
+    /// Starts loading `tile`'s counters into the cache (a pass reads millions of them in an order
+    /// unrelated to where they lie).
+    pub fn prefetch_tile(&self, tile: u32) {
+        if let Some(tile) = self.tiles.items.get(tile as usize) {
+            prefetch(tile);
+        }
+    }
+
     // ---- collection ----
 
     /// Nodes in use (live, or unreachable and not yet collected).
@@ -545,7 +553,7 @@ impl MapStore {
         }
     }
 
-    fn prefetch_branch(&self, branch: u32) {
+    pub(super) fn prefetch_branch(&self, branch: u32) {
         match kind(branch) {
             Kind::Full(i) => prefetch(&self.full.items[i]),
             Kind::Sparse(i) => prefetch(&self.sparse.items[i]),

@@ -288,9 +288,12 @@ fn start_uncertainty_spreads_the_cloud_and_bad_config_does_not_panic() {
     let bad = FilterConfig {
         particles_min: 0,
         hexagon_radius: -1.0,
+        smoothing_lag: 100_000,
         ..FilterConfig::default()
     };
-    assert_eq!(bad.problems().len(), 2);
+    let problems = bad.problems();
+    assert_eq!(problems.len(), 3, "{problems:?}");
+    assert!(problems.iter().any(|p| p.contains("`smoothing_lag` = 100000 must be at most 256")), "{problems:?}");
     let mut slam = FootSlam::new(bad, start(), None);
     assert!(slam.update(&message(0, 0.0, 0.0, 0.0, 0.0)).is_ok());
 }
@@ -357,4 +360,22 @@ fn the_smoothed_path_is_no_worse_than_the_real_time_estimates_nor_the_best_line(
     eprintln!("real time {rt:.3} m, smoothed {smoothed:.3} m, best line {best:.3} m");
     assert!(smoothed <= rt, "smoothed {smoothed:.3} m vs real time {rt:.3} m");
     assert!(smoothed <= best, "smoothed {smoothed:.3} m vs best line {best:.3} m");
+}
+
+#[test]
+fn at_the_no_prior_profiles_lag_the_smoothed_path_is_still_no_worse_than_real_time() {
+    // The loops of this walk come round every two minutes, so half a minute of lag (the default)
+    // is better here than the four minutes the no-prior profiles take from the suite (1.29
+    // against 1.32 m); both must stay below real time.
+    let walk = corridor_and_loops(600, Drift::consumer(), 5);
+    let config = FilterConfig {
+        smoothing_lag: 32,
+        ..config(1000, 4)
+    };
+    let mut slam = FootSlam::new(config, start(), None);
+    let estimates = run(&mut slam, &walk.messages);
+    let rt = mean_error(estimates.iter().map(|e| (e.x, e.y)), &walk.truth);
+    let smoothed = mean_error(slam.path().iter().map(|p| (p.x, p.y)), &walk.truth);
+    eprintln!("real time {rt:.3} m, smoothed at a lag of 32 {smoothed:.3} m");
+    assert!(smoothed <= rt, "smoothed {smoothed:.3} m vs real time {rt:.3} m");
 }
