@@ -416,7 +416,10 @@ mod env_tests {
         assert_eq!(super::Config::default().filter, tools);
         // The smoother's lag is the prior kind's: minutes without a prior, half a minute with one.
         let lag = |grade, prior| file.config_for(grade, prior).unwrap().smoothing_lag;
-        assert_eq!((lag("mtw", "none"), lag("mti600", "none"), lag("mtw", "plan")), (32, 32, 4));
+        assert_eq!(
+            (lag("mtw", "none"), lag("mti600", "none"), lag("mtw", "plan")),
+            (32, 32, 4)
+        );
         // filter.toml's start heading sigma (0.26 rad) is not the engine's built-in 15 degrees:
         // the server must take the file's.
         assert_ne!(

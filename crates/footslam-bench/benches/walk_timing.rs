@@ -44,7 +44,10 @@ fn main() {
         Some(lag) => {
             let mut second = walk(&name, particles, minutes * 60, 1);
             second.config.smoothing_lag = lag;
-            println!("second filter: smoothing lag {lag} (first: {})", fixed.config.smoothing_lag);
+            println!(
+                "second filter: smoothing lag {lag} (first: {})",
+                fixed.config.smoothing_lag
+            );
             second
         }
         None => walk(&name, 0, minutes * 60, 1),

@@ -293,7 +293,12 @@ fn start_uncertainty_spreads_the_cloud_and_bad_config_does_not_panic() {
     };
     let problems = bad.problems();
     assert_eq!(problems.len(), 3, "{problems:?}");
-    assert!(problems.iter().any(|p| p.contains("`smoothing_lag` = 100000 must be at most 256")), "{problems:?}");
+    assert!(
+        problems
+            .iter()
+            .any(|p| p.contains("`smoothing_lag` = 100000 must be at most 256")),
+        "{problems:?}"
+    );
     let mut slam = FootSlam::new(bad, start(), None);
     assert!(slam.update(&message(0, 0.0, 0.0, 0.0, 0.0)).is_ok());
 }
