@@ -414,11 +414,14 @@ mod env_tests {
         let file = super::builtin_filter_file().unwrap();
         let tools = file.filter.clone();
         assert_eq!(super::Config::default().filter, tools);
-        // The smoother's lag is the prior kind's: minutes without a prior, half a minute with one.
-        let lag = |grade, prior| file.config_for(grade, prior).unwrap().smoothing_lag;
+        // A profile's smoothing lag reaches the server's filters as the tools' do.
+        let mut profiled = file.clone();
+        profiled.profiles[0].smoothing_lag = Some(32);
+        let (grade, prior) = (profiled.profiles[0].grade.clone(), profiled.profiles[0].prior.clone());
+        assert_eq!(profiled.config_for(&grade, &prior).unwrap().smoothing_lag, 32);
         assert_eq!(
-            (lag("mtw", "none"), lag("mti600", "none"), lag("mtw", "plan")),
-            (32, 32, 4)
+            file.config_for(&grade, &prior).unwrap().smoothing_lag,
+            tools.smoothing_lag
         );
         // filter.toml's start heading sigma (0.26 rad) is not the engine's built-in 15 degrees:
         // the server must take the file's.

@@ -3,11 +3,12 @@
 //!
 //! L_r(p, d) = C(p, d) + min(L_r(p-r, d), L_r(p-r, d+-1) + P1, min_k L_r(p-r, k) + P2) - min_k L_r(p-r, k),
 //!
-//! where P2 shrinks where the grey level changes between p-r and p (a depth edge is likely there). The eight
-//! directions run in two sweeps over the rows: downwards left-to-right and the three directions from the row above,
-//! upwards right-to-left and the three from the row below; within a row the horizontal direction runs beside the
-//! pixels of the other three, which go in parallel chunks. All arrays are u8/u16 with saturating arithmetic, so
-//! the inner loops over the disparities vectorise.
+//! where P2 shrinks where the grey level changes between p-r and p (a depth edge is likely there). The two
+//! horizontal directions depend on nothing across rows and run first, every row in parallel; the six others run in
+//! two sweeps over the rows, the three directions from the row above downwards and the three from the row below
+//! upwards, in parallel bands of columns. The sums add with wrapping arithmetic, so the
+//! order of the directions changes nothing. All arrays are u8/u16 with saturating arithmetic, so the inner loops
+//! over the disparities vectorise.
 
 use rayon::prelude::*;
 
@@ -22,11 +23,13 @@ pub struct Penalties {
     pub p2_gradient: u16,
 }
 
+/// Pixels per parallel task of a sweep's row: one task's path costs of the row before (3 x 258 u16 a pixel at 256
+/// disparities) stay within a core's 512 KiB L2; a whole row of Motorcycle (741 pixels) as one task did not, and
+/// ran at half the speed (docs/stereo.md, "Speed").
+const BAND: usize = 128;
+
 /// Large enough never to win a minimum, small enough that adding P1 does not saturate into something meaningful.
 const SENTINEL: u16 = u16::MAX / 2;
-
-/// Pixels per parallel task within a row.
-const CHUNK: usize = 32;
 
 /// The summed path costs `S(p, d)` of all eight directions, `s[(y * width + x) * ndisp + d]`, from a whole cost
 /// volume in the same layout (for tests and benchmarks; the matcher streams with [`aggregate_rows`]).
@@ -43,9 +46,9 @@ pub fn aggregate(cost: &[u8], gray8: &[u8], width: usize, height: usize, ndisp: 
 /// ndisp + d]`, and `on_row(y, sums)` receives each row's summed path costs once all eight directions are in,
 /// bottom row first.
 ///
-/// The downward sweep runs left-to-right and the three directions from the row above and keeps their sums (the
-/// only whole-image array, u16); the upward sweep adds right-to-left and the three directions from the row below
-/// and hands the finished row on while the next is aggregated.
+/// The horizontal directions of every row come first, into the sums (the only whole-image array, u16); the
+/// downward sweep adds the three directions from the row above, the upward sweep the three from the row below,
+/// and hands each finished row on while the next is aggregated.
 pub fn aggregate_rows<R>(
     cost: &[u8],
     gray8: &[u8],
@@ -61,7 +64,19 @@ pub fn aggregate_rows<R>(
     let row_len = width * n;
     let table = p2_table(pen);
     let mut s = vec![0u16; width * height * n];
-    let mut horizontal_sums = vec![0u16; row_len];
+    // The two horizontal directions depend on nothing across rows: every row at once, in parallel.
+    s.par_chunks_mut(row_len.max(1)).enumerate().for_each(|(y, s_row)| {
+        let ctx = RowContext {
+            cost: &cost[y * row_len..][..row_len],
+            gray: &gray8[y * width..][..width],
+            from: None,
+            width,
+            ndisp: n,
+            p1: pen.p1,
+            p2_table: &table,
+        };
+        dispatch_horizontal(&ctx, s_row);
+    });
     let stride = n + 2;
     let mut prev = vec![SENTINEL; width * 3 * stride];
     let mut cur = vec![SENTINEL; width * 3 * stride];
@@ -94,7 +109,6 @@ pub fn aggregate_rows<R>(
             let s_row = &mut before[y * row_len..];
             let finished = (!downwards && i > 0).then(|| &after[..row_len]);
             let on_row = &mut on_row;
-            let horizontal_sums = &mut horizontal_sums;
             let (cur_rows, cur_mins) = (&mut cur, &mut cur_min);
             rayon::join(
                 || {
@@ -103,23 +117,14 @@ pub fn aggregate_rows<R>(
                     }
                 },
                 || {
-                    rayon::join(
-                        || dispatch_horizontal(&ctx, downwards, horizontal_sums),
-                        || {
-                            s_row
-                                .par_chunks_mut(CHUNK * n)
-                                .zip(cur_rows.par_chunks_mut(CHUNK * 3 * stride))
-                                .zip(cur_mins.par_chunks_mut(CHUNK * 3))
-                                .enumerate()
-                                .for_each(|(k, ((s_chunk, l_chunk), m_chunk))| {
-                                    dispatch_vertical(&ctx, k * CHUNK, s_chunk, l_chunk, m_chunk);
-                                })
-                        },
-                    );
                     s_row
-                        .par_chunks_mut(CHUNK * n)
-                        .zip(horizontal_sums.par_chunks(CHUNK * n))
-                        .for_each(|(s, h)| dispatch_add(s, h));
+                        .par_chunks_mut(BAND * n)
+                        .zip(cur_rows.par_chunks_mut(BAND * 3 * stride))
+                        .zip(cur_mins.par_chunks_mut(BAND * 3))
+                        .enumerate()
+                        .for_each(|(k, ((s_band, l_band), m_band))| {
+                            dispatch_vertical(&ctx, k * BAND, s_band, l_band, m_band);
+                        })
                 },
             );
             std::mem::swap(&mut prev, &mut cur);
@@ -154,48 +159,55 @@ struct RowContext<'a> {
     p2_table: &'a [u16; 256],
 }
 
-fn dispatch_horizontal(ctx: &RowContext, rightwards: bool, out: &mut [u16]) {
+fn dispatch_horizontal(ctx: &RowContext, out: &mut [u16]) {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::is_x86_feature_detected as has;
         if has!("avx512bw") {
             // SAFETY: the CPU has AVX-512BW (checked just above), the only feature the function is compiled for.
-            return unsafe { horizontal_avx512(ctx, rightwards, out) };
+            return unsafe { horizontal_avx512(ctx, out) };
         }
         if has!("avx2") {
             // SAFETY: the CPU has AVX2 (checked just above), the only feature the function is compiled for.
-            return unsafe { horizontal_avx2(ctx, rightwards, out) };
+            return unsafe { horizontal_avx2(ctx, out) };
         }
     }
-    horizontal(ctx, rightwards, out)
+    horizontal_both(ctx, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512bw")]
-fn horizontal_avx512(ctx: &RowContext, rightwards: bool, out: &mut [u16]) {
-    horizontal(ctx, rightwards, out)
+fn horizontal_avx512(ctx: &RowContext, out: &mut [u16]) {
+    horizontal_both(ctx, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn horizontal_avx2(ctx: &RowContext, rightwards: bool, out: &mut [u16]) {
-    horizontal(ctx, rightwards, out)
+fn horizontal_avx2(ctx: &RowContext, out: &mut [u16]) {
+    horizontal_both(ctx, out)
 }
 
-/// One horizontal direction along a row (left to right, or right to left); writes (not adds) `out`.
+/// Both horizontal directions along a row: left to right written into `out`, right to left added.
 #[inline(always)]
-fn horizontal(ctx: &RowContext, rightwards: bool, out: &mut [u16]) {
+fn horizontal_both(ctx: &RowContext, out: &mut [u16]) {
+    horizontal::<false>(ctx, true, out);
+    horizontal::<true>(ctx, false, out);
+}
+
+/// One horizontal direction along a row (left to right, or right to left); writes `out`, or adds to it (`ADD`).
+#[inline(always)]
+fn horizontal<const ADD: bool>(ctx: &RowContext, rightwards: bool, out: &mut [u16]) {
     let (n, w) = (ctx.ndisp, ctx.width);
     let stride = n + 2;
     let mut a = vec![SENTINEL; stride];
     let mut b = vec![SENTINEL; stride];
     let first = if rightwards { 0 } else { w - 1 };
-    let mut m = start::<false>(&ctx.cost[first * n..][..n], &mut a, &mut out[first * n..][..n]);
+    let mut m = start::<ADD>(&ctx.cost[first * n..][..n], &mut a, &mut out[first * n..][..n]);
     let mut xp = first;
     for i in 1..w {
         let x = if rightwards { i } else { w - 1 - i };
         let pen2 = ctx.p2_table[ctx.gray[x].abs_diff(ctx.gray[xp]) as usize];
-        m = step::<false>(
+        m = step::<ADD>(
             &ctx.cost[x * n..][..n],
             &a,
             m,
@@ -206,29 +218,6 @@ fn horizontal(ctx: &RowContext, rightwards: bool, out: &mut [u16]) {
         );
         std::mem::swap(&mut a, &mut b);
         xp = x;
-    }
-}
-
-fn dispatch_add(sums: &mut [u16], more: &[u16]) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has AVX2 (checked just above), the only feature the function is compiled for.
-        return unsafe { add_avx2(sums, more) };
-    }
-    add(sums, more)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn add_avx2(sums: &mut [u16], more: &[u16]) {
-    add(sums, more)
-}
-
-/// sums += more, element by element.
-#[inline(always)]
-fn add(sums: &mut [u16], more: &[u16]) {
-    for (a, &b) in sums.iter_mut().zip(more) {
-        *a = a.wrapping_add(b);
     }
 }
 

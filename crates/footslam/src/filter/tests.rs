@@ -368,10 +368,10 @@ fn the_smoothed_path_is_no_worse_than_the_real_time_estimates_nor_the_best_line(
 }
 
 #[test]
-fn at_the_no_prior_profiles_lag_the_smoothed_path_is_still_no_worse_than_real_time() {
+fn at_a_lag_of_minutes_the_smoothed_path_is_still_no_worse_than_real_time() {
     // The loops of this walk come round every two minutes, so half a minute of lag (the default)
-    // is better here than the four minutes the no-prior profiles take from the suite (1.29
-    // against 1.32 m); both must stay below real time.
+    // is better here than four minutes (1.29 against 1.32 m; docs/footslam.md, "The smoother's
+    // lag"); both must stay below real time.
     let walk = corridor_and_loops(600, Drift::consumer(), 5);
     let config = FilterConfig {
         smoothing_lag: 32,
