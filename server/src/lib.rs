@@ -303,14 +303,23 @@ pub async fn serve(
 /// glibc gives threads that allocate at once their own heap ("arena"), up to eight per core, and
 /// keeps each one's free memory: with ten responders the server held 1,070 MB resident against
 /// 831 MB with one heap per core (`docs/benchmarks.md`, "Server load"). Only
-/// `trackers.workers` filters run at a time, so one heap per core is enough.
+/// `trackers.workers` filters run at a time, so one heap per core is enough. It also raises its
+/// mmap threshold each time a large block is freed, after which the filters' growing stores come
+/// from the heaps and their old copies stay resident: the soak's server held 587 MB after ten
+/// minutes with it, 382 MB with both thresholds fixed at 128 KiB (filters' own 336 MB;
+/// `docs/benchmarks.md`, "Soak").
 fn limit_malloc_arenas() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     {
+        const LARGE: i32 = 128 * 1024;
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
         let arenas = i32::try_from(cores).unwrap_or(i32::MAX);
         // SAFETY: mallopt only sets an allocator parameter; glibc takes it at any time.
-        let _ = unsafe { libc::mallopt(libc::M_ARENA_MAX, arenas) };
+        unsafe {
+            let _ = libc::mallopt(libc::M_ARENA_MAX, arenas);
+            let _ = libc::mallopt(libc::M_MMAP_THRESHOLD, LARGE);
+            let _ = libc::mallopt(libc::M_TRIM_THRESHOLD, LARGE);
+        }
     }
 }
 
