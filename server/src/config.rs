@@ -411,18 +411,8 @@ mod env_tests {
     /// `[filter]` only overrides the keys it names.
     #[test]
     fn the_servers_filter_is_filter_toml_with_its_own_keys_on_top() {
-        let file = super::builtin_filter_file().unwrap();
-        let tools = file.filter.clone();
+        let tools = super::builtin_filter_file().unwrap().filter;
         assert_eq!(super::Config::default().filter, tools);
-        // A profile's smoothing lag reaches the server's filters as the tools' do.
-        let mut profiled = file.clone();
-        profiled.profiles[0].smoothing_lag = Some(32);
-        let (grade, prior) = (profiled.profiles[0].grade.clone(), profiled.profiles[0].prior.clone());
-        assert_eq!(profiled.config_for(&grade, &prior).unwrap().smoothing_lag, 32);
-        assert_eq!(
-            file.config_for(&grade, &prior).unwrap().smoothing_lag,
-            tools.smoothing_lag
-        );
         // filter.toml's start heading sigma (0.26 rad) is not the engine's built-in 15 degrees:
         // the server must take the file's.
         assert_ne!(

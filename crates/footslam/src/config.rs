@@ -75,9 +75,9 @@ pub struct FilterConfig {
     /// Kept poses (of `history_every` moving messages each) between a pose and the cloud whose
     /// ancestors' weighted mean is its non-real-time pose (the fixed-lag smoother,
     /// docs/footslam.md "Resampling, estimates, path"). Long enough for the lines to have been
-    /// weighed by what came after, short enough that they have not merged into one ancestor: a
-    /// prior resamples often and merges them within a minute, a cloud without one keeps them
-    /// apart for minutes (config/filter.toml sets it per prior kind).
+    /// weighed by what came after, short enough that they have not merged into one ancestor
+    /// (how soon they merge depends on how often the cloud resamples: docs/footslam.md, "The
+    /// smoother's lag"). A profile of config/filter.toml may set its own.
     pub smoothing_lag: u32,
     /// Heap the filter may hold, megabytes (0: no bound). Past half of it, each particle keeps its
     /// own counts only near itself, the rest merged into one map all particles share

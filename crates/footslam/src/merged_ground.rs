@@ -75,9 +75,6 @@ const SMALL_BRANCH_BYTES: f64 = 32.0;
 /// says nothing, and without a floor the merged map would grow with the cloud's spread.
 const MIN_MERGED_SUM: f32 = 0.05;
 
-/// Tiles read this many places ahead are fetched while one is summed (see `take_outside_boxes`).
-const PREFETCH_AHEAD: usize = 8;
-
 /// A merged counter past this halves its prism's eight, as a particle's own counters do.
 const MAX_MERGED: f32 = 255.0;
 
@@ -241,7 +238,7 @@ impl MergedGround {
             let mut sums: Vec<(PrismId, [f64; Face::COUNT])> = Vec::new();
             for &(tile, key, w) in same {
                 // Tiles lie in the store in no order the keys follow: fetch the one a few places on.
-                if let Some(&(ahead, ..)) = taken.get(read + PREFETCH_AHEAD) {
+                if let Some(&(ahead, ..)) = taken.get(read + crate::counts::PREFETCH_AHEAD) {
                     maps.prefetch_tile(ahead);
                 }
                 read += 1;

@@ -79,3 +79,34 @@ impl FilterFile {
         Ok(config)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn profile(prior: &str, smoothing_lag: Option<u32>) -> Profile {
+        Profile {
+            grade: "mtw".into(),
+            prior: prior.into(),
+            sigma_heading: 0.4,
+            sigma_scale: 0.0,
+            pmwf: None,
+            prior_alpha0: None,
+            smoothing_lag,
+        }
+    }
+
+    /// A profile's optional keys replace the filter's only where it gives them.
+    #[test]
+    fn a_profile_sets_the_smoothing_lag_only_where_it_gives_one() {
+        let file = FilterFile {
+            filter: FilterConfig {
+                smoothing_lag: 4,
+                ..FilterConfig::default()
+            },
+            profiles: vec![profile("none", Some(32)), profile("plan", None)],
+        };
+        assert_eq!(file.config_for("mtw", "none").unwrap().smoothing_lag, 32);
+        assert_eq!(file.config_for("mtw", "plan").unwrap().smoothing_lag, 4);
+    }
+}

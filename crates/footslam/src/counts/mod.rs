@@ -48,6 +48,10 @@ const NONE: u32 = u32::MAX;
 /// No key is this (Morton keys use 63 bits).
 const NO_KEY: u64 = u64::MAX;
 
+/// A walk over many nodes or tiles fetches the one this many places ahead while it works on one:
+/// each is nearly always a cache miss, and this way the misses of independent ones overlap.
+pub(crate) const PREFETCH_AHEAD: usize = 8;
+
 /// One particle's map: a root in the [`MapStore`]. Copying the struct does not copy the map, and
 /// a plain copy must not be written to: use [`MapStore::share`] to make a writable copy.
 #[derive(Clone, Copy, Debug)]

@@ -21,7 +21,7 @@ use std::collections::HashMap;
 
 use super::key::{Extent, TileRect, extent, untile_key};
 use super::store::Owner;
-use super::{BITS, FaceCounts, MapStore, NO_KEY, NONE, TILE_SIDE, TransitionCounts};
+use super::{BITS, FaceCounts, MapStore, NO_KEY, NONE, PREFETCH_AHEAD, TILE_SIDE, TransitionCounts};
 use crate::hexgrid::PrismId;
 
 /// A node met on the walk: its reference, the key bits above its level, its keep box (an index;
@@ -54,10 +54,6 @@ fn place(key: u64, level: u32, keep: &TileRect) -> Extent {
         extent(key, level - 1, keep)
     }
 }
-
-/// The node this many places ahead is fetched while one is walked: each is nearly always a cache
-/// miss, and this way the misses of independent nodes overlap.
-const PREFETCH_AHEAD: usize = 8;
 
 /// One map to cut: the map, its weight, and the index of its keep box.
 pub type Kept<'a> = (&'a mut TransitionCounts, f64, usize);

@@ -509,7 +509,6 @@ impl MapStore {
     /// a stack, and each is prefetched a few places before its turn: a branch is nearly always a
     /// cache miss, and this way the misses of independent branches overlap.
     fn mark(&mut self, maps: &[&mut TransitionCounts]) {
-        const AHEAD: usize = 8;
         self.full.live.clear(self.full.items.len());
         self.sparse.live.clear(self.sparse.items.len());
         self.tiles.live.clear(self.tiles.items.len());
@@ -521,7 +520,7 @@ impl MapStore {
         }
         let mut next = 0;
         while let Some(&(branch, level)) = queue.get(next) {
-            if let Some(&(ahead, _)) = queue.get(next + AHEAD) {
+            if let Some(&(ahead, _)) = queue.get(next + super::PREFETCH_AHEAD) {
                 self.prefetch_branch(ahead);
             }
             next += 1;
